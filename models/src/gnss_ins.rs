@@ -10,6 +10,12 @@
 //! - the setup of the README: the IMU-to-body rotation [`imu_to_body`], the lever arm
 //!   [`LEVER_ARM`], the IMU time offset [`IMU_TIME_OFFSET`], the outage schedule of upstream
 //!   ([`outage_windows`]), and the IMU's noise ([`datasheet_noise`]);
+//! - what the data tell about themselves, without any truth: the IMU's white noise in motion
+//!   from first differences ([`noise_from_differences`]), the latency of the GNSS velocity
+//!   against the GNSS position ([`velocity_lag`], 0.13 s here) and a correction to the IMU time
+//!   offset from the gyro's yaw rate against the GNSS course rate ([`imu_time_offset`],
+//!   −0.079 s here, within the README's own timing check: the log received the IMU data up to
+//!   0.15 s late);
 //! - the vehicle constraints in the model language ([`constraints`]: non-holonomic
 //!   constraints and a zero-rate update over the 15 error states of
 //!   [`strapdown::error_state`](crate::strapdown::error_state));
@@ -484,6 +490,147 @@ pub fn outage_windows(imu: &[ImuSample], gnss: &[GnssEpoch]) -> Vec<Outage> {
         .collect()
 }
 
+/// A correction to the IMU's time offset from the data: the δ that best aligns the gyro's
+/// yaw rate with the GNSS course rate, the IMU sample at `t_gps_s` being at GPS time
+/// `t_gps_s` + `offset` + δ. The course ψ_k = atan2(ṗ_E, ṗ_N) comes from the central differences
+/// ṗ of the GNSS positions (not from the GNSS velocity, which lags: [`velocity_lag`]), and
+/// its rate (ψ_{k+1} − ψ_{k−1})/(t_{k+1} − t_{k−1}) at every epoch where the speed is above
+/// `min_speed` (a car's course turns with its yaw: no side slip) is compared with the mean
+/// rate of the IMU's body z axis (down, through `c_bi`; the tilt of a road is a few degrees)
+/// over the same interval shifted by δ. Returns the δ on a grid of `step` over
+/// [−`max`, `max`] with the least RMS difference, refined by a parabola; `None` with fewer than
+/// ten such epochs, a grid of fewer than three points, or a minimum at the grid's edge.
+pub fn imu_time_offset(
+    imu: &[ImuSample],
+    gnss: &[GnssEpoch],
+    c_bi: &Matrix3<f64>,
+    offset: f64,
+    min_speed: f64,
+    max: f64,
+    step: f64,
+) -> Option<f64> {
+    let n = gnss.len();
+    if n < 5 || imu.len() < 2 || !(step > 0.0 && max >= step && max.is_finite()) {
+        return None;
+    }
+    let frame = LocalNed::new(&gnss[0].lla);
+    let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
+    let course: Vec<Option<f64>> = (0..n)
+        .map(|k| {
+            let (a, b) = (k.checked_sub(1)?, (k + 1 < n).then_some(k + 1)?);
+            let v = (ned[b] - ned[a]) / (gnss[b].t - gnss[a].t);
+            (v.xy().norm() > min_speed).then(|| v.y.atan2(v.x))
+        })
+        .collect();
+    // (t_{k−1}, t_{k+1}, course rate) for the usable epochs.
+    let rates: Vec<(f64, f64, f64)> = (2..n.saturating_sub(2))
+        .filter_map(|k| {
+            let (a, b) = (course[k - 1]?, course[k + 1]?);
+            let d = crate::ahrs::wrap_angle(b - a);
+            Some((
+                gnss[k - 1].t,
+                gnss[k + 1].t,
+                d / (gnss[k + 1].t - gnss[k - 1].t),
+            ))
+        })
+        .collect();
+    if rates.len() < 10 {
+        return None;
+    }
+    // Prefix integral of the body yaw rate over the raw IMU times (rectangle rule: each
+    // sample held to the next).
+    let t_raw: Vec<f64> = imu.iter().map(|s| s.t).collect();
+    let mut integral = vec![0.0; imu.len()];
+    for k in 1..imu.len() {
+        let wz = (c_bi * imu[k - 1].w).z;
+        integral[k] = integral[k - 1] + wz * (t_raw[k] - t_raw[k - 1]);
+    }
+    let at = |t: f64| -> Option<f64> {
+        let i = t_raw.partition_point(|&x| x <= t);
+        if i == 0 || i >= t_raw.len() {
+            return None;
+        }
+        let wz = (c_bi * imu[i - 1].w).z;
+        Some(integral[i - 1] + wz * (t - t_raw[i - 1]))
+    };
+    let rms = |delta: f64| {
+        let (mut sum, mut count) = (0.0, 0usize);
+        for &(a, b, r) in &rates {
+            let shift = offset + delta;
+            if let (Some(ia), Some(ib)) = (at(a - shift), at(b - shift)) {
+                let e = (ib - ia) / (b - a) - r;
+                sum += e * e;
+                count += 1;
+            }
+        }
+        (sum / count.max(1) as f64).sqrt()
+    };
+    let steps = (max / step).floor() as i64;
+    let grid: Vec<f64> = (-steps..=steps).map(|i| rms(i as f64 * step)).collect();
+    parabola_minimum(&grid).map(|x| (x - steps as f64) * step)
+}
+
+/// The fractional index of the least value of `grid`, refined by the vertex of the parabola
+/// through it and its neighbours; `None` if it lies at an edge.
+fn parabola_minimum(grid: &[f64]) -> Option<f64> {
+    let best = (0..grid.len()).min_by(|&a, &b| grid[a].total_cmp(&grid[b]))?;
+    if best == 0 || best + 1 >= grid.len() {
+        return None;
+    }
+    let (a, b, c) = (grid[best - 1], grid[best], grid[best + 1]);
+    let curvature = a - 2.0 * b + c;
+    let offset = if curvature > 0.0 {
+        0.5 * (a - c) / curvature
+    } else {
+        0.0
+    };
+    Some(best as f64 + offset)
+}
+
+/// The latency of the GNSS velocity against the GNSS position, from the solution alone: the
+/// lag τ on a grid of `step` over [0, `max`] that minimises the RMS over the epochs of
+/// |v(t_k) − ṗ(t_k − τ)|, where ṗ is the central difference of the positions (NED about the
+/// first epoch) at each epoch, interpolated linearly in time; refined by the vertex of the
+/// parabola through the best grid point and its neighbours. `None` for fewer than five epochs,
+/// a grid of fewer than three points, or a minimum at the grid's edge (no lag inside it).
+///
+/// On drive-0708 the RMS falls from 0.152 m/s at τ = 0 to 0.053 m/s at τ ≈ 0.13 s: the
+/// velocity lags its time tag by about half the 0.25 s epoch interval.
+pub fn velocity_lag(gnss: &[GnssEpoch], max: f64, step: f64) -> Option<f64> {
+    let n = gnss.len();
+    if n < 5 || !(step > 0.0 && max >= 2.0 * step && max.is_finite()) {
+        return None;
+    }
+    let frame = LocalNed::new(&gnss[0].lla);
+    let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
+    let rate: Vec<Vector3<f64>> = (0..n)
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+            (ned[b] - ned[a]) / (gnss[b].t - gnss[a].t)
+        })
+        .collect();
+    let rms = |tau: f64| {
+        let mut sum = 0.0;
+        let mut count = 0usize;
+        for g in &gnss[1..n - 1] {
+            let t = g.t - tau;
+            let j = gnss.partition_point(|e| e.t <= t);
+            if j == 0 || j >= n {
+                continue;
+            }
+            let s = (t - gnss[j - 1].t) / (gnss[j].t - gnss[j - 1].t);
+            let d = rate[j - 1] + (rate[j] - rate[j - 1]) * s;
+            sum += (g.velocity - d).norm_squared();
+            count += 1;
+        }
+        (sum / count.max(1) as f64).sqrt()
+    };
+    let grid: Vec<f64> = (0..=(max / step).floor() as usize)
+        .map(|i| rms(i as f64 * step))
+        .collect();
+    parabola_minimum(&grid).map(|x| x * step)
+}
+
 /// The IMU's noise from datasheet figures. The README does not name the part; its
 /// `drive_config.py` figures, gyro 0.0038 deg/s/√Hz and accelerometer 70 µg/√Hz, are the
 /// typical rate and acceleration noise densities of ST's LSM6DSO family (our identification).
@@ -537,6 +684,35 @@ pub fn noise_at_rest(
     })
 }
 
+/// The IMU's white noise as it is while the vehicle moves: `base` with its VRW and ARW
+/// replaced by the ones of the per-sample standard deviation estimated from first differences,
+/// σ = sd(x_{k+1} − x_k)/√2 (RMS over the three axes; the motion itself changes little from one
+/// 10 ms sample to the next, the vibration does), N = σ √dt. On drive-0708 the road and the
+/// engine at speed put 3.9 times the accelerometer noise and 2.5 times the gyro noise of the car
+/// at rest on the samples (whole drive: 0.415 m/s² and 0.061 rad/s per sample, against 0.106
+/// and 0.025 at rest). Fails on fewer than three samples.
+pub fn noise_from_differences(
+    samples: &[ImuSample],
+    dt: f64,
+    base: ImuNoise,
+) -> estimator_core::Result<ImuNoise> {
+    if samples.len() < 3 {
+        return Err(estimator_core::Error::InvalidArgument {
+            what: "samples",
+            reason: "fewer than three",
+        });
+    }
+    let diffs: Vec<ImuSample> = samples
+        .windows(2)
+        .map(|w| ImuSample {
+            t: w[1].t,
+            f: (w[1].f - w[0].f) / std::f64::consts::SQRT_2,
+            w: (w[1].w - w[0].w) / std::f64::consts::SQRT_2,
+        })
+        .collect();
+    noise_at_rest(&diffs, dt, base)
+}
+
 /// Non-holonomic constraint settings: the lateral and vertical body velocity are zero with
 /// σ = `sigma` + `per_rate` · |ω̂_ib| (the IMU sits on the roof, away from the rear axle, so
 /// turning and rolling move it sideways), fused every `every` IMU samples.
@@ -563,6 +739,10 @@ impl Default for Nhc {
 /// Zero-velocity and zero-rate updates at rest, upstream's detector: after `window` consecutive
 /// samples with | |f| − g | < `accel` and |ω − b̂_g| < `rate`, every `every` samples a velocity
 /// update (σ `velocity_sigma`) and a gyro-bias update (σ `rate_sigma`).
+///
+/// Upstream runs it on IMU data low-passed at 5–10 Hz. On the unfiltered drive-0708 samples the
+/// engine's vibration (0.04 rad/s per sample on one gyro axis at rest, against the 0.25 deg/s
+/// threshold) keeps the detector from ever firing with these thresholds: [`Counts::zupt`] is 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Zupt {
     /// Samples at rest before the updates start.
@@ -601,8 +781,17 @@ pub struct RunConfig {
     pub lever: Vector3<f64>,
     /// Withhold the GNSS epochs of these outages.
     pub outages: Vec<Outage>,
+    /// The IMU's time offset (s): the sample at `t_gps_s` is at GPS time `t_gps_s` + this.
+    /// Upstream's [`IMU_TIME_OFFSET`] by default; [`imu_time_offset`] corrects it from the data.
+    pub time_offset: f64,
     /// Fuse the GNSS velocity as well as the position.
     pub velocity: bool,
+    /// Latency of the GNSS velocity (s): the velocity tagged t is the velocity at t − lag
+    /// (a receiver's Doppler or position-difference velocity lags its position). It is fused
+    /// at t as z + (v̂(t) − v̂(t − lag)), the change of the INS velocity over the lag from its
+    /// mechanisation alone (the corrections of updates in between are not motion).
+    /// [`velocity_lag`] estimates it from the GNSS solution itself.
+    pub velocity_lag: f64,
     /// χ² gate probability on the GNSS updates (None: no gate).
     pub gate: Option<f64>,
     /// Timing uncertainty of the IMU against GNSS (s): the GNSS position σ becomes
@@ -641,7 +830,9 @@ impl Default for RunConfig {
             noise: datasheet_noise(),
             lever: LEVER_ARM,
             outages: Vec::new(),
+            time_offset: IMU_TIME_OFFSET,
             velocity: true,
+            velocity_lag: 0.0,
             gate: Some(0.9999),
             timing_sigma: 0.0,
             gate_lockout: 4,
@@ -751,10 +942,54 @@ struct Filter<'a> {
     steps: Vec<SmootherStep>,
     counts: Counts,
     rejected_in_row: usize,
+    /// The filter's time (s).
+    t: f64,
+    /// (time, the sum of the INS velocity changes of all predict steps up to it), over the
+    /// last [`RunConfig::velocity_lag`] and a little more.
+    dv: std::collections::VecDeque<(f64, Vector3<f64>)>,
 }
 
 impl Filter<'_> {
     fn predict(&mut self, f: &Vector3<f64>, w: &Vector3<f64>, dt: f64) -> Result<(), RunError> {
+        let v0 = self.ins.nominal().v;
+        self.step(f, w, dt)?;
+        self.t += dt;
+        if self.cfg.velocity_lag > 0.0 {
+            let sum = self.dv.back().map_or(Vector3::zeros(), |b| b.1);
+            let dv = self.ins.nominal().v - v0;
+            self.dv.push_back((self.t, sum + dv));
+            while self
+                .dv
+                .get(1)
+                .is_some_and(|d| d.0 < self.t - self.cfg.velocity_lag)
+            {
+                self.dv.pop_front();
+            }
+        }
+        Ok(())
+    }
+
+    /// v̂(t) − v̂(t − lag) from the mechanisation (zero if the record is shorter than the lag:
+    /// at the start, where the vehicle is at rest).
+    fn motion_over_lag(&self) -> Vector3<f64> {
+        let lag = self.cfg.velocity_lag;
+        let (Some(first), Some(last)) = (self.dv.front(), self.dv.back()) else {
+            return Vector3::zeros();
+        };
+        let t = self.t - lag;
+        if lag <= 0.0 || t < first.0 {
+            return Vector3::zeros();
+        }
+        let i = self.dv.partition_point(|d| d.0 <= t);
+        let at = match (i.checked_sub(1).map(|j| self.dv[j]), self.dv.get(i)) {
+            (Some(a), Some(b)) if b.0 > a.0 => a.1 + (b.1 - a.1) * ((t - a.0) / (b.0 - a.0)),
+            (Some(a), _) => a.1,
+            (None, _) => first.1,
+        };
+        last.1 - at
+    }
+
+    fn step(&mut self, f: &Vector3<f64>, w: &Vector3<f64>, dt: f64) -> Result<(), RunError> {
         if self.cfg.smooth {
             let params = self.ins.step_params(f, dt)?;
             let F = error_state::Step
@@ -809,8 +1044,9 @@ impl Filter<'_> {
             self.rejected_in_row = 0;
         }
         if self.cfg.velocity {
+            let z = g.velocity + self.motion_over_lag();
             let r = self.ins.update_velocity(
-                &g.velocity,
+                &z,
                 &g.velocity_covariance(),
                 &lever,
                 self.gate.as_ref(),
@@ -860,7 +1096,7 @@ fn output_of(n: &Nominal, w: &Vector3<f64>, lever: &Vector3<f64>, t: f64) -> Out
 
 /// Runs the loosely coupled filter over the drive.
 ///
-/// - The IMU time is `t_gps_s` + [`IMU_TIME_OFFSET`]; samples are rotated to the body frame by
+/// - The IMU time is `t_gps_s` + [`RunConfig::time_offset`]; samples are rotated to the body frame by
 ///   [`imu_to_body`]; a sample is held over the interval to the next one.
 /// - Alignment: roll and pitch by [`coarse_level`] from the mean of the first
 ///   `level_samples` (at rest), the gyro bias from their mean rate minus the Earth rate, the
@@ -881,7 +1117,7 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
         )));
     }
     let C_bi = imu_to_body();
-    let t_imu = |s: &ImuSample| s.t + IMU_TIME_OFFSET;
+    let t_imu = |s: &ImuSample| s.t + cfg.time_offset;
     let body = |s: &ImuSample| (C_bi * s.f, C_bi * s.w);
     let t0 = t_imu(&imu[0]);
     let i_start = gnss.partition_point(|g| g.t <= t0);
@@ -919,6 +1155,8 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
         steps: Vec::new(),
         counts: Counts::default(),
         rejected_in_row: 0,
+        t: t0,
+        dv: std::collections::VecDeque::new(),
     };
     if cfg.smooth {
         filt.steps.reserve(imu.len() + gnss.len());
@@ -1285,6 +1523,129 @@ mod tests {
         let n = Nominal::at_rest(o.x, o.y, o.z);
         let d = Vector3::new(30.0, -20.0, 5.0);
         assert!((frame.ned(&n.displaced(&d)) - d).norm() < 1e-3);
+    }
+
+    /// A car on a circle of radius `r` at speed `u` (clockwise seen from above, i.e. turning
+    /// right), from north: NED position and velocity at t, and the yaw rate u / r.
+    fn circle(t: f64, r: f64, u: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let a = u / r * t;
+        (
+            Vector3::new(r * a.sin(), r * (1.0 - a.cos()), 0.0),
+            Vector3::new(u * a.cos(), u * a.sin(), 0.0),
+        )
+    }
+
+    fn epoch(origin: &Nominal, t: f64, ned: Vector3<f64>, v: Vector3<f64>) -> GnssEpoch {
+        GnssEpoch {
+            t,
+            lla: origin.displaced(&ned),
+            q: 1,
+            ns: 20,
+            sd: Vector3::repeat(0.01),
+            velocity: v,
+            sdv: Vector3::repeat(0.05),
+        }
+    }
+
+    #[test]
+    fn velocity_lag_of_a_delayed_velocity() {
+        // 4 Hz epochs on a speed-varying path whose velocity is tagged 0.1 s late.
+        let origin = Nominal::at_rest(0.7, -1.8, 1600.0);
+        let path = |t: f64| circle(t + 0.3 * (0.4 * t).sin(), 30.0, 8.0);
+        let speed = |t: f64| 1.0 + 0.12 * (0.4 * t).cos();
+        let gnss: Vec<GnssEpoch> = (0..400)
+            .map(|k| {
+                let t = 0.25 * k as f64;
+                let (p, _) = path(t);
+                let (_, v) = path(t - 0.1);
+                epoch(&origin, t, p, v * speed(t - 0.1))
+            })
+            .collect();
+        let lag = velocity_lag(&gnss, 0.5, 0.01).unwrap();
+        assert!((lag - 0.1).abs() < 0.01, "{lag}");
+        // No lag: the minimum at the grid's edge, so no estimate.
+        let prompt: Vec<GnssEpoch> = (0..400)
+            .map(|k| {
+                let t = 0.25 * k as f64;
+                let (p, _) = path(t);
+                let (_, v) = path(t);
+                epoch(&origin, t, p, v * speed(t))
+            })
+            .collect();
+        let none = velocity_lag(&prompt, 0.5, 0.01);
+        assert!(none.is_none_or(|l| l < 0.01), "{none:?}");
+        assert_eq!(velocity_lag(&gnss[..4], 0.5, 0.01), None);
+    }
+
+    #[test]
+    fn imu_time_offset_recovers_a_shift() {
+        // A car weaving (yaw rate 0.3 sin(0.5 t) rad/s) at 8 m/s; the IMU's body z is down
+        // (c_bi = I) and its time stamps read 0.06 s early against `offset` = −0.1.
+        let origin = Nominal::at_rest(0.7, -1.8, 1600.0);
+        let rate = |t: f64| 0.3 * (0.5 * t).sin();
+        let heading = |t: f64| 0.6 * (1.0 - (0.5 * t).cos());
+        // Position: integrate the velocity 8 (cos ψ, sin ψ) finely.
+        let mut p = Vector3::zeros();
+        let mut ned = Vec::new();
+        let h = 0.001;
+        for k in 0..=60_000 {
+            let t = k as f64 * h;
+            if k % 250 == 0 {
+                ned.push((t, p));
+            }
+            let psi = heading(t + 0.5 * h);
+            p += Vector3::new(psi.cos(), psi.sin(), 0.0) * (8.0 * h);
+        }
+        let gnss: Vec<GnssEpoch> = ned
+            .iter()
+            .map(|&(t, p)| epoch(&origin, t, p, Vector3::zeros()))
+            .collect();
+        let (offset, truth) = (-0.1, -0.06);
+        let imu: Vec<ImuSample> = (0..6000)
+            .map(|k| {
+                let t_gps = 0.01 * k as f64;
+                ImuSample {
+                    t: t_gps - offset - truth,
+                    f: Vector3::zeros(),
+                    w: Vector3::new(0.0, 0.0, rate(t_gps + 0.005)),
+                }
+            })
+            .collect();
+        let d =
+            imu_time_offset(&imu, &gnss, &Matrix3::identity(), offset, 3.0, 0.3, 0.005).unwrap();
+        assert!((d - truth).abs() < 0.005, "{d}");
+        // Standing still: no course, no estimate.
+        let still: Vec<GnssEpoch> = ned
+            .iter()
+            .map(|&(t, _)| epoch(&origin, t, Vector3::zeros(), Vector3::zeros()))
+            .collect();
+        assert_eq!(
+            imu_time_offset(&imu, &still, &Matrix3::identity(), offset, 3.0, 0.3, 0.005),
+            None
+        );
+    }
+
+    #[test]
+    fn noise_from_differences_of_white_noise_on_motion() {
+        use rand::{Rng, SeedableRng};
+        use rand_distr::StandardNormal;
+        // σ 0.4 m/s² and 0.05 rad/s white noise on a slow sinusoidal motion of 2 m/s².
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut g = |s: f64| Vector3::from_fn(|_, _| s * rng.sample::<f64, _>(StandardNormal));
+        let samples: Vec<ImuSample> = (0..20_000)
+            .map(|k| {
+                let t = 0.01 * k as f64;
+                ImuSample {
+                    t,
+                    f: Vector3::new(2.0 * (0.5 * t).sin(), 0.0, -9.8) + g(0.4),
+                    w: Vector3::new(0.0, 0.0, 0.3 * (0.5 * t).cos()) + g(0.05),
+                }
+            })
+            .collect();
+        let n = noise_from_differences(&samples, 0.01, datasheet_noise()).unwrap();
+        assert_relative_eq!(n.vrw.psd().sqrt(), 0.4 * 0.1, max_relative = 0.02);
+        assert_relative_eq!(n.arw.psd().sqrt(), 0.05 * 0.1, max_relative = 0.02);
+        assert!(noise_from_differences(&samples[..2], 0.01, datasheet_noise()).is_err());
     }
 
     #[test]

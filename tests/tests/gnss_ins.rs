@@ -6,8 +6,8 @@
 //! and A (velocity matching after the fact, 0.211 / 0.375 / 0.111 m).
 
 use estimator_models::gnss_ins::{
-    datasheet_noise, evaluate, noise_at_rest, outage_windows, read_imu, read_pos, run, Nhc,
-    RunConfig,
+    datasheet_noise, evaluate, imu_time_offset, imu_to_body, noise_from_differences,
+    outage_windows, read_imu, read_pos, run, velocity_lag, Nhc, RunConfig, IMU_TIME_OFFSET,
 };
 
 const DIR: &str = concat!(
@@ -38,10 +38,30 @@ fn drive_0708_outages_and_targets() {
         assert_eq!(o.withheld, 60);
     }
 
-    // White noise from the first 30 s at rest, biases from the README's figures.
-    let noise = noise_at_rest(&imu[..3000], 0.01, datasheet_noise()).unwrap();
+    // From the data alone (no truth): the white noise from the IMU's first differences, the
+    // GNSS velocity's latency from the GNSS positions, and the IMU time offset corrected by
+    // aligning the gyro's yaw rate with the GNSS course rate. Biases from the README.
+    let noise = noise_from_differences(&imu, 0.01, datasheet_noise()).unwrap();
+    let lag = velocity_lag(&gnss, 0.5, 0.01).unwrap();
+    let delta = imu_time_offset(
+        &imu,
+        &gnss,
+        &imu_to_body(),
+        IMU_TIME_OFFSET,
+        3.0,
+        0.4,
+        0.005,
+    )
+    .unwrap();
+    eprintln!("GNSS velocity lag {lag:.4} s, IMU time offset correction {delta:+.4} s");
+    // Both lie where the README's own checks put them: the velocity about half the 0.25 s
+    // epoch behind the position; the IMU log received up to 0.15 s late (median 0.069 s).
+    assert!((0.05..0.2).contains(&lag), "{lag}");
+    assert!((-0.15..0.0).contains(&delta), "{delta}");
     let base = RunConfig {
         noise,
+        velocity_lag: lag,
+        time_offset: IMU_TIME_OFFSET + delta,
         outages: outages.clone(),
         ..RunConfig::default()
     };
@@ -87,25 +107,29 @@ fn drive_0708_outages_and_targets() {
         );
     }
 
-    // Without outages (run C's setting), no constraints: the tracking with GNSS present.
+    // The same filter without outages (run C's setting): the tracking with GNSS present.
     let c = run(
         &imu,
         &gnss,
         &RunConfig {
             outages: Vec::new(),
-            ..base
+            smooth: false,
+            ..cfg
         },
     )
     .unwrap();
     let ec = evaluate(&c.output, &gnss, &[]);
     eprintln!(
-        "no outages: p95 N/E/D {:.3?} (run C 0.087 / 0.095 / 0.022); positions rejected {}, forced {}",
+        "no outages: p95 N/E/D {:.4?} (run C 0.087 / 0.095 / 0.022); positions rejected {}, forced {}",
         ec.p95_all.as_slice(),
         c.counts.position_rejected,
         c.counts.position_forced
     );
-    assert!(ec.p95_all.x <= 0.087 && ec.p95_all.y <= 0.095);
-    // Vertical: 0.028 m against C's 0.022 m, a miss of 6 mm that this test records rather
-    // than hides; it fails if the vertical gets worse.
-    assert!(ec.p95_all.z <= 0.030, "p95 D {:.3}", ec.p95_all.z);
+    for (c, lim) in ec.p95_all.iter().zip([0.087, 0.095, 0.022]) {
+        assert!(
+            *c <= lim,
+            "p95 N/E/D {:.4?} vs run C",
+            ec.p95_all.as_slice()
+        );
+    }
 }

@@ -565,9 +565,12 @@ pub fn simulate_straight(
 ///   test `tests/tests/tight.rs` checks the 15 × 15 block of F and G against it.
 /// - **Measurement**: the pseudorange ρ = |r_a + C_en (δp + δθ × (Ĉ l)) − s| + b̂ + δb, with
 ///   r_a the nominal antenna ECEF position (nominal geodetic position displaced by Ĉ l), C_en
-///   the NED→ECEF rotation at the antenna, l the known lever arm and s the satellite's ECEF
-///   position; all runtime parameters. The model gives the full ρ, so the value to fuse is the
-///   measured pseudorange itself.
+///   the NED→ECEF rotation at the antenna, l the known lever arm and s the satellite's
+///   position at the signal's transmit time t − τ turned into the ECEF frame of the receive
+///   time t, s = R_z(−ω_e τ) s_ecef(t − τ) with c τ = |s − r_a| (the travel-time iteration and
+///   the Sagnac correction of [`crate::gnss::corrections::travel_time`], applied at the
+///   current estimate by [`tight::TightIns::transmit_position`]); all runtime parameters. The
+///   model gives the full ρ, so the value to fuse is the measured pseudorange itself.
 /// - **Closed loop** ([`tight::TightIns`]): one scalar update per satellite, each followed by
 ///   injection into the nominal state and clock and a reset, so every satellite in view is
 ///   used, however few.
@@ -593,6 +596,7 @@ pub fn simulate_straight(
 /// assert!(ins.nominal().lat == 0.7 && ins.nominal().lon == -1.8);
 /// ```
 pub mod tight {
+    use crate::gnss::corrections::{travel_time, Travel};
     use crate::gnss::geodesy::{enu_rotation, geodetic_to_ecef, Geodetic};
     use crate::gnss::pseudorange::ProcessNoiseDensities;
     use crate::strapdown::{mechanise, radii, ImuNoise, Nominal, Switches};
@@ -601,7 +605,7 @@ pub mod tight {
     use estimator_core::nalgebra::{
         Matrix1, Matrix3, SMatrix, SVector, UnitQuaternion, Vector1, Vector3,
     };
-    use estimator_core::{Ekf, ProcessNoise, Result};
+    use estimator_core::{Ekf, Error, ProcessNoise, Result};
 
     /// The 17-state error model: the strapdown 15 and the receiver clock errors, the IMU noise
     /// as input, the pseudorange to one satellite as the measurement.
@@ -758,7 +762,9 @@ pub mod tight {
             }
         }
 
-        /// The pseudorange to a satellite at the ECEF point `sat`:
+        /// The pseudorange to a satellite at the ECEF point `sat` (its position at the transmit
+        /// time in the ECEF frame of the receive time, see
+        /// [`crate::lever_arm::tight::TightIns::transmit_position`]):
         /// |r_a + C_en (δp + δθ × (Ĉ l)) − sat| + b̂ + δb, with `r_ant` the nominal antenna
         /// ECEF position r_a, `c_en` the NED→ECEF rotation, `c` the nominal attitude Ĉ,
         /// `lever` the lever arm l (body frame) and `b` the nominal clock bias b̂ (m).
@@ -936,8 +942,9 @@ pub mod tight {
             })
         }
 
-        /// The parameters of the pseudorange to a satellite at `sat` (ECEF) for the lever arm
-        /// `lever`, at the current nominal state and clock.
+        /// The parameters of the pseudorange to a satellite at `sat` (ECEF of the receive time,
+        /// at the transmit time) for the lever arm `lever`, at the current nominal state and
+        /// clock.
         pub fn pseudorange_params(
             &self,
             sat: &Vector3<f64>,
@@ -959,9 +966,76 @@ pub mod tight {
             }
         }
 
-        /// Fuses one pseudorange `rho` (m, σ `sigma`) to the satellite at `sat` (ECEF, m)
-        /// through the lever arm `lever`, behind `gate` if one is given; on acceptance the
-        /// error is injected and reset.
+        /// The satellite's position at the transmit time of a signal received now, in the ECEF
+        /// frame of the receive time, seen from the current nominal antenna position for the
+        /// lever arm `lever`: [`travel_time`] (the travel-time iteration and the Earth's
+        /// rotation during the travel, the Sagnac correction, of [`crate::gnss`]) with
+        /// `sat_at(τ)` the satellite's ECEF position τ seconds before the receive time.
+        ///
+        /// The travel time is taken at the estimate, not at the truth: a position error δr
+        /// changes τ by |δr|/c and the satellite by |δr| |ṡ|/c, 10⁻⁵ of the error, which the
+        /// filter leaves out of its H.
+        ///
+        /// Fails with [`Error::InvalidArgument`] if `sat_at` gives no position (no ephemeris at
+        /// that time) or the range comes out non-finite.
+        ///
+        /// # Example
+        ///
+        /// ```
+        /// use approx::assert_relative_eq;
+        /// use estimator_core::nalgebra::Vector3;
+        /// use estimator_models::gnss::corrections::sagnac_range;
+        /// use estimator_models::gnss::geodesy::SPEED_OF_LIGHT;
+        /// use estimator_models::lever_arm::tight::TightIns;
+        /// use estimator_models::strapdown::{Ins, ImuNoise, Nominal, Switches};
+        ///
+        /// let sigmas = TightIns::initial_sigmas(&Ins::initial_sigmas(5.0, 0.1, 0.01, 0.1, 1e-3, 1e-5), 30.0, 1.0);
+        /// let ins = TightIns::new(Nominal::at_rest(0.6, 2.4, 50.0), (0.0, 0.0), sigmas,
+        ///                         ImuNoise::tactical(), Switches::ALL).unwrap();
+        /// let lever = Vector3::zeros();
+        /// let r = ins.antenna_ecef(&lever);
+        /// // A satellite fixed in ECEF: only the Earth's rotation during the travel moves it,
+        /// // by RTKLIB's first-order Sagnac term in range.
+        /// let s = Vector3::new(-1.2e7, 2.0e7, 1.1e7);
+        /// let travel = ins.transmit_position(&lever, |_| Some(s)).unwrap();
+        /// assert_relative_eq!(travel.range, SPEED_OF_LIGHT * travel.tau, epsilon = 1e-6);
+        /// assert_relative_eq!(travel.range - (s - r).norm(), sagnac_range(&s, &r), epsilon = 0.01);
+        /// assert!(sagnac_range(&s, &r).abs() > 1.0);
+        /// assert!(ins.transmit_position(&lever, |_| None).is_err());
+        /// ```
+        pub fn transmit_position(
+            &self,
+            lever: &Vector3<f64>,
+            sat_at: impl FnMut(f64) -> Option<Vector3<f64>>,
+        ) -> Result<Travel> {
+            travel_time(&self.antenna_ecef(lever), sat_at).ok_or(Error::InvalidArgument {
+                what: "satellite position",
+                reason: "missing or non-finite at the signal's transmit time",
+            })
+        }
+
+        /// Fuses one pseudorange `rho` (m, σ `sigma`) to a satellite whose ECEF position τ
+        /// seconds before the receive time is `sat_at(τ)`: the signal's travel time and the
+        /// Earth's rotation during it are applied at the current estimate
+        /// ([`TightIns::transmit_position`]), then the pseudorange is fused as by
+        /// [`TightIns::update_pseudorange`].
+        pub fn update_pseudorange_from(
+            &mut self,
+            sat_at: impl FnMut(f64) -> Option<Vector3<f64>>,
+            rho: f64,
+            sigma: f64,
+            lever: &Vector3<f64>,
+            gate: Option<&Gate>,
+        ) -> Result<Gated<1>> {
+            let travel = self.transmit_position(lever, sat_at)?;
+            self.update_pseudorange(&travel.sat, rho, sigma, lever, gate)
+        }
+
+        /// Fuses one pseudorange `rho` (m, σ `sigma`) through the lever arm `lever`, behind
+        /// `gate` if one is given; on acceptance the error is injected and reset. `sat` is the
+        /// satellite's position at the transmit time in the ECEF frame of the receive time (m),
+        /// as [`TightIns::transmit_position`] gives it; the satellite's position at the receive
+        /// time instead is tens of metres off in range (the travel time and the Sagnac effect).
         pub fn update_pseudorange(
             &mut self,
             sat: &Vector3<f64>,

@@ -1,8 +1,12 @@
 //! Tightly coupled GNSS/INS (17 states: the strapdown 15 and the receiver clock): the symbolic
 //! Jacobians (snapshot), their finite-difference checks, their agreement with the strapdown
 //! model and with the closed-form line-of-sight row; on a simulated figure-of-eight with
-//! pseudoranges to a GPS-like constellation, convergence inside 3σ, and with only three
-//! satellites for a minute a position error well below dead reckoning's.
+//! pseudoranges to a GPS-like constellation (signal travel time and the Earth's rotation during
+//! it in the simulator and the filter alike, by models I's `travel_time`), convergence inside
+//! 3σ, and with only three satellites for a minute a position error well below dead
+//! reckoning's; the size of the travel-time and Sagnac correction (tens of metres) and the
+//! inconsistency of a filter that ignores it; seeded Monte Carlo NEES/NIS inside their χ²
+//! bounds.
 #![allow(non_snake_case)]
 
 mod common;
@@ -10,9 +14,13 @@ mod common;
 use common::{
     assert_close, check_measurement, check_process, listing, proptest_config, rng, uniform,
 };
+use estimator_core::consistency::ChiSquareSeries;
+use estimator_core::gating::Gated;
+use estimator_core::monte_carlo::{aggregate, ChaCha8Rng, MonteCarlo, RunRecord};
 use estimator_core::nalgebra::{Matrix2, SVector, UnitQuaternion, Vector2, Vector3};
 use estimator_core::{Measurement, Process};
-use estimator_models::gnss::geodesy::{az_el, geodetic_to_ecef, Geodetic};
+use estimator_models::gnss::corrections::{earth_rotation, sagnac_range, travel_time};
+use estimator_models::gnss::geodesy::{az_el, geodetic_to_ecef, Geodetic, SPEED_OF_LIGHT};
 use estimator_models::gnss::pseudorange::{discrete_q, CircularOrbit, ProcessNoiseDensities};
 use estimator_models::lever_arm::tight::{error_state, ned_to_ecef, TightIns};
 use estimator_models::strapdown::{
@@ -183,61 +191,60 @@ fn ned_to_ecef_axes() {
     assert_close(&(C * Vector3::y()), &Vector3::y(), 1e-15, 0.0, "east");
 }
 
+/// Runs of the Monte Carlo test.
+const MC_RUNS: usize = 20;
+/// Length of each Monte Carlo run (s).
+const MC_DURATION: f64 = 60.0;
 /// Pseudorange σ (m).
 const RHO_STD: f64 = 2.0;
 /// Elevation mask (rad).
 const MASK: f64 = 0.17;
+/// The true receiver clock at t = 0: bias (m) and drift (m/s).
+const CLOCK0: (f64, f64) = (50.0, 0.3);
+
+/// One satellite's pseudorange at a GNSS epoch.
+#[derive(Debug, Clone, Copy)]
+struct SatObs {
+    /// Index in the constellation.
+    index: usize,
+    orbit: CircularOrbit,
+    /// The pseudorange (m).
+    rho: f64,
+    /// The geometric range |s_tx − r| (m) from the true antenna, without clock and noise.
+    range: f64,
+    /// The true antenna position in ECEF (m).
+    antenna: Vector3<f64>,
+}
 
 /// A GNSS epoch: the satellites in view with their pseudoranges, and the true clock.
 struct Observations {
     /// Index of the IMU epoch.
     k: usize,
-    sats: Vec<(usize, Vector3<f64>, f64, f64)>,
+    /// Receive time (s).
+    t: f64,
+    sats: Vec<SatObs>,
     clock: (f64, f64),
 }
 
-/// Pseudoranges at the GNSS rate from the true antenna position to the satellites above the
-/// mask, plus a simulated receiver clock (the exact discrete two-state clock of `pv`'s
-/// densities) and white noise of σ [`RHO_STD`]. Signal travel time and Earth rotation during
-/// it are left out, for the simulator and the filter alike.
-fn pseudoranges(cfg: &SimConfig, data: &[Epoch], r: &mut StdRng) -> Vec<Observations> {
-    let every = (cfg.imu_rate / cfg.gnss_rate).round() as usize;
-    let dt = 1.0 / cfg.gnss_rate;
+/// The true receiver clock (bias in m, drift in m/s) at each of `steps` IMU epochs from
+/// `clock0`: the exact discrete two-state clock of `pv`'s densities ([`discrete_q`]) stepped at
+/// the IMU interval, so it is defined wherever the filter's error is evaluated and has the
+/// same statistics at the GNSS epochs as one step of the GNSS interval.
+fn clock_truth(
+    cfg: &SimConfig,
+    steps: usize,
+    clock0: (f64, f64),
+    r: &mut impl Rng,
+) -> Vec<(f64, f64)> {
+    let dt = cfg.imu_dt();
     let Q = discrete_q(dt, &ProcessNoiseDensities::default())
         .fixed_view::<2, 2>(6, 6)
         .into_owned();
     let L = Q.cholesky().unwrap().l();
-    let orbits = CircularOrbit::gps_like();
-    let mut clock = Vector2::new(50.0, 0.3);
-    let mut out = Vec::new();
-    for (k, e) in data.iter().enumerate().step_by(every) {
-        let lla = e
-            .truth
-            .antenna(&cfg.lever, &Vector3::zeros(), Switches::ALL)
-            .0;
-        let r_ant = geodetic_to_ecef(&Geodetic {
-            lat: lla.x,
-            lon: lla.y,
-            h: lla.z,
-        });
-        let sats = orbits
-            .iter()
-            .enumerate()
-            .map(|(i, o)| (i, o.state(e.t).0))
-            .filter_map(|(i, s)| {
-                let el = az_el(&r_ant, &s).el;
-                (el > MASK).then(|| {
-                    let rho =
-                        (r_ant - s).norm() + clock.x + RHO_STD * r.sample::<f64, _>(StandardNormal);
-                    (i, s, rho, el)
-                })
-            })
-            .collect();
-        out.push(Observations {
-            k,
-            sats,
-            clock: (clock.x, clock.y),
-        });
+    let mut clock = Vector2::new(clock0.0, clock0.1);
+    let mut out = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        out.push((clock.x, clock.y));
         let w = Vector2::new(
             r.sample::<f64, _>(StandardNormal),
             r.sample::<f64, _>(StandardNormal),
@@ -247,8 +254,118 @@ fn pseudoranges(cfg: &SimConfig, data: &[Epoch], r: &mut StdRng) -> Vec<Observat
     out
 }
 
+/// Pseudoranges at the GNSS rate from the true antenna position to the satellites above the
+/// mask, with the true receiver clock `clock` (one per IMU epoch, see [`clock_truth`]) and
+/// white noise of σ [`RHO_STD`]. The signal left the satellite a travel time τ before the
+/// receive time t and the Earth turned by ω_e τ meanwhile: the range is
+/// |R_z(−ω_e τ) s(t − τ) − r_a(t)| with c τ equal to it, by models I's [`travel_time`] (the
+/// same code the filter uses, at its estimate rather than at the truth).
+fn pseudoranges(
+    cfg: &SimConfig,
+    data: &[Epoch],
+    clock: &[(f64, f64)],
+    r: &mut impl Rng,
+) -> Vec<Observations> {
+    let every = (cfg.imu_rate / cfg.gnss_rate).round() as usize;
+    let orbits = CircularOrbit::gps_like();
+    let mut out = Vec::new();
+    for (k, e) in data.iter().enumerate().step_by(every) {
+        let lla = e
+            .truth
+            .antenna(&cfg.lever, &Vector3::zeros(), Switches::ALL)
+            .0;
+        let antenna = geodetic_to_ecef(&Geodetic {
+            lat: lla.x,
+            lon: lla.y,
+            h: lla.z,
+        });
+        let mut sats = Vec::new();
+        for (index, orbit) in orbits.iter().enumerate() {
+            let travel = travel_time(&antenna, |tau| Some(orbit.state(e.t - tau).0))
+                .expect("a circular orbit has a position at every time");
+            if az_el(&antenna, &travel.sat).el > MASK {
+                sats.push(SatObs {
+                    index,
+                    orbit: *orbit,
+                    rho: travel.range + clock[k].0 + RHO_STD * r.sample::<f64, _>(StandardNormal),
+                    range: travel.range,
+                    antenna,
+                });
+            }
+        }
+        out.push(Observations {
+            k,
+            t: e.t,
+            sats,
+            clock: clock[k],
+        });
+    }
+    out
+}
+
+/// The true clock and the pseudoranges of a simulated run, the clock starting at [`CLOCK0`].
+fn observe(
+    cfg: &SimConfig,
+    data: &[Epoch],
+    r: &mut impl Rng,
+) -> (Vec<(f64, f64)>, Vec<Observations>) {
+    let clock = clock_truth(cfg, data.len(), CLOCK0, r);
+    let obs = pseudoranges(cfg, data, &clock, r);
+    (clock, obs)
+}
+
+/// How the filter places the satellite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Physics {
+    /// At the transmit time, in the receive-time ECEF frame, from the filter's own antenna
+    /// estimate ([`TightIns::update_pseudorange_from`]): what the simulator does.
+    TravelTime,
+    /// At the receive time, in its ECEF frame: travel time and Sagnac ignored.
+    Ignored,
+}
+
+/// Fuses one pseudorange with the satellite placed as `physics` says.
+fn fuse(
+    ins: &mut TightIns,
+    cfg: &SimConfig,
+    t: f64,
+    s: &SatObs,
+    physics: Physics,
+) -> estimator_core::Result<Gated<1>> {
+    match physics {
+        Physics::TravelTime => ins.update_pseudorange_from(
+            |tau| Some(s.orbit.state(t - tau).0),
+            s.rho,
+            RHO_STD,
+            &cfg.lever,
+            None,
+        ),
+        Physics::Ignored => {
+            ins.update_pseudorange(&s.orbit.state(t).0, s.rho, RHO_STD, &cfg.lever, None)
+        }
+    }
+}
+
+/// The prior σ of the filters here: 3 m, 0.1 m/s, 10 mrad of tilt, 50 mrad of heading, the
+/// IMU's bias σ, and the clock unknown to 100 m and 1 m/s.
+fn prior(cfg: &SimConfig) -> SVector<f64, 17> {
+    let noise = &cfg.noise;
+    TightIns::initial_sigmas(
+        &Ins::initial_sigmas(
+            3.0,
+            0.1,
+            0.01,
+            0.05,
+            noise.accel_bias.sigma(),
+            noise.gyro_bias.sigma(),
+        ),
+        100.0,
+        1.0,
+    )
+}
+
 /// A filter started off the truth: 3 m in position, 0.02 rad in heading, zero bias estimates,
-/// the clock unknown (b̂ = d̂ = 0 against 50 m and 0.3 m/s).
+/// the clock unknown (b̂ = d̂ = 0 against the truth's [`CLOCK0`]).
 fn start(cfg: &SimConfig, truth: &Nominal) -> TightIns {
     let n = Nominal {
         ba: Vector3::zeros(),
@@ -263,24 +380,46 @@ fn start(cfg: &SimConfig, truth: &Nominal) -> TightIns {
         h: lla.z,
         ..n
     };
-    let noise = &cfg.noise;
-    let sigmas = TightIns::initial_sigmas(
-        &Ins::initial_sigmas(
-            3.0,
-            0.1,
-            0.01,
-            0.05,
-            noise.accel_bias.sigma(),
-            noise.gyro_bias.sigma(),
-        ),
-        100.0,
-        1.0,
-    );
-    TightIns::new(n, (0.0, 0.0), sigmas, cfg.noise, Switches::ALL).unwrap()
+    TightIns::new(n, (0.0, 0.0), prior(cfg), cfg.noise, Switches::ALL).unwrap()
 }
 
-/// Runs the filter over `data` (whose first epoch is the `first` of the simulation), fusing every satellite that `keep` lets through at each GNSS
-/// epoch, and records the error and σ at each GNSS epoch.
+/// A filter started at the truth displaced by an error drawn from the prior `sd` (position,
+/// velocity, attitude, clock bias and drift); the bias estimates start at zero, the truth's
+/// biases being drawn from the same prior by the simulator. So the NEES is χ² from t = 0.
+fn perturbed_start(
+    cfg: &SimConfig,
+    truth: &Nominal,
+    clock: (f64, f64),
+    sd: &SVector<f64, 17>,
+    rng: &mut ChaCha8Rng,
+) -> estimator_core::Result<TightIns> {
+    let mut g = || rng.sample::<f64, _>(StandardNormal);
+    let dp = Vector3::new(sd[0] * g(), sd[1] * g(), sd[2] * g());
+    let dv = Vector3::new(sd[3] * g(), sd[4] * g(), sd[5] * g());
+    let dth = Vector3::new(sd[6] * g(), sd[7] * g(), sd[8] * g());
+    let (db, dd) = (sd[15] * g(), sd[16] * g());
+    let lla = truth.displaced(&-dp);
+    let n = Nominal {
+        lat: lla.x,
+        lon: lla.y,
+        h: lla.z,
+        v: truth.v - dv,
+        q: UnitQuaternion::from_scaled_axis(-dth) * truth.q,
+        ba: Vector3::zeros(),
+        bg: Vector3::zeros(),
+    };
+    TightIns::new(
+        n,
+        (clock.0 - db, clock.1 - dd),
+        *sd,
+        cfg.noise,
+        Switches::ALL,
+    )
+}
+
+/// Runs the filter over `data` (whose first epoch is the `first` of the simulation), fusing
+/// every satellite that `keep` lets through at each GNSS epoch, and records the error and σ at
+/// each GNSS epoch.
 fn run(
     ins: &mut TightIns,
     cfg: &SimConfig,
@@ -294,10 +433,9 @@ fn run(
     for (k, e) in data.iter().enumerate().take(data.len() - 1) {
         if let Some(o) = next.next_if(|o| o.k == first + k) {
             let mut used = 0;
-            for &(i, s, rho, _) in &o.sats {
-                if keep(e.t, i) {
-                    ins.update_pseudorange(&s, rho, RHO_STD, &cfg.lever, None)
-                        .unwrap();
+            for s in &o.sats {
+                if keep(e.t, s.index) {
+                    fuse(ins, cfg, o.t, s, Physics::TravelTime).unwrap();
                     used += 1;
                 }
             }
@@ -321,13 +459,13 @@ fn config() -> SimConfig {
 /// With all satellites above the mask the filter converges from metres of position error and an
 /// unknown clock: over the last 100 s at least 98 % of the position, velocity and clock errors
 /// are inside their 3σ (99.7 % for a consistent Gaussian filter; the errors are correlated in
-/// time, so a single run's count scatters), the position error stays below 2 m (σ_ρ = 2 m),
-/// and at the end every error, attitude and biases included, is inside its 3σ.
+/// time, so a single run's count scatters), and at the end every error, attitude and biases
+/// included, is inside its 3σ.
 #[test]
 fn converges_inside_three_sigma() {
     let cfg = config();
     let data = simulate(&cfg, 11).unwrap();
-    let obs = pseudoranges(&cfg, &data, &mut rng(12));
+    let (_, obs) = observe(&cfg, &data, &mut rng(12));
     let mut ins = start(&cfg, &data[0].truth);
     let log = run(&mut ins, &cfg, &data, &obs, 0, |_, _| true);
     let (mut inside, mut total, mut worst) = (0, 0, 0.0f64);
@@ -348,9 +486,8 @@ fn converges_inside_three_sigma() {
         s.as_slice()
     );
     assert!(fraction >= 0.98, "only {fraction} inside 3σ");
-    // The worst position error (1.50 m for this seed) is printed, not bounded: a fixed limit
-    // here would be a number picked after seeing the result; the errors are judged against
-    // the filter's own σ above.
+    // The worst position error is printed, not bounded: a fixed limit here would be a number
+    // picked after seeing the result; the errors are judged against the filter's own σ above.
     for i in 0..17 {
         assert!(
             e[i].abs() < 3.0 * s[i],
@@ -360,7 +497,6 @@ fn converges_inside_three_sigma() {
         );
     }
 }
-
 /// From 120 s to 299 s only three, then only two, satellites (the lowest indices in view at
 /// 120 s) are fused; dead reckoning is the same filter with no updates. The tightly coupled
 /// filter still uses them and its horizontal error stays inside its 3σ. With three, the error
@@ -375,7 +511,7 @@ fn few_satellites_bound_the_drift() {
         ..config()
     };
     let data = simulate(&cfg, 21).unwrap();
-    let obs = pseudoranges(&cfg, &data, &mut rng(22));
+    let (_, obs) = observe(&cfg, &data, &mut rng(22));
     let (t0, t1) = (120.0, 299.0);
     let (k0, k1) = ((t0 * cfg.imu_rate) as usize, (t1 * cfg.imu_rate) as usize);
     let split = obs.iter().position(|o| o.k >= k0).unwrap();
@@ -396,7 +532,7 @@ fn few_satellites_bound_the_drift() {
         horizontal(&dr.last().unwrap().2),
     );
     for n in [3, 2] {
-        let few: Vec<usize> = obs[split].sats.iter().take(n).map(|s| s.0).collect();
+        let few: Vec<usize> = obs[split].sats.iter().take(n).map(|s| s.index).collect();
         let mut tight = ins.clone();
         let log = run(
             &mut tight,
@@ -442,4 +578,201 @@ fn few_satellites_bound_the_drift() {
             );
         }
     }
+}
+
+/// The size of what the filter would leave out without the travel time: on the simulated
+/// figure-of-eight, the range to the transmit-time satellite in the receive-time frame differs
+/// from the range to the satellite at the receive time by tens of metres. Its two parts are
+/// checked against first-order closed forms: the satellite's motion during τ changes the range
+/// by −τ ρ̇ (ρ̇ = uᵀ ṡ the range rate, u from the receiver to the satellite), and the Earth's
+/// rotation adds RTKLIB's Sagnac term ω_e (x_s y_r − y_s x_r)/c.
+#[test]
+fn travel_time_and_sagnac_change_the_range_by_tens_of_metres() {
+    let cfg = config();
+    let data = simulate(&cfg, 11).unwrap();
+    let (_, obs) = observe(&cfg, &data, &mut rng(12));
+    let (mut worst, mut worst_sagnac, mut count) = (0.0f64, 0.0f64, 0);
+    for o in &obs {
+        for s in &o.sats {
+            let r = s.antenna;
+            let tau = s.range / SPEED_OF_LIGHT;
+            let (now, velocity) = s.orbit.state(o.t);
+            let then = s.orbit.state(o.t - tau).0;
+            // The fixed point: the range is c τ to the rotated transmit-time position.
+            let rotated = earth_rotation(&then, tau);
+            assert!(((rotated - r).norm() - s.range).abs() < 1e-3);
+            let motion = (then - r).norm() - (now - r).norm();
+            let rate = (now - r).normalize().dot(&velocity);
+            assert!(
+                (motion + tau * rate).abs() < 0.05,
+                "motion {motion} m vs −τ ρ̇ {} m",
+                -tau * rate
+            );
+            let sagnac = (rotated - r).norm() - (then - r).norm();
+            assert!(
+                (sagnac - sagnac_range(&then, &r)).abs() < 0.01,
+                "Sagnac {sagnac} m vs {}",
+                sagnac_range(&then, &r)
+            );
+            worst = worst.max((s.range - (now - r).norm()).abs());
+            worst_sagnac = worst_sagnac.max(sagnac.abs());
+            count += 1;
+        }
+    }
+    eprintln!(
+        "{count} ranges: travel time and Sagnac up to {worst:.1} m, Sagnac alone up to {worst_sagnac:.1} m"
+    );
+    assert!(worst > 20.0, "the correction is only {worst} m");
+    assert!(worst_sagnac > 10.0, "Sagnac only {worst_sagnac} m");
+}
+
+/// The same data fused with the satellites at their receive-time positions (travel time and
+/// Sagnac ignored) and as the simulator made them: ignored, the satellite-dependent range
+/// errors of tens of metres are far beyond σ_ρ = 2 m: the pseudorange NIS averages more than
+/// three times its 95 % upper bound and most position errors are outside their 3σ; with the
+/// correction the NIS average is inside its bound and the position errors inside their 3σ.
+#[test]
+fn ignoring_travel_time_and_sagnac_is_inconsistent() {
+    let cfg = SimConfig {
+        duration: 100.0,
+        ..config()
+    };
+    let data = simulate(&cfg, 31).unwrap();
+    let (_, obs) = observe(&cfg, &data, &mut rng(32));
+    let mut outcome = Vec::new();
+    for physics in [Physics::TravelTime, Physics::Ignored] {
+        let mut ins = start(&cfg, &data[0].truth);
+        let mut record = RunRecord::<17>::new();
+        let mut outside = 0;
+        let mut next = obs.iter().peekable();
+        for (k, e) in data[..data.len() - 1].iter().enumerate() {
+            if let Some(o) = next.next_if(|o| o.k == k) {
+                for s in &o.sats {
+                    if let Gated::Accepted(nu) = fuse(&mut ins, &cfg, o.t, s, physics).unwrap() {
+                        record.record_innovation(&nu).unwrap();
+                    }
+                }
+                let err = ins.error_against(&e.truth, o.clock);
+                let sigma = ins.covariance().diagonal().map(f64::sqrt);
+                outside += (0..3).filter(|&i| err[i].abs() > 3.0 * sigma[i]).count();
+            }
+            ins.predict(&e.f, &e.w, cfg.imu_dt()).unwrap();
+        }
+        let nis = ChiSquareSeries::new(record.nis().to_vec(), 1, 1).unwrap();
+        let bounds = nis.time_average_bounds(0.95).unwrap();
+        let average = nis.time_average();
+        eprintln!(
+            "{physics:?}: NIS average {average:.2} in {bounds:?}? {} position components outside 3σ",
+            outside
+        );
+        outcome.push((average, bounds, outside));
+    }
+    let (with, without) = (outcome[0], outcome[1]);
+    assert!(
+        with.1.contains(with.0),
+        "with the correction: NIS {} not in {:?}",
+        with.0,
+        with.1
+    );
+    assert!(
+        without.0 > 3.0 * without.1.upper,
+        "ignored: NIS {} only, bound {:?}",
+        without.0,
+        without.1
+    );
+    // Position components judged: three at each GNSS epoch. With the correction at most 2 %
+    // outside 3σ (0.3 % for a consistent filter, the errors correlated in time); ignored, most.
+    let total = 3 * obs.len();
+    assert!(
+        50 * with.2 <= total,
+        "with: {} of {total} outside 3σ",
+        with.2
+    );
+    assert!(
+        2 * without.2 > total,
+        "ignored: {} of {total} outside 3σ",
+        without.2
+    );
+}
+
+/// One Monte Carlo run on the figure-of-eight: the filter started from a draw of its prior,
+/// the pseudoranges simulated with travel time and Sagnac and fused with them; NEES (17
+/// dof) at every tenth IMU epoch after that epoch's updates, NIS (1 dof) of every pseudorange.
+fn consistency_run(cfg: &SimConfig, rng: &mut ChaCha8Rng) -> estimator_core::Result<RunRecord<17>> {
+    let data = simulate(cfg, rng.gen())?;
+    let (clock, obs) = observe(cfg, &data, rng);
+    let sd = prior(cfg);
+    let mut ins = perturbed_start(cfg, &data[0].truth, clock[0], &sd, rng)?;
+    let mut record = RunRecord::new();
+    let mut next = obs.iter().peekable();
+    for (k, e) in data[..data.len() - 1].iter().enumerate() {
+        if let Some(o) = next.next_if(|o| o.k == k) {
+            for s in &o.sats {
+                if let Gated::Accepted(nu) = fuse(&mut ins, cfg, o.t, s, Physics::TravelTime)? {
+                    record.record_innovation(&nu)?;
+                }
+            }
+        }
+        if k % 10 == 0 {
+            record.record_state(
+                &ins.error_against(&e.truth, clock[k]),
+                &SVector::zeros(),
+                ins.covariance(),
+            )?;
+        }
+        ins.predict(&e.f, &e.w, cfg.imu_dt())?;
+    }
+    Ok(record)
+}
+
+/// Seeded Monte Carlo of the tightly coupled filter, [`MC_RUNS`] runs of [`MC_DURATION`] s on
+/// the figure-of-eight (50 Hz IMU, 1 Hz pseudoranges to the GPS-like constellation, travel time
+/// and Sagnac in both simulator and filter), each run started from a draw of its prior (so the
+/// weakly observed heading, 50 mrad, is in the NEES from t = 0): the averaged NEES (17 dof)
+/// and the pseudorange NIS (1 dof) inside their 95 % χ² bounds at ≥ 90 % of the epochs, and
+/// their time averages inside their bounds.
+#[test]
+fn monte_carlo_nees_and_nis_inside_chi2_bounds() {
+    let cfg = SimConfig {
+        duration: MC_DURATION,
+        ..config()
+    };
+    let records = MonteCarlo::new(MC_RUNS, 2027)
+        .unwrap()
+        .run(|_, rng| consistency_run(&cfg, rng))
+        .unwrap();
+    let agg = aggregate(&records).unwrap();
+    let nees = agg.nees.summary(0.95).unwrap();
+    let bound = agg.nees_time_average_bounds(0.95).unwrap();
+    println!(
+        "ANEES {:.2} in {:?}, inside at {:.3}",
+        nees.time_average, bound, nees.fraction_inside
+    );
+    let nis = agg.nis.as_ref().unwrap().summary(0.95).unwrap();
+    println!(
+        "NIS {:.3} in {:?}, inside at {:.3}",
+        nis.time_average, nis.time_average_bounds, nis.fraction_inside
+    );
+    assert!(
+        nees.fraction_inside >= 0.9,
+        "NEES inside {:.3}",
+        nees.fraction_inside
+    );
+    assert!(
+        bound.contains(nees.time_average),
+        "ANEES {} not in {:?}",
+        nees.time_average,
+        bound
+    );
+    assert!(
+        nis.fraction_inside >= 0.9,
+        "NIS inside {:.3}",
+        nis.fraction_inside
+    );
+    assert!(
+        nis.time_average_inside(),
+        "NIS {} not in {:?}",
+        nis.time_average,
+        nis.time_average_bounds
+    );
 }

@@ -1,9 +1,16 @@
 //! The closed-loop strapdown INS on a simulated figure-of-eight drive with a GNSS outage:
-//! prints the position error and its 3σ through the run.
+//! aligned at rest (roll and pitch by coarse levelling, heading from the magnetometer), then
+//! prints the alignment's errors against its σ and the position error and its 3σ through the
+//! run.
 
-use estimator_core::nalgebra::UnitQuaternion;
-use estimator_models::strapdown::{simulate, ImuNoise, Ins, Motion, Nominal, SimConfig, Switches};
+use estimator_models::strapdown::{
+    align, simulate, AlignmentConfig, Ins, Motion, Nominal, SimConfig, Switches,
+};
 
+/// The alignment averages the first 4.5 s, at rest in both motions.
+const SPAN: usize = 450;
+
+#[allow(non_snake_case)]
 fn main() {
     let motion = match std::env::args().nth(1).as_deref() {
         Some("stationary") => Motion::Stationary,
@@ -16,15 +23,30 @@ fn main() {
         ..SimConfig::default()
     };
     let data = simulate(&cfg, 7).expect("a valid configuration");
-    let truth = &data[0].truth;
-    let (r, p, y) = truth.q.euler_angles();
+    let sensors = AlignmentConfig::new(&cfg.noise, cfg.imu_dt(), cfg.mag_std, cfg.declination())
+        .expect("a valid IMU rate");
+    let a = align(&data[..SPAN], &sensors).expect("a stationary span with a usable field");
+    let (r, p, y) = data[0].truth.q.euler_angles();
+    let s = a.sigmas();
+    println!(
+        "alignment over {} IMU samples, {} magnetometer readings: roll error {:+.2e} (σ {:.1e}), pitch {:+.2e} (σ {:.1e}), heading {:+.2e} (σ {:.1e}) rad",
+        a.accel_samples,
+        a.mag_samples,
+        a.roll - r,
+        s.x,
+        a.pitch - p,
+        s.y,
+        a.heading - y,
+        s.z
+    );
+    let truth = &data[SPAN].truth;
     let start = Nominal {
-        q: UnitQuaternion::from_euler_angles(r + 0.005, p - 0.005, y + 0.01),
+        q: a.attitude(),
         ..Nominal::at_rest(truth.lat, truth.lon, truth.h)
     };
-    let sigmas = Ins::initial_sigmas(1.0, 0.1, 0.01, 0.02, 0.01, 1e-4);
-    let mut ins = Ins::new(start, sigmas, ImuNoise::tactical(), Switches::ALL).unwrap();
-    for (k, e) in data[..data.len() - 1].iter().enumerate() {
+    let P0 = a.initial_covariance(1.0, 0.1, cfg.noise.gyro_bias.sigma());
+    let mut ins = Ins::with_covariance(start, P0, cfg.noise, Switches::ALL).unwrap();
+    for (k, e) in data[..data.len() - 1].iter().enumerate().skip(SPAN) {
         if let Some(fix) = &e.gnss {
             ins.update_position(&fix.lla, &fix.position_covariance(), &cfg.lever, None)
                 .unwrap();

@@ -538,6 +538,7 @@ pub fn simulate_straight(
             f: f_true + truth.ba + gauss3(sf),
             w: w_true + truth.bg + gauss3(sw),
             gnss,
+            mag: None,
         });
         let bias_free = Nominal {
             ba: Vector3::zeros(),

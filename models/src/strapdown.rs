@@ -26,40 +26,49 @@
 //!   second-order effect.
 //! - **Noise** from datasheet figures through [`estimator_core::noise`]: VRW and ARW as white
 //!   input noise, bias instabilities as first-order Gauss–Markov biases ([`ImuNoise`]).
-//! - **Alignment**: [`coarse_level`] (roll and pitch from averaged accelerometers) and
-//!   [`heading_from_velocity`].
+//! - **Alignment** ([`align`], [`level`]): at rest, roll and pitch by the course's coarse
+//!   levelling of the mean specific force ([`coarse_level`]: tan φ = −f_y/f_z,
+//!   tan θ = f_x/√(f_y² + f_z²)) and the heading from the levelled mean magnetometer reading
+//!   plus the declination ([`heading_from_magnetometer`], the course's ψ_true = ψ_magnetic
+//!   corrected by the declination); each with a σ from the sensor noise, the averaging and
+//!   the accelerometer bias, and an initial covariance that keeps the tilt's correlation
+//!   with the accelerometer bias ([`Alignment::initial_covariance`]). Once moving, the
+//!   heading from the GNSS velocity ([`heading_from_velocity`], σ from
+//!   [`heading_sigma_from_velocity`]) through [`Ins::set_heading`] and [`Ins::reset_to_fix`].
 //! - **Simulator** ([`simulate`]): a truth trajectory integrated with [`mechanise`] itself,
-//!   a biased, noisy IMU and GNSS with outages, seeded.
+//!   a biased, noisy IMU, GNSS with outages and a magnetometer reading the Earth field
+//!   ([`SimConfig::mag_field`], by default the field near Boulder, [`BOULDER_FIELD`]),
+//!   seeded.
 //!
 //! # Example
 //!
-//! A stationary IMU, levelled from its accelerometers, then filtered with GNSS fixes.
+//! A stationary IMU at an attitude nobody told the filter, aligned from its accelerometers
+//! and magnetometer, then filtered with GNSS fixes.
 //!
 //! ```
-//! use approx::assert_relative_eq;
-//! use estimator_core::nalgebra::{UnitQuaternion, Vector3};
+//! use estimator_core::nalgebra::Vector3;
 //! use estimator_models::strapdown::{
-//!     coarse_level, simulate, ImuNoise, Ins, Motion, Nominal, SimConfig, Switches,
+//!     align, simulate, AlignmentConfig, Ins, Motion, Nominal, SimConfig, Switches,
 //! };
 //!
 //! let cfg = SimConfig { duration: 20.0, motion: Motion::Stationary, ..SimConfig::default() };
 //! let data = simulate(&cfg, 1).unwrap();
-//! // Roll and pitch from the first second of accelerometer samples.
-//! let mean_f = data[..100].iter().map(|e| e.f).sum::<Vector3<f64>>() / 100.0;
-//! let (roll, pitch) = coarse_level(&mean_f);
-//! let (r0, p0, _) = data[0].truth.q.euler_angles();
-//! assert_relative_eq!(roll, r0, epsilon = 2e-3);
-//! assert_relative_eq!(pitch, p0, epsilon = 2e-3);
+//! // Roll, pitch and heading from the first two seconds (200 IMU samples, 20 magnetometer
+//! // readings), with the declination of the simulated field.
+//! let sensors =
+//!     AlignmentConfig::new(&cfg.noise, cfg.imu_dt(), cfg.mag_std, cfg.declination()).unwrap();
+//! let a = align(&data[..200], &sensors).unwrap();
+//! let (r0, p0, y0) = data[0].truth.q.euler_angles();
+//! let s = a.sigmas(); // σ of roll, pitch, heading: about 0.1, 0.1 and 1 mrad
+//! assert!((a.roll - r0).abs() < 3.0 * s.x && (a.pitch - p0).abs() < 3.0 * s.y);
+//! assert!((a.heading - y0).abs() < 3.0 * s.z && s.z < 2e-3);
 //!
-//! let truth = &data[0].truth;
-//! let start = Nominal {
-//!     q: UnitQuaternion::from_euler_angles(roll, pitch, truth.q.euler_angles().2),
-//!     ..Nominal::at_rest(truth.lat, truth.lon, truth.h)
-//! };
-//! let mut ins = Ins::new(start, Ins::initial_sigmas(1.0, 0.1, 0.01, 0.02, 0.01, 1e-4),
-//!     ImuNoise::tactical(), Switches::ALL).unwrap();
+//! let truth = &data[200].truth;
+//! let start = Nominal { q: a.attitude(), ..Nominal::at_rest(truth.lat, truth.lon, truth.h) };
+//! let P0 = a.initial_covariance(1.0, 0.1, 1e-4);
+//! let mut ins = Ins::with_covariance(start, P0, cfg.noise, Switches::ALL).unwrap();
 //! // Fuse the fix of an epoch (if any), then propagate with its IMU sample to the next one.
-//! for e in &data[..data.len() - 1] {
+//! for e in &data[200..data.len() - 1] {
 //!     if let Some(fix) = &e.gnss {
 //!         ins.update_position(&fix.lla, &fix.position_covariance(), &cfg.lever, None).unwrap();
 //!     }
@@ -445,6 +454,334 @@ pub fn heading_from_magnetometer(m: &Vector3<f64>, roll: f64, pitch: f64, declin
     (-level.y).atan2(level.x) + declination
 }
 
+/// The Earth's magnetic field in NED from its elements: total intensity `total` (any field
+/// unit, e.g. µT), inclination (dip) `inclination` (rad, positive down) and declination
+/// `declination` (rad, east positive): B_n = F (cos I cos D, cos I sin D, sin I).
+pub fn earth_field(total: f64, inclination: f64, declination: f64) -> Vector3<f64> {
+    let (i, d) = (inclination, declination);
+    Vector3::new(i.cos() * d.cos(), i.cos() * d.sin(), i.sin()) * total
+}
+
+/// The σ (rad) of [`heading_from_velocity`] for a velocity `v` with white noise σ
+/// `velocity_std` per axis: the noise across the track over the horizontal speed,
+/// σ_ψ = σ_v / √(v_N² + v_E²) (first order, and for a vehicle moving along its heading, no
+/// side-slip). Infinite at rest.
+pub fn heading_sigma_from_velocity(v: &Vector3<f64>, velocity_std: f64) -> f64 {
+    velocity_std / v.xy().norm()
+}
+
+/// What an [`align`]ment knows about the sensors it averages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlignmentConfig {
+    /// White noise σ of one accelerometer sample, per axis (m/s²).
+    pub accel_std: f64,
+    /// σ of the accelerometer bias, per axis (m/s²). The alignment takes the bias estimate as
+    /// zero, as the filter it starts does, so the bias tilts the levelled frame.
+    pub accel_bias_std: f64,
+    /// White noise σ of one magnetometer reading, per axis (field units).
+    pub mag_std: f64,
+    /// σ of the magnetometer's residual hard-iron bias, per axis (field units); 0 for a
+    /// calibrated magnetometer.
+    pub mag_bias_std: f64,
+    /// Magnetic declination D (rad, east positive): true heading = magnetic heading + D.
+    pub declination: f64,
+    /// σ of the declination (rad).
+    pub declination_std: f64,
+    /// The steepest field that still gives a heading (rad): a levelled mean field whose
+    /// inclination is above this is refused, its horizontal part being too small.
+    pub max_inclination: f64,
+}
+
+impl AlignmentConfig {
+    /// For an IMU of noise `noise` sampled every `dt` (s): the accelerometer's white σ
+    /// √(VRW²/dt) and its bias σ; a calibrated magnetometer of white σ `mag_std` (no hard-iron
+    /// residual), a known `declination` (rad), fields up to 85° of inclination. Fails unless
+    /// `dt` is finite and positive.
+    pub fn new(
+        noise: &ImuNoise,
+        dt: f64,
+        mag_std: f64,
+        declination: f64,
+    ) -> Result<AlignmentConfig> {
+        Ok(AlignmentConfig {
+            accel_std: noise.vrw.sample_variance(dt)?.sqrt(),
+            accel_bias_std: noise.accel_bias.sigma(),
+            mag_std,
+            mag_bias_std: 0.0,
+            declination,
+            declination_std: 0.0,
+            max_inclination: 85f64.to_radians(),
+        })
+    }
+
+    fn check(&self) -> Result<()> {
+        let sigmas = [
+            self.accel_std,
+            self.accel_bias_std,
+            self.mag_std,
+            self.mag_bias_std,
+            self.declination_std,
+        ];
+        if !sigmas.iter().all(|s| s.is_finite() && *s >= 0.0) {
+            return Err(estimator_core::Error::InvalidArgument {
+                what: "alignment configuration",
+                reason: "a σ is negative or not finite",
+            });
+        }
+        let inclination =
+            self.max_inclination > 0.0 && self.max_inclination < std::f64::consts::FRAC_PI_2;
+        if !(self.declination.is_finite() && inclination) {
+            return Err(estimator_core::Error::InvalidArgument {
+                what: "alignment configuration",
+                reason: "the declination must be finite and the maximum inclination in (0, π/2)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// An initial attitude from a stationary span: roll and pitch by coarse levelling, the heading
+/// from the magnetometer ([`align`]) or given ([`level`]), and the covariance of their errors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Alignment {
+    /// Roll φ (rad).
+    pub roll: f64,
+    /// Pitch θ (rad).
+    pub pitch: f64,
+    /// Heading ψ (rad, in (−π, π]).
+    pub heading: f64,
+    /// The covariance of the errors (estimate − truth) of (roll, pitch, heading) (rad²).
+    pub covariance: Matrix3<f64>,
+    /// ∂(φ, θ, ψ)/∂f̄: how an error of the mean specific force (the accelerometer bias among
+    /// its causes) moves the three angles (rad per m/s²).
+    pub accel_jacobian: Matrix3<f64>,
+    /// The accelerometer bias σ the covariance assumes (m/s²).
+    pub accel_bias_std: f64,
+    /// The accelerometer samples averaged.
+    pub accel_samples: usize,
+    /// The magnetometer readings averaged (0 for a heading given to [`level`]).
+    pub mag_samples: usize,
+}
+
+impl Alignment {
+    /// The standard deviations of roll, pitch and heading (rad).
+    pub fn sigmas(&self) -> Vector3<f64> {
+        self.covariance.diagonal().map(f64::sqrt)
+    }
+
+    /// The attitude (body to NED) of the three angles.
+    pub fn attitude(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_euler_angles(self.roll, self.pitch, self.heading)
+    }
+
+    /// The map M from small Euler-angle changes (δφ, δθ, δψ) to the rotation vector of the
+    /// NED frame they make, C(e + δe) C(e)ᵀ ≈ I + [(M δe)×]: its columns are the roll axis
+    /// R_z(ψ) R_y(θ) x, the pitch axis R_z(ψ) y and the down axis z, in NED.
+    pub fn euler_to_rotation(&self) -> Matrix3<f64> {
+        let (st, ct) = self.pitch.sin_cos();
+        let (sp, cp) = self.heading.sin_cos();
+        Matrix3::new(ct * cp, -sp, 0.0, ct * sp, cp, 0.0, -st, 0.0, 1.0)
+    }
+
+    /// The covariance of the attitude error in the error state's coordinates, δθ with
+    /// C_true = (I + [δθ×]) Ĉ: M Σ Mᵀ for Σ = [`Alignment::covariance`] and
+    /// M = [`Alignment::euler_to_rotation`].
+    pub fn attitude_covariance(&self) -> Matrix3<f64> {
+        let M = self.euler_to_rotation();
+        let P = M * self.covariance * M.transpose();
+        (P + P.transpose()) * 0.5
+    }
+
+    /// The initial covariance P0 of an [`Ins`] started at this attitude with zero bias
+    /// estimates: independent position (m), velocity (m/s) and gyro-bias (rad/s) errors of
+    /// σ `position`, `velocity`, `gyro_bias`; the attitude block
+    /// [`Alignment::attitude_covariance`]; the accelerometer bias σ of the alignment; and the
+    /// covariance of the attitude with the accelerometer bias, Cov(δθ, δb_a) = −σ_ba² M J_f
+    /// (J_f = [`Alignment::accel_jacobian`]). The last is what levelling leaves behind: a
+    /// horizontal accelerometer bias b tilts the levelled frame by about b/g, so tilt and bias
+    /// are known together far better than each alone (at rest only their sum is observable).
+    ///
+    /// For [`Ins::with_covariance`]; it is positive definite when the accelerometer's white
+    /// noise and the heading's variance are nonzero.
+    pub fn initial_covariance(
+        &self,
+        position: f64,
+        velocity: f64,
+        gyro_bias: f64,
+    ) -> SMatrix<f64, 15, 15> {
+        let s = Ins::initial_sigmas(position, velocity, 0.0, 0.0, self.accel_bias_std, gyro_bias);
+        let mut P = SMatrix::<f64, 15, 15>::from_diagonal(&s.component_mul(&s));
+        let cross = -(self.euler_to_rotation() * self.accel_jacobian) * self.accel_bias_std.powi(2);
+        P.fixed_view_mut::<3, 3>(6, 6)
+            .copy_from(&self.attitude_covariance());
+        P.fixed_view_mut::<3, 3>(6, 9).copy_from(&cross);
+        P.fixed_view_mut::<3, 3>(9, 6).copy_from(&cross.transpose());
+        P
+    }
+}
+
+/// The mean of `read` over the epochs of `span` that have a reading, and their number; an
+/// error names the first non-finite reading by its epoch's index.
+fn span_mean(
+    span: &[Epoch],
+    read: impl Fn(&Epoch) -> Option<Vector3<f64>>,
+    what: &'static str,
+) -> Result<(Vector3<f64>, usize)> {
+    let mut sum = Vector3::zeros();
+    let mut n = 0;
+    for (index, e) in span.iter().enumerate() {
+        if let Some(v) = read(e) {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(estimator_core::Error::NonFinite { what, index });
+            }
+            sum += v;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return Err(estimator_core::Error::InvalidArgument {
+            what: "alignment span",
+            reason: "holds no reading to average",
+        });
+    }
+    Ok((sum / n as f64, n))
+}
+
+/// Coarse levelling of a mean specific force and its Jacobian ∂(φ, θ)/∂f (rows):
+/// ∂φ/∂f = (0, f_z, −f_y)/(f_y² + f_z²), ∂θ/∂f = (ρ, −f_x f_y/ρ, −f_x f_z/ρ)/|f|² with
+/// ρ = √(f_y² + f_z²). Fails where roll is undefined (ρ = 0: pitch ±90° or no force).
+fn level_with_jacobian(f: &Vector3<f64>) -> Result<(f64, f64, Matrix3<f64>)> {
+    let rho2 = f.y * f.y + f.z * f.z;
+    let rho = rho2.sqrt();
+    let n2 = f.norm_squared();
+    if !(rho > 0.0 && rho2.is_finite()) {
+        return Err(estimator_core::Error::InvalidArgument {
+            what: "mean specific force",
+            reason: "has no component across the body x axis (pitch ±90° or free fall): no roll",
+        });
+    }
+    let (roll, pitch) = coarse_level(f);
+    let mut J = Matrix3::zeros();
+    J[(0, 1)] = f.z / rho2;
+    J[(0, 2)] = -f.y / rho2;
+    J[(1, 0)] = rho / n2;
+    J[(1, 1)] = -f.x * f.y / (rho * n2);
+    J[(1, 2)] = -f.x * f.z / (rho * n2);
+    Ok((roll, pitch, J))
+}
+
+/// The angle `a` wrapped into (−π, π].
+fn wrap(a: f64) -> f64 {
+    let w = a.sin().atan2(a.cos());
+    if w == -std::f64::consts::PI {
+        std::f64::consts::PI
+    } else {
+        w
+    }
+}
+
+/// Roll and pitch by coarse levelling of the mean specific force of the stationary span `span`
+/// (the course's tan φ = −f_y/f_z, tan θ = f_x/√(f_y² + f_z²), see [`coarse_level`]), with a
+/// heading `heading` (rad) of σ `heading_std` given by the caller: a guess with a large σ when
+/// it is unknown, to be set later (e.g. by [`Ins::set_heading`] from the GNSS velocity once
+/// moving).
+///
+/// The error of each angle is first order in the error δf̄ of the mean specific force, whose
+/// covariance is (σ_f²/N + σ_ba²) I for N samples of white σ_f and a bias of σ_ba:
+/// Σ = J_f Σ_f J_fᵀ, which for a body at rest is σ_θ = √(σ_f²/N + σ_ba²)/g and
+/// σ_φ = √(σ_f²/N + σ_ba²)/(g cos θ), independent.
+///
+/// Fails on an empty span, a non-finite reading, a mean force with no component across the
+/// body x axis, a bad configuration or a heading σ that is negative or not finite.
+pub fn level(
+    span: &[Epoch],
+    cfg: &AlignmentConfig,
+    heading: f64,
+    heading_std: f64,
+) -> Result<Alignment> {
+    cfg.check()?;
+    if !(heading.is_finite() && heading_std.is_finite() && heading_std >= 0.0) {
+        return Err(estimator_core::Error::InvalidArgument {
+            what: "given heading",
+            reason: "the heading and its σ must be finite, the σ nonnegative",
+        });
+    }
+    let (f, n) = span_mean(span, |e| Some(e.f), "accelerometer reading")?;
+    let (roll, pitch, J) = level_with_jacobian(&f)?;
+    let var_f = cfg.accel_std.powi(2) / n as f64 + cfg.accel_bias_std.powi(2);
+    let mut covariance = J * J.transpose() * var_f;
+    covariance[(2, 2)] = heading_std * heading_std;
+    Ok(Alignment {
+        roll,
+        pitch,
+        heading: wrap(heading),
+        covariance,
+        accel_jacobian: J,
+        accel_bias_std: cfg.accel_bias_std,
+        accel_samples: n,
+        mag_samples: 0,
+    })
+}
+
+/// The initial alignment at rest: roll and pitch by coarse levelling of the span's mean
+/// specific force (as [`level`]), the heading from its mean magnetometer reading m̄ levelled
+/// by them plus the declination (as [`heading_from_magnetometer`]:
+/// m_l = R_y(θ) R_x(φ) m̄, ψ = atan2(−m_l,y, m_l,x) + D), each with its σ.
+///
+/// The heading's error is first order in the magnetometer's error, in the roll and pitch
+/// errors and in the declination's: with B_h = |m_l,xy| the horizontal field,
+/// ∂ψ/∂m = (m_l,y L₁ − m_l,x L₂)/B_h² (L₁, L₂ the first two rows of the levelling rotation),
+/// ∂ψ/∂φ = sin θ + cos θ m_l,x m_l,z / B_h², ∂ψ/∂θ = m_l,y m_l,z / B_h², so
+///
+/// σ_ψ² = (σ_m²/N_m + σ_mb²)/B_h² + (∂ψ/∂φ, ∂ψ/∂θ) Σ_φθ (∂ψ/∂φ, ∂ψ/∂θ)ᵀ + σ_D²,
+///
+/// for N_m readings of white σ_m, a hard-iron residual σ_mb and a declination σ_D. For a
+/// level body the middle term is tan² I (σ_f²/N + σ_ba²)/g²: a tilt error leaks the vertical
+/// field into the horizontal one, tan I ≈ 2.2 times at 66° of inclination. The heading's
+/// error is correlated with the roll and pitch errors through it, and [`Alignment::covariance`]
+/// keeps that.
+///
+/// Fails (never panics) on an empty span or one without magnetometer readings, a non-finite
+/// reading, a mean force with no component across the body x axis, a bad configuration, or a
+/// levelled field steeper than [`AlignmentConfig::max_inclination`] (too close to vertical to
+/// give a heading).
+pub fn align(span: &[Epoch], cfg: &AlignmentConfig) -> Result<Alignment> {
+    let mut a = level(span, cfg, 0.0, 0.0)?;
+    let (m, n_m) = span_mean(span, |e| e.mag, "magnetometer reading")?;
+    let L = UnitQuaternion::from_euler_angles(a.roll, a.pitch, 0.0)
+        .to_rotation_matrix()
+        .into_inner();
+    let ml = L * m;
+    let bh2 = ml.x * ml.x + ml.y * ml.y;
+    let bh = bh2.sqrt();
+    // The readings are finite, so neither side is NaN.
+    if bh <= ml.norm() * cfg.max_inclination.cos() {
+        return Err(estimator_core::Error::InvalidArgument {
+            what: "magnetic field",
+            reason: "too close to vertical (or zero) to give a heading",
+        });
+    }
+    let (st, ct) = a.pitch.sin_cos();
+    let d_roll = st + ct * ml.x * ml.z / bh2;
+    let d_pitch = ml.y * ml.z / bh2;
+    // The heading row of ∂(φ, θ, ψ)/∂f̄ through the levelling.
+    let row = a.accel_jacobian.row(0) * d_roll + a.accel_jacobian.row(1) * d_pitch;
+    a.accel_jacobian.set_row(2, &row);
+    let var_f = cfg.accel_std.powi(2) / a.accel_samples as f64 + cfg.accel_bias_std.powi(2);
+    let var_m = (cfg.mag_std.powi(2) / n_m as f64 + cfg.mag_bias_std.powi(2)) / bh2;
+    let mut covariance = a.accel_jacobian * a.accel_jacobian.transpose() * var_f;
+    covariance[(2, 2)] += var_m + cfg.declination_std.powi(2);
+    a.covariance = covariance;
+    a.heading = wrap(heading_from_magnetometer(
+        &m,
+        a.roll,
+        a.pitch,
+        cfg.declination,
+    ));
+    a.mag_samples = n_m;
+    Ok(a)
+}
+
 /// IMU noise from datasheet figures: white noise (VRW, ARW) and bias instabilities as
 /// first-order Gauss–Markov processes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -535,6 +872,24 @@ impl Ins {
         switches: Switches,
     ) -> Result<Ins> {
         let P0 = SMatrix::<f64, 15, 15>::from_diagonal(&sigmas.component_mul(&sigmas));
+        Ok(Ins {
+            nominal,
+            ekf: Ekf::new(SVector::zeros(), P0)?,
+            noise,
+            switches,
+            w: Vector3::zeros(),
+        })
+    }
+
+    /// A filter starting at `nominal` with the initial error covariance `P0` (e.g.
+    /// [`Alignment::initial_covariance`], which correlates the levelled tilt with the
+    /// accelerometer bias). Fails unless `P0` is finite, symmetric and positive definite.
+    pub fn with_covariance(
+        nominal: Nominal,
+        P0: SMatrix<f64, 15, 15>,
+        noise: ImuNoise,
+        switches: Switches,
+    ) -> Result<Ins> {
         Ok(Ins {
             nominal,
             ekf: Ekf::new(SVector::zeros(), P0)?,
@@ -660,12 +1015,35 @@ impl Ins {
     /// Sets the nominal heading to `heading` (rad), keeping roll and pitch (a rotation of the
     /// attitude about the NED down axis), and restarts the heading error's uncertainty at
     /// `sigma` (rad): its variance becomes σ² and its covariances with the other states zero.
+    /// The tilt error turns with the heading: it is an error of the levelled frame, so the
+    /// horizontal attitude error δθ_N, δθ_E and its covariances are rotated by the same turn
+    /// about down (P ← T P Tᵀ with T = R_z(ψ − ψ̂) on the attitude block) before the heading's
+    /// are restarted; a large turn would otherwise leave the tilt's covariance with the
+    /// accelerometer bias pointing the wrong way.
     /// For a heading alignment made once the vehicle moves (e.g. from the GNSS velocity).
-    /// Fails if `sigma` is negative or non-finite.
+    ///
+    /// It does not undo what a wrong heading did before: an INS propagated with its heading
+    /// wrong by Δ compensates the horizontal Earth rate in the wrong direction and tilts by up
+    /// to 2 Ω cos φ |sin(Δ/2)| per second (0.1 mrad/s at 40°), and a linearisation about the
+    /// wrong heading does not describe that for a large Δ; so set the heading as soon as the
+    /// filter starts (after [`level`]ling), or while its error is still small. The position
+    /// and velocity integrated along a wrong heading are restarted by [`Ins::reset_to_fix`].
+    ///
+    /// Fails if `heading` is not finite or `sigma` is not finite and positive.
     pub fn set_heading(&mut self, heading: f64, sigma: f64) -> Result<()> {
+        if !(heading.is_finite() && sigma.is_finite() && sigma > 0.0) {
+            return Err(estimator_core::Error::InvalidArgument {
+                what: "heading",
+                reason: "the heading must be finite and its σ finite and positive",
+            });
+        }
         let yaw = self.nominal.q.euler_angles().2;
         let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), heading - yaw);
-        let mut P = *self.ekf.covariance();
+        let mut T = SMatrix::<f64, 15, 15>::identity();
+        T.fixed_view_mut::<3, 3>(6, 6)
+            .copy_from(&turn.to_rotation_matrix().into_inner());
+        let P = T * self.ekf.covariance() * T.transpose();
+        let mut P = (P + P.transpose()) * 0.5;
         for i in 0..15 {
             P[(8, i)] = 0.0;
             P[(i, 8)] = 0.0;
@@ -673,6 +1051,66 @@ impl Ins {
         P[(8, 8)] = sigma * sigma;
         self.ekf.set_covariance(P)?;
         self.nominal.q = turn * self.nominal.q;
+        Ok(())
+    }
+
+    /// Restarts the position and velocity at the GNSS fix `fix` of the antenna, moved to the IMU
+    /// through the lever arm `lever` (body frame) at the current attitude and body rate (the
+    /// inverse of [`Nominal::antenna`]), and their uncertainty at the fix's covariances: the
+    /// position and velocity variances become R_p and R_v, their covariances with the other
+    /// states zero. For the heading alignment once moving: a filter that ran with its heading
+    /// unknown integrated the accelerations in a wrong direction, an error no linearisation
+    /// about that heading describes, so after [`Ins::set_heading`] the position and velocity
+    /// are taken afresh from the same fix (which is then not fused again). Fails if the fix
+    /// is not finite or its σ are negative.
+    pub fn reset_to_fix(&mut self, fix: &Fix, lever: &Vector3<f64>) -> Result<()> {
+        let finite = fix
+            .lla
+            .iter()
+            .chain(fix.velocity.iter())
+            .chain(lever.iter());
+        if !finite.into_iter().all(|v| v.is_finite()) {
+            return Err(estimator_core::Error::NonFinite {
+                what: "fix or lever arm",
+                index: 0,
+            });
+        }
+        let c = self.nominal.rotation();
+        let cl = c * lever;
+        let at = Nominal {
+            lat: fix.lla.x,
+            lon: fix.lla.y,
+            h: fix.lla.z,
+            ..self.nominal
+        };
+        let lla = at.displaced(&-cl);
+        // The rates at the new position and velocity: the transport rate depends on the
+        // velocity being solved for, so two fixed-point steps (each shrinks the error by
+        // |C l|/R ≈ 10⁻⁷).
+        let mut n = Nominal {
+            lat: lla.x,
+            lon: lla.y,
+            h: lla.z,
+            v: fix.velocity,
+            ..self.nominal
+        };
+        for _ in 0..2 {
+            let (wie, wen) = n.rates(self.switches);
+            n.v = fix.velocity - c * self.w.cross(lever) + (wie + wen).cross(&cl);
+        }
+        let mut P = *self.ekf.covariance();
+        for i in 0..6 {
+            for j in 0..15 {
+                P[(i, j)] = 0.0;
+                P[(j, i)] = 0.0;
+            }
+        }
+        P.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&fix.position_covariance());
+        P.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&fix.velocity_covariance());
+        self.ekf.set_covariance(P)?;
+        self.nominal = n;
         Ok(())
     }
 
@@ -731,6 +1169,9 @@ impl Ins {
     }
 }
 
+/// The seed offset of the simulator's magnetometer noise stream (`seed ^ MAG_STREAM`).
+pub const MAG_STREAM: u64 = 0x6d61_676e_6574_6f6d; // "magnetom"
+
 /// The motion of the simulated vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Motion {
@@ -773,6 +1214,15 @@ pub struct SimConfig {
     pub gnss_position_std: Vector3<f64>,
     /// GNSS velocity noise σ per axis (m/s).
     pub gnss_velocity_std: f64,
+    /// The Earth's magnetic field in NED (µT), taken as constant over the run (see
+    /// [`earth_field`]).
+    pub mag_field: Vector3<f64>,
+    /// Magnetometer rate (Hz); a whole divisor of the IMU rate.
+    pub mag_rate: f64,
+    /// Magnetometer white noise σ per reading, per axis (µT).
+    pub mag_std: f64,
+    /// Magnetometer hard-iron bias, body frame (µT), constant.
+    pub mag_bias: Vector3<f64>,
 }
 
 impl Default for SimConfig {
@@ -789,9 +1239,25 @@ impl Default for SimConfig {
             noise: ImuNoise::tactical(),
             gnss_position_std: Vector3::new(0.3, 0.3, 0.6),
             gnss_velocity_std: 0.05,
+            mag_field: earth_field(
+                BOULDER_FIELD.0,
+                BOULDER_FIELD.1.to_radians(),
+                BOULDER_FIELD.2.to_radians(),
+            ),
+            mag_rate: 10.0,
+            mag_std: 0.1,
+            mag_bias: Vector3::zeros(),
         }
     }
 }
+
+/// The geomagnetic elements used by [`SimConfig::default`] for its start near Boulder, CO
+/// (40.10° N, 105.15° W, 1.6 km): total intensity 52 µT, inclination 66° (down), declination
+/// +8° (east). These are rounded figures of the size the World Magnetic Model (NOAA/BGS)
+/// gives there for the 2020s (D ≈ 8° E, I ≈ 66°, F ≈ 52 µT), good enough for a simulation;
+/// the course notes give no field figures (only ψ_true = ψ_magnetic ± declination). For real
+/// data take the elements from the WMM at the place and date.
+pub const BOULDER_FIELD: (f64, f64, f64) = (52.0, 66.0, 8.0);
 
 impl SimConfig {
     /// The IMU sampling interval (s).
@@ -802,6 +1268,32 @@ impl SimConfig {
     /// Whether GNSS is out at time `t`.
     pub fn in_outage(&self, t: f64) -> bool {
         self.outages.iter().any(|&(a, b)| a <= t && t < b)
+    }
+
+    /// The declination of [`SimConfig::mag_field`] (rad, east positive): atan2(B_E, B_N).
+    pub fn declination(&self) -> f64 {
+        self.mag_field.y.atan2(self.mag_field.x)
+    }
+
+    /// Fails unless the magnetometer settings are usable: a finite positive rate, a finite
+    /// nonnegative σ, a finite field and bias.
+    fn check_magnetometer(&self) -> Result<()> {
+        let bad = |reason| {
+            Err(estimator_core::Error::InvalidArgument {
+                what: "simulated magnetometer",
+                reason,
+            })
+        };
+        if !(self.mag_rate.is_finite() && self.mag_rate > 0.0) {
+            return bad("the rate must be finite and positive");
+        }
+        if !(self.mag_std.is_finite() && self.mag_std >= 0.0) {
+            return bad("the noise σ must be finite and nonnegative");
+        }
+        if !(self.mag_field.iter().chain(self.mag_bias.iter())).all(|v| v.is_finite()) {
+            return bad("the field and the bias must be finite");
+        }
+        Ok(())
     }
 }
 
@@ -843,6 +1335,8 @@ pub struct Epoch {
     pub w: Vector3<f64>,
     /// The GNSS fix at `t`, if there is one.
     pub gnss: Option<Fix>,
+    /// The magnetometer reading at `t` (body frame, µT), if there is one.
+    pub mag: Option<Vector3<f64>>,
 }
 
 /// The desired NED acceleration and body rate relative to NED at `t` for `motion`.
@@ -874,13 +1368,22 @@ fn motion_at(motion: Motion, t: f64, truth: &Nominal) -> (Vector3<f64>, Vector3<
 /// ω_ib = ω_nb + Cᵀ ω_in for the motion's NED acceleration a and body rate ω_nb. The IMU
 /// reads them plus Gauss–Markov biases (drawn from their stationary distribution) and white
 /// noise of the datasheet densities; the GNSS gives the antenna's position and velocity plus
-/// white noise at its rate, except in the outages. Seeded: the same seed gives the same data.
+/// white noise at its rate, except in the outages; the magnetometer reads the Earth field in
+/// the body frame, m = Cᵀ B_n + b_m + white noise, at its rate. Seeded: the same seed gives
+/// the same data. The magnetometer's noise comes from a stream of its own (seeded from
+/// `seed ^ MAG_STREAM`), so its settings do not change the IMU and GNSS draws of a seed.
 ///
-/// Fails if the IMU rate gives a step the noise models refuse (not finite and positive).
+/// Fails if the IMU rate gives a step the noise models refuse (not finite and positive), or
+/// the magnetometer's settings are unusable (rate not finite and positive, σ negative or
+/// non-finite, a non-finite field or bias).
 pub fn simulate(cfg: &SimConfig, seed: u64) -> estimator_core::Result<Vec<Epoch>> {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let mut gauss3 = move |s: f64| -> Vector3<f64> {
         Vector3::from_fn(|_, _| s * rng.sample::<f64, _>(StandardNormal))
+    };
+    let mut mag_rng = rand::rngs::StdRng::seed_from_u64(seed ^ MAG_STREAM);
+    let mut mag_noise = move |s: f64| -> Vector3<f64> {
+        Vector3::from_fn(|_, _| s * mag_rng.sample::<f64, _>(StandardNormal))
     };
     let dt = cfg.imu_dt();
     let steps = (cfg.duration * cfg.imu_rate).round() as usize;
@@ -892,6 +1395,8 @@ pub fn simulate(cfg: &SimConfig, seed: u64) -> estimator_core::Result<Vec<Epoch>
         noise.vrw.sample_variance(dt)?.sqrt(),
         noise.arw.sample_variance(dt)?.sqrt(),
     );
+    cfg.check_magnetometer()?;
+    let mag_every = (cfg.imu_rate / cfg.mag_rate).round().max(1.0) as usize;
     let mut truth = Nominal {
         q: UnitQuaternion::from_euler_angles(cfg.attitude.x, cfg.attitude.y, cfg.attitude.z),
         ..Nominal::at_rest(cfg.start.x, cfg.start.y, cfg.start.z)
@@ -924,12 +1429,15 @@ pub fn simulate(cfg: &SimConfig, seed: u64) -> estimator_core::Result<Vec<Epoch>
                 velocity_std: cfg.gnss_velocity_std,
             }
         });
+        let mag = (k % mag_every == 0)
+            .then(|| c.transpose() * cfg.mag_field + cfg.mag_bias + mag_noise(cfg.mag_std));
         out.push(Epoch {
             t,
             truth,
             f: f_true + truth.ba + gauss3(sf),
             w: w_true + truth.bg + gauss3(sw),
             gnss,
+            mag,
         });
         let bias_free = Nominal {
             ba: Vector3::zeros(),
@@ -993,6 +1501,107 @@ mod tests {
             0.4,
             epsilon = 1e-12
         );
+    }
+
+    /// One stationary epoch reading `f` and `m`.
+    fn still(f: Vector3<f64>, m: Option<Vector3<f64>>) -> Epoch {
+        Epoch {
+            t: 0.0,
+            truth: Nominal::at_rest(0.7, 0.1, 0.0),
+            f,
+            w: Vector3::zeros(),
+            gnss: None,
+            mag: m,
+        }
+    }
+
+    fn angles(f: Vector3<f64>, m: Vector3<f64>, cfg: &AlignmentConfig) -> Vector3<f64> {
+        let a = align(&[still(f, Some(m))], cfg).unwrap();
+        Vector3::new(a.roll, a.pitch, a.heading)
+    }
+
+    /// The closed-form Jacobians of the alignment (levelling, and the heading through the
+    /// levelling and the magnetometer) against central differences of the angles it computes.
+    #[test]
+    fn alignment_jacobians_against_finite_differences() {
+        let field = earth_field(50.0, 1.1, 0.2);
+        let cfg = AlignmentConfig {
+            accel_std: 0.0,
+            accel_bias_std: 1.0,
+            mag_std: 0.0,
+            mag_bias_std: 0.0,
+            declination: 0.2,
+            declination_std: 0.0,
+            max_inclination: 1.5,
+        };
+        for &(roll, pitch, yaw) in &[(0.1, -0.2, 0.4), (-0.7, 0.5, -2.5), (2.0, 1.2, 3.0)] {
+            let c = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+            let f = c.inverse() * Vector3::new(0.0, 0.0, -9.8);
+            let m = c.inverse() * field;
+            let a = align(&[still(f, Some(m))], &cfg).unwrap();
+            assert_relative_eq!(a.roll, roll, epsilon = 1e-12);
+            assert_relative_eq!(a.pitch, pitch, epsilon = 1e-12);
+            assert_relative_eq!(a.heading, yaw, epsilon = 1e-12);
+            let h = 1e-6;
+            for j in 0..3 {
+                let d = Vector3::ith(j, h);
+                let fd = (angles(f + d, m, &cfg) - angles(f - d, m, &cfg)) / (2.0 * h);
+                for i in 0..3 {
+                    assert!(
+                        (fd[i] - a.accel_jacobian[(i, j)]).abs() < 1e-7,
+                        "∂{i}/∂f{j}: {} vs {}",
+                        fd[i],
+                        a.accel_jacobian[(i, j)]
+                    );
+                }
+            }
+            // With the accelerometer exact, the heading's variance is σ_m² |∂ψ/∂m|².
+            let noisy = AlignmentConfig {
+                accel_bias_std: 0.0,
+                mag_std: 0.3,
+                ..cfg
+            };
+            let a = align(&[still(f, Some(m))], &noisy).unwrap();
+            let grad = Vector3::from_fn(|j, _| {
+                let d = Vector3::ith(j, h);
+                (angles(f, m + d, &noisy).z - angles(f, m - d, &noisy).z) / (2.0 * h)
+            });
+            assert_relative_eq!(
+                a.covariance[(2, 2)],
+                0.09 * grad.norm_squared(),
+                max_relative = 1e-6
+            );
+        }
+    }
+
+    /// M maps small Euler-angle changes to the rotation vector of C(e + δe) C(e)ᵀ.
+    #[test]
+    fn euler_to_rotation_against_finite_differences() {
+        let a = Alignment {
+            roll: 0.3,
+            pitch: -0.8,
+            heading: 2.2,
+            covariance: Matrix3::identity(),
+            accel_jacobian: Matrix3::zeros(),
+            accel_bias_std: 0.0,
+            accel_samples: 1,
+            mag_samples: 1,
+        };
+        let M = a.euler_to_rotation();
+        let e = Vector3::new(a.roll, a.pitch, a.heading);
+        let q = |e: Vector3<f64>| UnitQuaternion::from_euler_angles(e.x, e.y, e.z);
+        let h = 1e-6;
+        for j in 0..3 {
+            let d = Vector3::ith(j, h);
+            let fd = ((q(e + d) * q(e).inverse()).scaled_axis()
+                - (q(e - d) * q(e).inverse()).scaled_axis())
+                / (2.0 * h);
+            assert!(
+                (fd - M.column(j)).norm() < 1e-8,
+                "column {j}: {fd} vs {}",
+                M.column(j)
+            );
+        }
     }
 
     #[test]

@@ -6,9 +6,11 @@ use syn::spanned::Spanned;
 use syn::{Item, ItemMod};
 
 use crate::model::Errors;
+use crate::share::{self, CallbackInput};
 use crate::{check, emit, model, passes};
 
 /// Expand `#[model]` on `item`. Never panics on user input: every problem is a spanned error.
+/// A module with `#[helpers] use`s first fetches the helpers it names (see [`share`]).
 pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
     let mut errors = Errors::default();
     if !attr.is_empty() {
@@ -25,10 +27,64 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
             return quote!(#e #item);
         }
     };
-    let Some(model) = model::parse(module.clone(), &mut errors) else {
+    if errors.is_empty() {
+        if let Some((_, items)) = &module.content {
+            if let Some(first) = share::model_paths(items).first() {
+                return share::invocation(&module, first, &[]);
+            }
+        }
+    }
+    expand_module(module, &[], errors, Output::Module)
+}
+
+/// Expand the callback that the helper macros of imported models call: fetch the next model's
+/// helpers, or expand the module with all of them.
+pub fn callback(input: TokenStream) -> TokenStream {
+    let CallbackInput {
+        module,
+        raw,
+        arrivals,
+    } = match syn::parse2(input) {
+        Ok(i) => i,
+        Err(e) => {
+            let msg = format!(
+                "internal error in #[model] while importing helpers: {e}; please report this model"
+            );
+            return quote!(::core::compile_error!(#msg););
+        }
+    };
+    let paths = module
+        .content
+        .as_ref()
+        .map(|(_, items)| share::model_paths(items))
+        .unwrap_or_default();
+    if let Some(next) = paths.get(raw.len()) {
+        return share::invocation(&module, next, &raw);
+    }
+    expand_module(module, &arrivals, Errors::default(), Output::Items)
+}
+
+/// What [`expand_module`] gives back.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Output {
+    /// The module.
+    Module,
+    /// The module's items, for the module's shell that the helper import left in place.
+    Items,
+}
+
+/// Parse, check, compile and emit a module whose imported helpers are in hand.
+fn expand_module(
+    module: ItemMod,
+    arrivals: &[share::Arrival],
+    mut errors: Errors,
+    output: Output,
+) -> TokenStream {
+    let Some(model) = model::parse(module.clone(), arrivals, &mut errors) else {
         let e = errors.combined().map(|e| e.to_compile_error());
         return quote!(#e #module);
     };
+    let export = share::export(&module, &share::location(module.ident.span()));
 
     let mut generated = TokenStream::new();
     if let Some(c) = check::check(&model, &mut errors) {
@@ -49,10 +105,12 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
     }
 
     let mut out = model.module.clone();
+    let mut failed = false;
     if let Some((_, items)) = out.content.as_mut() {
         if !generated.is_empty() {
             items.push(Item::Verbatim(generated));
         }
+        items.push(Item::Verbatim(export));
         let stubs = std::mem::take(&mut errors.stubs);
         if let Some(e) = errors.combined() {
             // The model had errors of ours: give the compiler stub bodies and placeholder
@@ -87,9 +145,43 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
             }
             items.push(Item::Verbatim(e.to_compile_error()));
             out.attrs.push(syn::parse_quote!(#[allow(unused)]));
+            failed = true;
         }
     }
-    quote!(#out)
+    match (output, out.content) {
+        (Output::Items, Some((_, mut items))) => {
+            if failed {
+                // The shell's attributes are fixed: each item says it instead.
+                for item in &mut items {
+                    if let Some(attrs) = item_attrs(item) {
+                        attrs.push(syn::parse_quote!(#[allow(unused)]));
+                    }
+                }
+            }
+            quote!(#(#items)*)
+        }
+        (_, content) => {
+            out.content = content;
+            quote!(#out)
+        }
+    }
+}
+
+/// The attributes of an item that can carry `#[allow(…)]`.
+fn item_attrs(item: &mut Item) -> Option<&mut Vec<syn::Attribute>> {
+    Some(match item {
+        Item::Fn(i) => &mut i.attrs,
+        Item::Const(i) => &mut i.attrs,
+        Item::Struct(i) => &mut i.attrs,
+        Item::Enum(i) => &mut i.attrs,
+        Item::Use(i) => &mut i.attrs,
+        Item::Static(i) => &mut i.attrs,
+        Item::Type(i) => &mut i.attrs,
+        Item::Mod(i) => &mut i.attrs,
+        Item::Trait(i) => &mut i.attrs,
+        Item::Impl(i) => &mut i.attrs,
+        _ => return None,
+    })
 }
 
 #[cfg(test)]
@@ -141,6 +233,182 @@ mod tests {
         }
         let per = start.elapsed().as_secs_f64() / f64::from(n);
         eprintln!("INS15 expansion: {:.1} ms per expansion", per * 1e3);
+    }
+
+    /// What the helper macro of model `a` does with an invocation: append `a`'s payload.
+    fn hop(invocation: TokenStream, a: &ItemMod) -> TokenStream {
+        let shell: ItemMod = syn::parse2(invocation).expect("a shell module");
+        let Some((_, items)) = shell.content else {
+            panic!("the shell has content")
+        };
+        let [Item::Macro(call)] = items.as_slice() else {
+            panic!("the shell holds one invocation: {items:?}")
+        };
+        let mut tokens = call.mac.tokens.clone().into_iter();
+        let _callback = tokens.next();
+        let mut state: TokenStream = tokens.collect();
+        state.extend(share::payload(a));
+        state
+    }
+
+    fn module(ts: TokenStream) -> ItemMod {
+        syn::parse2(ts).expect("a module")
+    }
+
+    fn helpers_model() -> ItemMod {
+        module(quote! {
+            mod a {
+                pub struct State { pub d: f64 }
+                pub const K: f64 = 3.0;
+                pub fn cube(v: f64) -> f64 { v * v * v * K }
+                pub fn twice(v: f64) -> f64 { 2.0 * cube(v) }
+                #[measurement]
+                pub fn m(x: &State) -> f64 { twice(x.d) }
+            }
+        })
+    }
+
+    /// The generated items of an expansion (impls and the `SYMBOLIC` consts), as text.
+    fn generated(ts: TokenStream) -> Vec<String> {
+        let file: syn::File = syn::parse2(ts).expect("the expansion parses");
+        let items = match file.items.as_slice() {
+            [Item::Mod(m)] => m.content.clone().map(|(_, i)| i).unwrap_or_default(),
+            _ => file.items,
+        };
+        items
+            .iter()
+            .filter(|i| matches!(i, Item::Impl(_)))
+            .map(|i| quote!(#i).to_string())
+            .collect()
+    }
+
+    #[test]
+    fn imported_helpers_are_inlined_as_if_copied_in() {
+        let a = helpers_model();
+        let b = quote! {
+            mod b {
+                #[helpers]
+                use super::a::{twice as double, K};
+                pub struct State { pub h: f64 }
+                #[measurement]
+                pub fn m(x: &State) -> f64 { double(x.h) + K }
+            }
+        };
+        let first = expand(TokenStream::new(), b);
+        let text = first.to_string();
+        assert!(
+            text.contains("super :: a :: __estimator_helpers !")
+                && text.contains("model_with_helpers"),
+            "{text}"
+        );
+        let shared = callback(hop(first, &a));
+        assert!(!shared.to_string().contains("compile_error"), "{shared}");
+        let copied = expand(
+            TokenStream::new(),
+            quote! {
+                mod b {
+                    pub const K: f64 = 3.0;
+                    pub fn cube(v: f64) -> f64 { v * v * v * K }
+                    pub fn double(v: f64) -> f64 { 2.0 * cube(v) }
+                    pub struct State { pub h: f64 }
+                    #[measurement]
+                    pub fn m(x: &State) -> f64 { double(x.h) + K }
+                }
+            },
+        );
+        let shared = generated(shared);
+        assert!(!shared.is_empty());
+        assert_eq!(shared, generated(copied));
+    }
+
+    #[test]
+    fn an_imported_helper_sees_the_names_of_its_own_model() {
+        // `b` has its own `K` and `cube`; the imported `twice` still uses `a`'s.
+        let b = quote! {
+            mod b {
+                #[helpers]
+                use super::a::twice;
+                pub const K: f64 = 100.0;
+                pub fn cube(v: f64) -> f64 { v }
+                pub struct State { pub h: f64 }
+                #[measurement]
+                pub fn m(x: &State) -> f64 { twice(x.h) + cube(K) }
+            }
+        };
+        let shared = callback(hop(expand(TokenStream::new(), b), &helpers_model()));
+        let copied = expand(
+            TokenStream::new(),
+            quote! {
+                mod b {
+                    pub const K: f64 = 100.0;
+                    pub const A_K: f64 = 3.0;
+                    pub fn a_cube(v: f64) -> f64 { v * v * v * A_K }
+                    pub fn twice(v: f64) -> f64 { 2.0 * a_cube(v) }
+                    pub fn cube(v: f64) -> f64 { v }
+                    pub struct State { pub h: f64 }
+                    #[measurement]
+                    pub fn m(x: &State) -> f64 { twice(x.h) + cube(K) }
+                }
+            },
+        );
+        assert_eq!(generated(shared), generated(copied));
+    }
+
+    #[test]
+    fn two_models_are_fetched_one_after_the_other() {
+        let a = helpers_model();
+        let c = module(quote! {
+            mod c {
+                pub struct State { pub d: f64 }
+                pub fn half(v: f64) -> f64 { 0.5 * v }
+                #[measurement]
+                pub fn m(x: &State) -> f64 { half(x.d) }
+            }
+        });
+        let b = quote! {
+            mod b {
+                #[helpers]
+                use super::a::twice;
+                #[helpers]
+                use crate::c::*;
+                pub struct State { pub h: f64 }
+                #[measurement]
+                pub fn m(x: &State) -> f64 { twice(half(x.h)) }
+            }
+        };
+        let second = callback(hop(expand(TokenStream::new(), b), &a));
+        assert!(
+            second
+                .to_string()
+                .contains("crate :: c :: __estimator_helpers !"),
+            "{second}"
+        );
+        let done = callback(hop(second, &c)).to_string();
+        assert!(
+            !done.contains("compile_error") && done.contains("impl"),
+            "{done}"
+        );
+    }
+
+    #[test]
+    fn an_imported_name_defined_in_the_module_is_an_error() {
+        let b = quote! {
+            mod b {
+                #[helpers]
+                use super::a::twice;
+                pub struct State { pub h: f64 }
+                pub fn twice(v: f64) -> f64 { v + v }
+                #[measurement]
+                pub fn m(x: &State) -> f64 { twice(x.h) }
+            }
+        };
+        let out = callback(hop(expand(TokenStream::new(), b), &helpers_model())).to_string();
+        assert!(
+            out.contains("compile_error") && out.contains("also imported from model `super::a`"),
+            "{out}"
+        );
+        // The clashing name is left out of the `use` given back.
+        assert!(!out.contains("use super :: a :: twice"), "{out}");
     }
 
     #[test]

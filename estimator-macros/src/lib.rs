@@ -2,7 +2,8 @@
 //!
 //! This crate is a shell around a plain generator so that every stage is unit-tested without
 //! macro expansion: [`model`] (syn → model), [`check`] (cross-cutting checks), [`ir`] (the
-//! hash-consed expression arena), [`passes`] (lower, diff, simplify, cse) and [`emit`].
+//! hash-consed expression arena), [`passes`] (lower, diff, simplify, cse) and [`emit`];
+//! [`share`] carries helpers from one model to another.
 //! Users depend on `estimator-core`, which re-exports the macro with its documentation.
 
 mod check;
@@ -11,18 +12,59 @@ mod expand;
 mod ir;
 mod model;
 mod passes;
+mod share;
 
 use proc_macro::TokenStream;
 
 /// Turn a module declaring a state-estimation model into a model with symbolic Jacobians and
 /// generated filter code. See the `estimator-core` documentation for the model language.
+///
+/// # Helpers from another model
+///
+/// A model can inline the plain functions and consts of another `#[model]` module, in this crate
+/// or another one, with a `use` marked `#[helpers]` inside the module:
+///
+/// ```ignore
+/// #[model]
+/// pub mod lever_arm {
+///     #[helpers]
+///     use crate::strapdown::error_state::{earth_rate, gravity, OMEGA_IE};
+///     // or every helper and const: `#[helpers] use crate::strapdown::error_state::*;`
+///     …
+/// }
+/// ```
+///
+/// The path is resolved inside the module, like any `use` there, and the `use` stays an ordinary
+/// `use` for the compiler. An imported helper is inlined as if it were written in the module,
+/// but its body sees the names of its own model. It takes and returns f64 and fixed-size
+/// nalgebra types only (the other model's structs are not shared), and imports are not
+/// transitive. A name both imported by name and defined in the module is an error at the
+/// definition; a glob import is shadowed by the module's own items, as in Rust.
 #[proc_macro_attribute]
 pub fn model(attr: TokenStream, item: TokenStream) -> TokenStream {
     let attr = proc_macro2::TokenStream::from(attr);
     let item = proc_macro2::TokenStream::from(item);
     let fallback = item.clone();
-    // A bug of ours must reach the user as a compile error, never as a panic.
-    match std::panic::catch_unwind(move || expand::expand(attr, item)) {
+    guard(fallback, move || expand::expand(attr, item))
+}
+
+/// The second stage of `#[model]` for a module with `#[helpers] use`s: called back by the
+/// helper macros of the models it imports. Not a public API.
+#[doc(hidden)]
+#[proc_macro]
+pub fn __model_with_helpers(input: TokenStream) -> TokenStream {
+    let input = proc_macro2::TokenStream::from(input);
+    guard(proc_macro2::TokenStream::new(), move || {
+        expand::callback(input)
+    })
+}
+
+/// Run an expansion; a bug of ours reaches the user as a compile error, never as a panic.
+fn guard(
+    fallback: proc_macro2::TokenStream,
+    run: impl FnOnce() -> proc_macro2::TokenStream + std::panic::UnwindSafe,
+) -> TokenStream {
+    match std::panic::catch_unwind(run) {
         Ok(ts) => ts.into(),
         Err(cause) => {
             let what = cause

@@ -6,6 +6,8 @@ use quote::{quote_spanned, ToTokens};
 use syn::spanned::Spanned;
 use syn::{Attribute, Expr, FnArg, Ident, Item, ItemMod, Pat, ReturnType, Type};
 
+use crate::share::{self, Arrival};
+
 /// Where a diagnostic points: the first and last token of a syntax node, so that the whole node
 /// is underlined (stable proc macros cannot join spans, but an error spanning two tokens covers
 /// everything between them).
@@ -221,6 +223,47 @@ pub struct Model {
     pub helper_errors: Vec<(String, Vec<syn::Error>)>,
     /// Model functions rejected while parsing (their errors are reported already).
     pub rejected: usize,
+    /// The models whose helpers `#[helpers] use` brings in, in the order of their paths.
+    pub imports: Vec<Imported>,
+    /// The names those `use`s bind one by one (`use m::{gravity, earth_rate as rate}`).
+    pub bindings: Vec<Binding>,
+    /// The models imported with a glob (`use m::*`), by index into `imports`.
+    pub globs: Vec<usize>,
+}
+
+/// The helper functions and consts of another `#[model]` module, brought in by
+/// `#[helpers] use path::to::model::…;`. Their bodies are resolved among themselves: an imported
+/// helper sees the consts and helpers of its own model, never those of the importing one.
+#[derive(Debug, Clone)]
+pub struct Imported {
+    /// The model's path as the `use` writes it, for diagnostics.
+    pub path: String,
+    /// Its consts.
+    pub consts: Vec<Const>,
+    /// Its helper functions that can be inlined.
+    pub functions: Vec<Function>,
+    /// Its helper functions that cannot, with the reasons (reported where they are called).
+    pub helper_errors: Vec<(String, Vec<syn::Error>)>,
+}
+
+/// A name bound by a `#[helpers] use` in the module.
+#[derive(Debug, Clone)]
+pub struct Binding {
+    /// The name in this module (after `as`).
+    pub local: String,
+    /// The model it comes from, an index into `Model::imports`.
+    pub import: usize,
+    /// Its name in that model.
+    pub name: String,
+}
+
+/// Where names in a body are resolved: the model's own module or an imported model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Ns {
+    /// The `#[model]` module itself (and what its `#[helpers] use`s bring in).
+    Local,
+    /// An imported model, by index into `Model::imports`: its own helpers and consts only.
+    Imported(usize),
 }
 
 impl Model {
@@ -237,6 +280,82 @@ impl Model {
     /// A const by name.
     pub fn const_named(&self, name: &str) -> Option<&Const> {
         self.consts.iter().find(|c| c.ident == name)
+    }
+
+    /// Resolve `name` as seen from a body in `ns`: the module's own item first, then a name
+    /// bound by a `#[helpers] use`, then the glob-imported models in order (a local item shadows
+    /// a glob import, as in Rust). `local` and `imported` look an item up by its own name in the
+    /// module and in an imported model; the namespace of the item found is given with it.
+    fn resolve<'a, T: 'a>(
+        &'a self,
+        ns: Ns,
+        name: &str,
+        local: impl Fn(&str) -> Option<T>,
+        imported: impl Fn(&'a Imported, &str) -> Option<T>,
+    ) -> Option<(Ns, T)> {
+        match ns {
+            Ns::Imported(k) => imported(self.imports.get(k)?, name).map(|t| (ns, t)),
+            Ns::Local => {
+                if let Some(t) = local(name) {
+                    return Some((Ns::Local, t));
+                }
+                let explicit = self.bindings.iter().filter(|b| b.local == name);
+                let globs = self.globs.iter().map(|&k| (k, name));
+                explicit
+                    .map(|b| (b.import, b.name.as_str()))
+                    .chain(globs)
+                    .find_map(|(k, n)| Some((Ns::Imported(k), imported(self.imports.get(k)?, n)?)))
+            }
+        }
+    }
+
+    /// The function `name` as seen from a body in `ns`.
+    pub fn resolve_fn(&self, ns: Ns, name: &str) -> Option<(Ns, &Function)> {
+        self.resolve(
+            ns,
+            name,
+            |n| self.function_named(n),
+            |i, n| i.functions.iter().find(|f| f.ident == n),
+        )
+    }
+
+    /// The const `name` as seen from a body in `ns`.
+    pub fn resolve_const(&self, ns: Ns, name: &str) -> Option<(Ns, &Const)> {
+        self.resolve(
+            ns,
+            name,
+            |n| self.const_named(n),
+            |i, n| i.consts.iter().find(|c| c.ident == n),
+        )
+    }
+
+    /// Why the helper `name`, as seen from a body in `ns`, cannot be inlined.
+    pub fn resolve_helper_errors(&self, ns: Ns, name: &str) -> Option<(Ns, &[syn::Error])> {
+        fn find<'l>(list: &'l [(String, Vec<syn::Error>)], n: &str) -> Option<&'l [syn::Error]> {
+            list.iter().find(|(h, _)| h == n).map(|(_, e)| e.as_slice())
+        }
+        self.resolve(
+            ns,
+            name,
+            |n| find(&self.helper_errors, n),
+            |i, n| find(&i.helper_errors, n),
+        )
+    }
+
+    /// The consts of a namespace (for sizes in types).
+    pub fn consts_of(&self, ns: Ns) -> &[Const] {
+        match ns {
+            Ns::Local => &self.consts,
+            Ns::Imported(k) => self.imports.get(k).map_or(&[], |i| &i.consts),
+        }
+    }
+
+    /// The path of the model a namespace belongs to, for diagnostics; `None` for the module itself.
+    pub fn origin(&self, ns: Ns) -> Option<&str> {
+        match ns {
+            Ns::Local => None,
+            Ns::Imported(k) => self.imports.get(k).map(|i| i.path.as_str()),
+        }
     }
 
     /// The `#[measurement]` functions.
@@ -511,17 +630,8 @@ fn int_const(e: &Expr, consts: &[Const]) -> Option<usize> {
     }
 }
 
-/// Parse the module.
-pub fn parse(mut module: ItemMod, errors: &mut Errors) -> Option<Model> {
-    let Some((_, items)) = module.content.as_mut() else {
-        errors.spanned(
-            &module,
-            "#[model] needs an inline module: `#[model] pub mod name { … }`",
-        );
-        return None;
-    };
-
-    // Consts first: their integer values give dimensions.
+/// The consts of a module's items: integer values first (they give dimensions), then the types.
+fn parse_consts(items: &[Item], struct_names: &[String]) -> Vec<Const> {
     let mut consts: Vec<Const> = Vec::new();
     for item in items.iter() {
         if let Item::Const(c) = item {
@@ -538,6 +648,84 @@ pub fn parse(mut module: ItemMod, errors: &mut Errors) -> Option<Model> {
             });
         }
     }
+    for (c, item) in consts.iter_mut().zip(items.iter().filter_map(|i| match i {
+        Item::Const(c) => Some(c),
+        _ => None,
+    })) {
+        if c.int.is_none() {
+            match parse_type(&item.ty, struct_names, &[]) {
+                Ok(t) => c.ty = Some(t),
+                Err(_) => c.ty = None, // not usable in model expressions; reported when used
+            }
+        }
+    }
+    consts
+}
+
+/// The helpers and consts another model handed over, parsed as that model's own would be.
+/// A helper that takes or returns one of that model's structs cannot be shared: its structs are
+/// not part of the importing model.
+fn parse_imported(path: String, arrival: &Arrival) -> Imported {
+    let consts = parse_consts(&arrival.items, &[]);
+    let mut functions = Vec::new();
+    let mut helper_errors = Vec::new();
+    for item in &arrival.items {
+        let Item::Fn(f) = item else { continue };
+        let mut local = Errors::default();
+        let types = f
+            .sig
+            .inputs
+            .iter()
+            .filter_map(|a| match a {
+                FnArg::Typed(pt) => Some(&*pt.ty),
+                FnArg::Receiver(_) => None,
+            })
+            .chain(match &f.sig.output {
+                ReturnType::Type(_, t) => Some(&**t),
+                ReturnType::Default => None,
+            });
+        for ty in types {
+            let bare = match ty {
+                Type::Reference(r) => &*r.elem,
+                t => t,
+            };
+            if let Type::Path(p) = bare {
+                if let Some(id) = p.path.get_ident() {
+                    if arrival.structs.iter().any(|s| id == s) {
+                        local.spanned(ty, format!(
+                            "`{id}` is a struct of model `{path}`: a helper shared with another model takes and returns f64 and fixed-size nalgebra types only"
+                        ));
+                    }
+                }
+            }
+        }
+        if local.is_empty() {
+            if let Some(func) = parse_function(f, FnKind::Helper, None, &[], &consts, &mut local) {
+                functions.push(func);
+                continue;
+            }
+        }
+        helper_errors.push((f.sig.ident.to_string(), local.list));
+    }
+    Imported {
+        path,
+        consts,
+        functions,
+        helper_errors,
+    }
+}
+
+/// Parse the module. `arrivals` are the helpers of the models its `#[helpers] use`s name, in
+/// the order of [`share::model_paths`] (missing ones count as models without helpers).
+pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> Option<Model> {
+    let Some((_, items)) = module.content.as_mut() else {
+        errors.spanned(
+            &module,
+            "#[model] needs an inline module: `#[model] pub mod name { … }`",
+        );
+        return None;
+    };
+
     let struct_names: Vec<String> = items
         .iter()
         .filter_map(|i| match i {
@@ -545,15 +733,33 @@ pub fn parse(mut module: ItemMod, errors: &mut Errors) -> Option<Model> {
             _ => None,
         })
         .collect();
-    for (c, item) in consts.iter_mut().zip(items.iter().filter_map(|i| match i {
-        Item::Const(c) => Some(c),
-        _ => None,
-    })) {
-        if c.int.is_none() {
-            match parse_type(&item.ty, &struct_names, &[]) {
-                Ok(t) => c.ty = Some(t),
-                Err(_) => c.ty = None, // not usable in model expressions; reported when used
+    let consts = parse_consts(items, &struct_names);
+
+    // `#[helpers] use`: the imported models, then the names they bind.
+    let paths = share::model_paths(items);
+    let imports: Vec<Imported> = paths
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let empty = Arrival {
+                structs: Vec::new(),
+                items: Vec::new(),
+            };
+            parse_imported(share::key(p), arrivals.get(k).unwrap_or(&empty))
+        })
+        .collect();
+    let mut uses: Vec<(usize, Vec<share::Leaf>)> = Vec::new();
+    for (index, item) in items.iter().enumerate() {
+        if let Some(u) = share::helpers_use(item) {
+            for a in u.attrs.iter().filter(|a| a.path().is_ident(share::ATTR)) {
+                if !matches!(a.meta, syn::Meta::Path(_)) {
+                    errors.spanned(
+                        a,
+                        "#[helpers] takes no arguments: write `#[helpers] use path::to::model::{…};`",
+                    );
+                }
             }
+            uses.push((index, share::leaves(u, errors)));
         }
     }
 
@@ -687,6 +893,69 @@ pub fn parse(mut module: ItemMod, errors: &mut Errors) -> Option<Model> {
             _ => {}
         }
     }
+
+    // Bind the names of the `#[helpers] use`s. A name that is also an item of the module is
+    // reported at the item, and left out of the `use` given back (the compiler would report the
+    // clash again).
+    let mut bindings: Vec<Binding> = Vec::new();
+    let mut globs: Vec<usize> = Vec::new();
+    let mut replaced: Vec<(usize, Vec<Item>)> = Vec::new();
+    for (index, leaves) in uses {
+        let Some(Item::Use(original)) = items.get(index).cloned() else {
+            continue;
+        };
+        let mut kept = Vec::new();
+        for leaf in leaves {
+            let Some(k) = paths
+                .iter()
+                .position(|p| share::key(p) == share::key(&leaf.model))
+            else {
+                continue;
+            };
+            let from = &imports[k];
+            if let share::LeafKind::Name { name, local } = &leaf.kind {
+                let known = from.functions.iter().any(|f| f.ident == *name)
+                    || from.consts.iter().any(|c| c.ident == *name)
+                    || from.helper_errors.iter().any(|(n, _)| name == n);
+                if !known {
+                    errors.at(leaf.site, format!(
+                        "`{name}` is not a helper function or const of model `{}`: `#[helpers] use` brings in those only (import other items with a plain `use`)",
+                        from.path
+                    ));
+                }
+                if let Some(own) = item_names.iter().find(|i| *i == local) {
+                    errors.at(own.span(), format!(
+                        "`{local}` is defined here and also imported from model `{}` by `#[helpers] use`; rename one, or remove this copy",
+                        from.path
+                    ));
+                    continue;
+                }
+                if bindings.iter().any(|b| *local == b.local) {
+                    errors.at(
+                        leaf.site,
+                        format!("`{local}` is imported twice by `#[helpers] use`; remove one"),
+                    );
+                    continue;
+                }
+                if known {
+                    bindings.push(Binding {
+                        local: local.to_string(),
+                        import: k,
+                        name: name.to_string(),
+                    });
+                }
+            } else if !globs.contains(&k) {
+                globs.push(k);
+            }
+            kept.push(leaf.to_use(&original));
+        }
+        replaced.push((index, kept));
+    }
+    // Each `#[helpers] use` becomes one plain `use` per name it keeps.
+    for (index, kept) in replaced.into_iter().rev() {
+        items.splice(index..=index, kept);
+    }
+
     let model = Model {
         module: module.clone(),
         structs,
@@ -695,6 +964,9 @@ pub fn parse(mut module: ItemMod, errors: &mut Errors) -> Option<Model> {
         item_names,
         helper_errors,
         rejected,
+        imports,
+        bindings,
+        globs,
     };
     Some(model)
 }

@@ -12,7 +12,7 @@ use quote::ToTokens;
 use syn::{BinOp, Expr, Lit, Member, Pat, Stmt, UnOp};
 
 use crate::ir::{Fun, Fun2, Graph, Id};
-use crate::model::{segment_shape, Errors, Function, Model, Shape, Site, Ty};
+use crate::model::{segment_shape, Errors, Function, Model, Ns, Shape, Site, Ty};
 
 /// A symbolic value.
 #[derive(Debug, Clone, PartialEq)]
@@ -137,7 +137,10 @@ pub struct Lowerer<'a> {
     pub g: &'a mut Graph,
     errors: &'a mut Errors,
     stack: Vec<String>,
-    consts: HashMap<String, Value>,
+    /// Where the names of the body being lowered are resolved (an inlined helper of another
+    /// model sees that model's names).
+    scopes: Vec<Ns>,
+    consts: HashMap<(Ns, String), Value>,
 }
 
 type Env = Vec<HashMap<String, Value>>;
@@ -157,8 +160,14 @@ impl<'a> Lowerer<'a> {
             g,
             errors,
             stack: Vec::new(),
+            scopes: Vec::new(),
             consts: HashMap::new(),
         }
+    }
+
+    /// The namespace of the body being lowered.
+    fn ns(&self) -> Ns {
+        self.scopes.last().copied().unwrap_or(Ns::Local)
     }
 
     /// Report at a syntax node (the whole node is underlined) and give poison.
@@ -173,22 +182,34 @@ impl<'a> Lowerer<'a> {
         Value::Poison
     }
 
-    /// Lower a call of `f` with argument values; checks the result against the return type.
+    /// Lower a call of the module's function `f` with argument values; checks the result against
+    /// the return type.
     pub fn call(&mut self, f: &Function, args: Vec<Value>, at: At<'_>) -> Value {
+        self.call_in(Ns::Local, f, args, at)
+    }
+
+    /// Lower a call of `f`, a function of namespace `ns`.
+    fn call_in(&mut self, ns: Ns, f: &Function, args: Vec<Value>, at: At<'_>) -> Value {
         let name = f.ident.to_string();
-        if self.stack.contains(&name) {
+        let key = match ns {
+            Ns::Local => name.clone(),
+            Ns::Imported(k) => format!("{k}::{name}"),
+        };
+        if self.stack.contains(&key) {
             return self.err(
                 at,
                 format!("`{name}` calls itself: recursion cannot be inlined into a model"),
             );
         }
-        self.stack.push(name.clone());
+        self.stack.push(key);
         let mut scope = HashMap::new();
         for (a, v) in f.args.iter().zip(args) {
             scope.insert(a.ident.to_string(), v);
         }
         let mut env = vec![scope];
+        self.scopes.push(ns);
         let out = self.block(&f.body, &mut env);
+        self.scopes.pop();
         self.stack.pop();
         if !conforms(self.model, &out, &f.ret) {
             return self.err_at(
@@ -282,13 +303,17 @@ impl<'a> Lowerer<'a> {
                             }
                             let mut value = value;
                             if let Some(ty) = declared {
-                                let structs: Vec<String> = self
-                                    .model
-                                    .structs
-                                    .iter()
-                                    .map(|s| s.ident.to_string())
-                                    .collect();
-                                match crate::model::parse_type(ty, &structs, &self.model.consts) {
+                                let structs: Vec<String> = match self.ns() {
+                                    Ns::Local => self
+                                        .model
+                                        .structs
+                                        .iter()
+                                        .map(|s| s.ident.to_string())
+                                        .collect(),
+                                    Ns::Imported(_) => Vec::new(),
+                                };
+                                let consts = self.model.consts_of(self.ns());
+                                match crate::model::parse_type(ty, &structs, consts) {
                                     Ok(t) if !conforms(self.model, &value, &t) => {
                                         value = self.err(
                                             &ty,
@@ -372,8 +397,8 @@ impl<'a> Lowerer<'a> {
             Expr::Path(p) => p
                 .path
                 .get_ident()
-                .and_then(|id| self.model.const_named(&id.to_string()))
-                .and_then(|c| c.int)
+                .and_then(|id| self.model.resolve_const(self.ns(), &id.to_string()))
+                .and_then(|(_, c)| c.int)
                 .and_then(|v| i64::try_from(v).ok()),
             _ => None,
         }
@@ -636,11 +661,18 @@ impl<'a> Lowerer<'a> {
     }
 
     fn const_value(&mut self, name: &str, at: At<'_>) -> Option<Value> {
-        if let Some(v) = self.consts.get(name) {
+        let (ns, c) = self.model.resolve_const(self.ns(), name)?;
+        let c = c.clone();
+        let name = &c.ident.to_string();
+        let cache = (ns, name.clone());
+        if let Some(v) = self.consts.get(&cache) {
             return Some(v.clone());
         }
-        let c = self.model.const_named(name)?.clone();
-        let key = format!("const {name}");
+        // Only the module's own consts are given placeholders on a cycle (below).
+        let key = match ns {
+            Ns::Local => format!("const {name}"),
+            Ns::Imported(k) => format!("imported const {k} {name}"),
+        };
         if self.stack.contains(&key) {
             // Every const on the cycle is given a placeholder value when the module is emitted.
             let on_cycle = self.stack.iter().filter_map(|k| k.strip_prefix("const "));
@@ -655,16 +687,20 @@ impl<'a> Lowerer<'a> {
             let v = self.err(&c.ty_site,
                 format!("const `{name}` has a type the model language does not know: use f64, a fixed-size nalgebra type, or usize for sizes"),
             );
-            self.consts.insert(name.to_owned(), v.clone());
+            self.consts.insert(cache, v.clone());
             return Some(v);
         }
         self.stack.push(key);
         let mut env: Env = vec![HashMap::new()];
+        self.scopes.push(ns);
         let mut v = self.expr(&c.expr, &mut env);
+        self.scopes.pop();
         self.stack.pop();
         match &c.ty {
             Some(t) if !conforms(self.model, &v, t) => {
-                self.errors.stubs.push(name.to_owned());
+                if ns == Ns::Local {
+                    self.errors.stubs.push(name.to_owned());
+                }
                 v = self.err(
                     &c.ty_site,
                     format!(
@@ -676,7 +712,7 @@ impl<'a> Lowerer<'a> {
             }
             _ => {}
         }
-        self.consts.insert(name.to_owned(), v.clone());
+        self.consts.insert(cache, v.clone());
         Some(v)
     }
 
@@ -1061,7 +1097,7 @@ impl<'a> Lowerer<'a> {
                     format!("`{name}` is a local value ({what}), not a function"),
                 );
             }
-            if let Some(f) = self.model.function_named(&name) {
+            if let Some((ns, f)) = self.model.resolve_fn(self.ns(), &name) {
                 let f = f.clone();
                 if f.args.len() != args.len() {
                     return self.err(
@@ -1088,16 +1124,33 @@ impl<'a> Lowerer<'a> {
                         );
                     }
                 }
-                return self.call(&f, args, c);
+                let before = self.errors.list.len();
+                let out = self.call_in(ns, &f, args, c);
+                // Errors in the body of another model's helper point into that model: say at
+                // the call which helper they belong to (once, where the module calls in).
+                if let (Ns::Local, Some(path)) = (self.ns(), self.model.origin(ns)) {
+                    if self.errors.list.len() > before {
+                        return self.err(&c.func, format!(
+                            "`{name}` of model `{path}` cannot be inlined here (see the errors in its body)"
+                        ));
+                    }
+                }
+                return out;
             }
-            if let Some((_, errs)) = self.model.helper_errors.iter().find(|(n, _)| *n == name) {
-                let errs = errs.clone();
+            if let Some((ns, errs)) = self.model.resolve_helper_errors(self.ns(), &name) {
+                let errs = errs.to_vec();
                 self.errors.list.extend(errs);
-                return self.err(&c.func, format!("`{name}` cannot be inlined into the model (see the errors at its definition)"));
+                let msg = match self.model.origin(ns) {
+                    None => format!("`{name}` cannot be inlined into the model (see the errors at its definition)"),
+                    Some(path) => format!("`{name}` of model `{path}` cannot be inlined into the model (see the errors at its definition)"),
+                };
+                return self.err(&c.func, msg);
             }
-            return self.err(&c.func,
-                format!("unknown function `{name}`: a model can call the functions of its own module (they are inlined) and nalgebra constructors"),
-            );
+            let msg = match self.model.origin(self.ns()) {
+                None => format!("unknown function `{name}`: a model can call the functions of its own module (they are inlined) and nalgebra constructors"),
+                Some(path) => format!("unknown function `{name}` in a helper of model `{path}`: a helper of another model can call the helpers of its own model (not those it imports) and nalgebra constructors"),
+            };
+            return self.err(&c.func, msg);
         }
         let (ty_seg, method) = (segs[segs.len() - 2], segs[segs.len() - 1].ident.to_string());
         if ty_seg.ident == "f64" {
@@ -1113,7 +1166,7 @@ impl<'a> Lowerer<'a> {
             let ints: Vec<Option<i64>> = c.args.iter().skip(1).map(|a| self.int_value(a)).collect();
             return self.method(recv, &segs[segs.len() - 1].ident, rest, &ints, c);
         }
-        let Some(shape) = segment_shape(ty_seg, &self.model.consts) else {
+        let Some(shape) = segment_shape(ty_seg, self.model.consts_of(self.ns())) else {
             let shown: Vec<String> = segs.iter().map(|s| s.ident.to_string()).collect();
             return self.err(&c.func,
                 format!("unknown function `{}`: a model can call the functions of its own module and the nalgebra constructors `new`, `zeros`, `identity`", shown.join("::")),
@@ -1175,7 +1228,8 @@ impl<'a> Lowerer<'a> {
             .last()
             .map(|x| x.ident.to_string())
             .unwrap_or_default();
-        let Some(def) = self.model.struct_named(&name).cloned() else {
+        let own = self.ns() == Ns::Local;
+        let Some(def) = self.model.struct_named(&name).filter(|_| own).cloned() else {
             return self.err(&s.path, format!("`{name}` is not a struct of this module"));
         };
         if let Some(rest) = &s.rest {

@@ -248,7 +248,7 @@ pub mod compass {
 /// corrected by the gyro bias bg (the 8th state).
 #[model]
 pub mod gyro {
-    use estimator_core::nalgebra::{Matrix2, Matrix2x4, Vector2, Vector4};
+    use estimator_core::nalgebra::{Matrix2x4, Vector2, Vector4};
 
     /// x = [x y θ b1 b2 vx vy bg]ᵀ.
     pub struct State {
@@ -286,15 +286,9 @@ pub mod gyro {
         pub w: f64,
     }
 
-    /// R_b^n(θ): body → navigation.
-    pub fn rotation(theta: f64) -> Matrix2<f64> {
-        Matrix2::new(theta.cos(), -theta.sin(), theta.sin(), theta.cos())
-    }
-
-    /// The distance from (x, y) to the station (sx, sy).
-    pub fn distance(x: f64, y: f64, sx: f64, sy: f64) -> f64 {
-        ((sx - x) * (sx - x) + (sy - y) * (sy - y)).sqrt()
-    }
+    /// R(θ) (a rotation by θ) and the distance to a station, as in [`compass`].
+    #[helpers]
+    pub use super::compass::{distance, rotation};
 
     /// The course's process with θₖ = θₖ₋₁ + (ω − bg) Δt.
     #[process]
@@ -327,7 +321,7 @@ pub mod gyro {
 /// Case 3: ranges, gyro and compass.
 #[model]
 pub mod both {
-    use estimator_core::nalgebra::{Matrix2, Matrix2x4, Vector2, Vector4, Vector5};
+    use estimator_core::nalgebra::{Matrix2x4, Vector2, Vector4, Vector5};
 
     /// x = [x y θ b1 b2 vx vy bg]ᵀ.
     pub struct State {
@@ -365,15 +359,9 @@ pub mod both {
         pub w: f64,
     }
 
-    /// R_b^n(θ): body → navigation.
-    pub fn rotation(theta: f64) -> Matrix2<f64> {
-        Matrix2::new(theta.cos(), -theta.sin(), theta.sin(), theta.cos())
-    }
-
-    /// The distance from (x, y) to the station (sx, sy).
-    pub fn distance(x: f64, y: f64, sx: f64, sy: f64) -> f64 {
-        ((sx - x) * (sx - x) + (sy - y) * (sy - y)).sqrt()
-    }
+    /// R(θ) (a rotation by θ) and the distance to a station, as in [`compass`].
+    #[helpers]
+    pub use super::compass::{distance, rotation};
 
     /// The process of case 2.
     #[process]
@@ -426,7 +414,7 @@ pub mod both {
 /// heading θ.
 #[model]
 pub mod mounted {
-    use estimator_core::nalgebra::{Matrix2, Matrix2x4, Vector2, Vector5};
+    use estimator_core::nalgebra::{Matrix2x4, Vector2, Vector5};
 
     /// x = [x y θ b1 b2 vx vy]ᵀ, θ the heading of the car frame.
     pub struct State {
@@ -459,15 +447,9 @@ pub mod mounted {
         pub a2: f64,
     }
 
-    /// The rotation by an angle: R_c^n(θ) car → navigation, R_b^c(α) body → car.
-    pub fn rotation(angle: f64) -> Matrix2<f64> {
-        Matrix2::new(angle.cos(), -angle.sin(), angle.sin(), angle.cos())
-    }
-
-    /// The distance from (x, y) to the station (sx, sy).
-    pub fn distance(x: f64, y: f64, sx: f64, sy: f64) -> f64 {
-        ((sx - x) * (sx - x) + (sy - y) * (sy - y)).sqrt()
-    }
+    /// R(θ) (a rotation by θ) and the distance to a station, as in [`compass`].
+    #[helpers]
+    pub use super::compass::{distance, rotation};
 
     /// Case 1's process with R_b^n = R_c^n(θ) R_b^c(α).
     #[process]

@@ -76,20 +76,10 @@ use rand_distr::StandardNormal;
 pub mod error_state {
     use estimator_core::nalgebra::{Matrix3, Vector3};
 
-    /// Earth rotation rate (WGS84), rad/s.
-    pub const OMEGA_IE: f64 = 7.292115e-5;
-    /// WGS84 semi-major axis a (m).
-    pub const A: f64 = 6378137.0;
-    /// WGS84 flattening f.
-    pub const FLAT: f64 = 1.0 / 298.257223563;
-    /// WGS84 first eccentricity squared e².
-    pub const E2: f64 = 0.00669437999014;
-    /// Normal gravity at the equator γ_e (m/s²).
-    pub const GAMMA_E: f64 = 9.7803253359;
-    /// Somigliana's constant k = b γ_p / (a γ_e) − 1.
-    pub const SOMIGLIANA_K: f64 = 0.00193185265241;
-    /// m = ω² a² b / GM.
-    pub const M_RATIO: f64 = 0.00344978650684;
+    /// Gravity, the Earth and transport rates and the NED acceleration of the strapdown model
+    /// (with its WGS84 constants), inlined from it.
+    #[helpers]
+    use crate::strapdown::error_state::{acceleration, earth_rate, gravity, transport_rate};
 
     /// The error state: true = nominal + error (attitude: C_true = (I + [δθ×]) Ĉ; lever arm:
     /// l_true = l̂ + δl).
@@ -119,35 +109,6 @@ pub mod error_state {
         /// Angular-rate noise (rad/s).
         #[noise(std = 0.001)]
         pub ng: Vector3<f64>,
-    }
-
-    /// Normal gravity (m/s², positive down), as [`crate::strapdown::error_state::gravity`].
-    pub fn gravity(lat: f64, h: f64) -> f64 {
-        let s2 = lat.sin() * lat.sin();
-        let g0 = GAMMA_E * (1.0 + SOMIGLIANA_K * s2) / (1.0 - E2 * s2).sqrt();
-        g0 * (1.0 - 2.0 / A * (1.0 + FLAT + M_RATIO - 2.0 * FLAT * s2) * h + 3.0 * h * h / (A * A))
-    }
-
-    /// The Earth rate in NED, ω_ie = Ω (cos φ, 0, −sin φ).
-    pub fn earth_rate(lat: f64) -> Vector3<f64> {
-        Vector3::new(OMEGA_IE * lat.cos(), 0.0, -OMEGA_IE * lat.sin())
-    }
-
-    /// The transport rate in NED, ω_en = (v_E/(R_N+h), −v_N/(R_M+h), −v_E tan φ/(R_N+h)).
-    pub fn transport_rate(lat: f64, h: f64, v: &Vector3<f64>, rm: f64, rn: f64) -> Vector3<f64> {
-        Vector3::new(v.y / (rn + h), -v.x / (rm + h), -v.y * lat.tan() / (rn + h))
-    }
-
-    /// The NED acceleration: C f − (2ω_ie + ω_en) × v + γ.
-    pub fn acceleration(
-        c_f: &Vector3<f64>,
-        wie: &Vector3<f64>,
-        wen: &Vector3<f64>,
-        v: &Vector3<f64>,
-        g: f64,
-        coriolis: f64,
-    ) -> Vector3<f64> {
-        c_f - (wie * 2.0 + wen).cross(v) * coriolis + Vector3::new(0.0, 0.0, g)
     }
 
     /// One step of the error, as [`crate::strapdown::error_state::step`] (same parameters),
@@ -562,8 +523,9 @@ pub fn simulate_straight(
 ///   [`crate::strapdown::error_state`] (δp, δv, δθ, δb_a, δb_g) and the receiver clock errors
 ///   δb (m) and δd (m/s) of [`crate::gnss::pseudorange::pv`], with its declared noise (white
 ///   frequency noise on b, a random walk of d): δb⁺ = δb + δd dt, δd⁺ = δd. The process is the
-///   strapdown one, term for term (a `#[model]` module can only inline its own functions); the
-///   test `tests/tests/tight.rs` checks the 15 × 15 block of F and G against it.
+///   strapdown one, term for term, with its gravity, Earth rate, transport rate and
+///   acceleration helpers imported by `#[helpers] use`; the test `tests/tests/tight.rs` checks
+///   the 15 × 15 block of F and G against it.
 /// - **Measurement**: the pseudorange ρ = |r_a + C_en (δp + δθ × (Ĉ l)) − s| + b̂ + δb, with
 ///   r_a the nominal antenna ECEF position (nominal geodetic position displaced by Ĉ l), C_en
 ///   the NED→ECEF rotation at the antenna, l the known lever arm and s the satellite's
@@ -614,20 +576,10 @@ pub mod tight {
     pub mod error_state {
         use estimator_core::nalgebra::{Matrix3, Vector3};
 
-        /// Earth rotation rate (WGS84), rad/s.
-        pub const OMEGA_IE: f64 = 7.292115e-5;
-        /// WGS84 semi-major axis a (m).
-        pub const A: f64 = 6378137.0;
-        /// WGS84 flattening f.
-        pub const FLAT: f64 = 1.0 / 298.257223563;
-        /// WGS84 first eccentricity squared e².
-        pub const E2: f64 = 0.00669437999014;
-        /// Normal gravity at the equator γ_e (m/s²).
-        pub const GAMMA_E: f64 = 9.7803253359;
-        /// Somigliana's constant k = b γ_p / (a γ_e) − 1.
-        pub const SOMIGLIANA_K: f64 = 0.00193185265241;
-        /// m = ω² a² b / GM.
-        pub const M_RATIO: f64 = 0.00344978650684;
+        /// Gravity, the Earth and transport rates and the NED acceleration of the strapdown
+        /// model (with its WGS84 constants), inlined from it.
+        #[helpers]
+        use crate::strapdown::error_state::{acceleration, earth_rate, gravity, transport_rate};
 
         /// The error state: true = nominal + error (attitude: C_true = (I + [δθ×]) Ĉ; clock:
         /// b = b̂ + δb, d = d̂ + δd).
@@ -661,43 +613,6 @@ pub mod tight {
             /// Angular-rate noise (rad/s).
             #[noise(std = 0.001)]
             pub ng: Vector3<f64>,
-        }
-
-        /// Normal gravity (m/s², positive down), as
-        /// [`crate::strapdown::error_state::gravity`].
-        pub fn gravity(lat: f64, h: f64) -> f64 {
-            let s2 = lat.sin() * lat.sin();
-            let g0 = GAMMA_E * (1.0 + SOMIGLIANA_K * s2) / (1.0 - E2 * s2).sqrt();
-            g0 * (1.0 - 2.0 / A * (1.0 + FLAT + M_RATIO - 2.0 * FLAT * s2) * h
-                + 3.0 * h * h / (A * A))
-        }
-
-        /// The Earth rate in NED, ω_ie = Ω (cos φ, 0, −sin φ).
-        pub fn earth_rate(lat: f64) -> Vector3<f64> {
-            Vector3::new(OMEGA_IE * lat.cos(), 0.0, -OMEGA_IE * lat.sin())
-        }
-
-        /// The transport rate in NED, ω_en = (v_E/(R_N+h), −v_N/(R_M+h), −v_E tan φ/(R_N+h)).
-        pub fn transport_rate(
-            lat: f64,
-            h: f64,
-            v: &Vector3<f64>,
-            rm: f64,
-            rn: f64,
-        ) -> Vector3<f64> {
-            Vector3::new(v.y / (rn + h), -v.x / (rm + h), -v.y * lat.tan() / (rn + h))
-        }
-
-        /// The NED acceleration: C f − (2ω_ie + ω_en) × v + γ.
-        pub fn acceleration(
-            c_f: &Vector3<f64>,
-            wie: &Vector3<f64>,
-            wen: &Vector3<f64>,
-            v: &Vector3<f64>,
-            g: f64,
-            coriolis: f64,
-        ) -> Vector3<f64> {
-            c_f - (wie * 2.0 + wen).cross(v) * coriolis + Vector3::new(0.0, 0.0, g)
         }
 
         /// One step of the error, as [`crate::strapdown::error_state::step`] (same

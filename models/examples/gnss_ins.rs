@@ -6,8 +6,7 @@
 //! (default: `../shared/data/ins/drive-0708` relative to the workspace root).
 
 use estimator_models::gnss_ins::{
-    datasheet_noise, evaluate, imu_time_offset, imu_to_body, noise_from_differences,
-    outage_windows, read_imu, read_pos, run, velocity_lag, Evaluation, Nhc, RunConfig, Zupt,
+    evaluate, outage_windows, read_imu, read_pos, run, Evaluation, Nhc, RunConfig, Zupt,
     IMU_TIME_OFFSET,
 };
 
@@ -83,32 +82,26 @@ fn main() {
         gnss.len(),
         outages.len()
     );
-    // White noise from the first differences of the whole log (road and engine vibration);
-    // bias figures from the README. The pure datasheet white noise makes the gate reject
-    // nearly every fix. The GNSS velocity's latency from the GNSS solution alone.
-    let noise = noise_from_differences(&imu, 0.01, datasheet_noise()).expect("samples");
-    // And the IMU's time offset: upstream's, corrected by aligning the gyro's yaw rate with
-    // the GNSS course rate.
-    let lag = velocity_lag(&gnss, 0.5, 0.01).unwrap_or(0.0);
-    let delta = imu_time_offset(
-        &imu,
-        &gnss,
-        &imu_to_body(),
-        IMU_TIME_OFFSET,
-        3.0,
-        0.4,
-        0.005,
-    )
-    .unwrap_or(0.0);
+    // From the data alone: the white noise from the IMU's first differences (road and
+    // engine vibration; the pure datasheet white noise makes the gate reject nearly every fix),
+    // the GNSS velocity's latency from the GNSS solution, and upstream's IMU time offset
+    // corrected by aligning the gyro's yaw rate with the GNSS course rate.
+    let from_data = match RunConfig::from_data(&imu, &gnss, 0.01) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(1);
+        }
+    };
     println!(
-        "noise: {noise:?}\nGNSS velocity lag {lag:.4} s; IMU time offset {IMU_TIME_OFFSET} {delta:+.4} s"
+        "noise: {:?}\nGNSS velocity lag {:.4} s; IMU time offset {IMU_TIME_OFFSET} {:+.4} s",
+        from_data.noise,
+        from_data.velocity_lag,
+        from_data.time_offset - IMU_TIME_OFFSET
     );
     let base = RunConfig {
-        noise,
-        velocity_lag: lag,
-        time_offset: IMU_TIME_OFFSET + delta,
         outages: outages.clone(),
-        ..RunConfig::default()
+        ..from_data
     };
     let cases: Vec<(&str, RunConfig)> = vec![
         (

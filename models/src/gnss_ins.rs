@@ -854,6 +854,33 @@ impl Default for RunConfig {
     }
 }
 
+impl RunConfig {
+    /// The defaults with what the data tell about themselves, without any truth: the white
+    /// noise from the IMU's first differences ([`noise_from_differences`], sampling interval
+    /// `dt`; the biases keep [`datasheet_noise`]'s figures), the GNSS velocity's latency
+    /// ([`velocity_lag`], searched over 0–0.5 s) and the IMU time offset
+    /// [`IMU_TIME_OFFSET`] corrected by [`imu_time_offset`] (±0.4 s, courses above 3 m/s).
+    /// Fails where the data give none of these (too few samples, no lag inside the search,
+    /// no course).
+    pub fn from_data(
+        imu: &[ImuSample],
+        gnss: &[GnssEpoch],
+        dt: f64,
+    ) -> Result<RunConfig, RunError> {
+        let noise = noise_from_differences(imu, dt, datasheet_noise())?;
+        let velocity_lag = velocity_lag(gnss, 0.5, 0.01)
+            .ok_or_else(|| RunError::Data("no GNSS velocity latency inside 0–0.5 s".into()))?;
+        let delta = imu_time_offset(imu, gnss, &imu_to_body(), IMU_TIME_OFFSET, 3.0, 0.4, 0.005)
+            .ok_or_else(|| RunError::Data("no IMU time-offset correction inside ±0.4 s".into()))?;
+        Ok(RunConfig {
+            noise,
+            velocity_lag,
+            time_offset: IMU_TIME_OFFSET + delta,
+            ..RunConfig::default()
+        })
+    }
+}
+
 /// One output epoch: the antenna's position and velocity at an IMU epoch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Output {

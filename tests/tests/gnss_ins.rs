@@ -6,8 +6,7 @@
 //! and A (velocity matching after the fact, 0.211 / 0.375 / 0.111 m).
 
 use estimator_models::gnss_ins::{
-    datasheet_noise, evaluate, imu_time_offset, imu_to_body, noise_from_differences,
-    outage_windows, read_imu, read_pos, run, velocity_lag, Nhc, RunConfig, IMU_TIME_OFFSET,
+    evaluate, outage_windows, read_imu, read_pos, run, Nhc, RunConfig, IMU_TIME_OFFSET,
 };
 
 const DIR: &str = concat!(
@@ -41,29 +40,19 @@ fn drive_0708_outages_and_targets() {
     // From the data alone (no truth): the white noise from the IMU's first differences, the
     // GNSS velocity's latency from the GNSS positions, and the IMU time offset corrected by
     // aligning the gyro's yaw rate with the GNSS course rate. Biases from the README.
-    let noise = noise_from_differences(&imu, 0.01, datasheet_noise()).unwrap();
-    let lag = velocity_lag(&gnss, 0.5, 0.01).unwrap();
-    let delta = imu_time_offset(
-        &imu,
-        &gnss,
-        &imu_to_body(),
-        IMU_TIME_OFFSET,
-        3.0,
-        0.4,
-        0.005,
-    )
-    .unwrap();
+    let from_data = RunConfig::from_data(&imu, &gnss, 0.01).unwrap();
+    let (lag, delta) = (
+        from_data.velocity_lag,
+        from_data.time_offset - IMU_TIME_OFFSET,
+    );
     eprintln!("GNSS velocity lag {lag:.4} s, IMU time offset correction {delta:+.4} s");
     // Both lie where the README's own checks put them: the velocity about half the 0.25 s
     // epoch behind the position; the IMU log received up to 0.15 s late (median 0.069 s).
     assert!((0.05..0.2).contains(&lag), "{lag}");
     assert!((-0.15..0.0).contains(&delta), "{delta}");
     let base = RunConfig {
-        noise,
-        velocity_lag: lag,
-        time_offset: IMU_TIME_OFFSET + delta,
         outages: outages.clone(),
-        ..RunConfig::default()
+        ..from_data
     };
 
     // Real time with NHC, and the RTS-smoothed trajectory of the same run.

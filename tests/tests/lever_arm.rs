@@ -10,7 +10,7 @@ use common::{
     assert_close, check_measurement, check_process, listing, proptest_config, rng, uniform,
 };
 use estimator_core::gating::Gated;
-use estimator_core::monte_carlo::{aggregate, ChaCha8Rng, MonteCarlo, RunRecord};
+use estimator_core::monte_carlo::{ChaCha8Rng, MonteCarlo, RunRecord};
 use estimator_core::nalgebra::{SVector, UnitQuaternion, Vector3};
 use estimator_core::{Measurement, Process};
 use estimator_models::lever_arm::{error_state, simulate_straight, Ins};
@@ -317,38 +317,5 @@ fn monte_carlo_nees_and_nis_inside_chi2_bounds() {
         .unwrap()
         .run(|_, rng| consistency_run(&cfg, rng))
         .unwrap();
-    let agg = aggregate(&records).unwrap();
-    let nees = agg.nees.summary(0.95).unwrap();
-    let bound = agg.nees_time_average_bounds(0.95).unwrap();
-    println!(
-        "ANEES {:.2} in {:?}, inside at {:.3}",
-        nees.time_average, bound, nees.fraction_inside
-    );
-    assert!(
-        nees.fraction_inside >= 0.9,
-        "NEES inside {:.3}",
-        nees.fraction_inside
-    );
-    assert!(
-        bound.contains(nees.time_average),
-        "ANEES {} not in {:?}",
-        nees.time_average,
-        bound
-    );
-    let nis = agg.nis.unwrap().summary(0.95).unwrap();
-    println!(
-        "NIS {:.2} in {:?}, inside at {:.3}",
-        nis.time_average, nis.time_average_bounds, nis.fraction_inside
-    );
-    assert!(
-        nis.fraction_inside >= 0.9,
-        "NIS inside {:.3}",
-        nis.fraction_inside
-    );
-    assert!(
-        nis.time_average_inside(),
-        "NIS {} not in {:?}",
-        nis.time_average,
-        nis.time_average_bounds
-    );
+    common::assert_nees_and_nis_consistent(&records);
 }

@@ -152,3 +152,45 @@ pub fn listing(functions: &[&SymbolicFunction]) -> String {
     }
     s
 }
+
+/// The Monte Carlo consistency check of the navigation models' tests: the averaged NEES and the
+/// NIS inside their 95 % χ² bounds at ≥ 90 % of the epochs, and their time averages inside
+/// their bounds (printed, then asserted).
+pub fn assert_nees_and_nis_consistent<const NX: usize>(
+    records: &[estimator_core::monte_carlo::RunRecord<NX>],
+) {
+    let agg = estimator_core::monte_carlo::aggregate(records).unwrap();
+    let nees = agg.nees.summary(0.95).unwrap();
+    let bound = agg.nees_time_average_bounds(0.95).unwrap();
+    println!(
+        "ANEES {:.2} in {:?}, inside at {:.3}",
+        nees.time_average, bound, nees.fraction_inside
+    );
+    let nis = agg.nis.as_ref().unwrap().summary(0.95).unwrap();
+    println!(
+        "NIS {:.3} in {:?}, inside at {:.3}",
+        nis.time_average, nis.time_average_bounds, nis.fraction_inside
+    );
+    assert!(
+        nees.fraction_inside >= 0.9,
+        "NEES inside {:.3}",
+        nees.fraction_inside
+    );
+    assert!(
+        bound.contains(nees.time_average),
+        "ANEES {} not in {:?}",
+        nees.time_average,
+        bound
+    );
+    assert!(
+        nis.fraction_inside >= 0.9,
+        "NIS inside {:.3}",
+        nis.fraction_inside
+    );
+    assert!(
+        nis.time_average_inside(),
+        "NIS {} not in {:?}",
+        nis.time_average,
+        nis.time_average_bounds
+    );
+}

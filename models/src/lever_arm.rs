@@ -560,15 +560,17 @@ pub fn simulate_straight(
 /// ```
 pub mod tight {
     use crate::gnss::corrections::{travel_time, Travel};
-    use crate::gnss::geodesy::{enu_rotation, geodetic_to_ecef, Geodetic};
-    use crate::gnss::pseudorange::ProcessNoiseDensities;
-    use crate::strapdown::{mechanise, radii, ImuNoise, Nominal, Switches};
+    use crate::gnss::geodesy::{az_el, enu_rotation, geodetic_to_ecef, Geodetic};
+    use crate::gnss::pseudorange::{discrete_q, CircularOrbit, ProcessNoiseDensities};
+    use crate::strapdown::{mechanise, radii, Epoch, ImuNoise, Nominal, SimConfig, Switches};
     use estimator_core::gating::{Gate, Gated};
     use estimator_core::model;
     use estimator_core::nalgebra::{
-        Matrix1, Matrix3, SMatrix, SVector, UnitQuaternion, Vector1, Vector3,
+        Matrix1, Matrix2, Matrix3, SMatrix, SVector, UnitQuaternion, Vector1, Vector2, Vector3,
     };
     use estimator_core::{Ekf, Error, ProcessNoise, Result};
+    use rand::Rng;
+    use rand_distr::StandardNormal;
 
     /// The 17-state error model: the strapdown 15 and the receiver clock errors, the IMU noise
     /// as input, the pseudorange to one satellite as the measurement.
@@ -698,6 +700,148 @@ pub mod tight {
             let d = x.dp + x.dth.cross(&cl);
             (r_ant + c_en * d - sat).norm() + b + x.db
         }
+    }
+
+    /// Settings of the pseudorange simulator [`simulate_pseudoranges`].
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct PseudorangeSim {
+        /// Pseudorange white-noise σ (m).
+        pub sigma: f64,
+        /// Elevation mask (rad).
+        pub mask: f64,
+        /// The true receiver clock at t = 0: bias (m) and drift (m/s).
+        pub clock0: (f64, f64),
+        /// The clock's noise densities (`pv`'s).
+        pub densities: ProcessNoiseDensities,
+    }
+
+    impl Default for PseudorangeSim {
+        /// σ 2 m, a 10° mask (0.17 rad), the clock at 50 m and 0.3 m/s, `pv`'s TCXO densities.
+        fn default() -> Self {
+            PseudorangeSim {
+                sigma: 2.0,
+                mask: 0.17,
+                clock0: (50.0, 0.3),
+                densities: ProcessNoiseDensities::default(),
+            }
+        }
+    }
+
+    /// One satellite's simulated pseudorange at a GNSS epoch.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct SatObs {
+        /// Index in the constellation.
+        pub index: usize,
+        /// Its orbit.
+        pub orbit: CircularOrbit,
+        /// The pseudorange (m).
+        pub rho: f64,
+        /// The geometric range |s_tx − r| (m) from the true antenna, without clock and noise.
+        pub range: f64,
+        /// The true antenna position in ECEF (m).
+        pub antenna: Vector3<f64>,
+    }
+
+    /// A simulated GNSS epoch: the satellites in view with their pseudoranges, and the true
+    /// clock.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct Observations {
+        /// Index of the IMU epoch (in the strapdown simulation) it belongs to.
+        pub k: usize,
+        /// Receive time (s).
+        pub t: f64,
+        /// The satellites above the mask.
+        pub sats: Vec<SatObs>,
+        /// The true clock bias (m) and drift (m/s).
+        pub clock: (f64, f64),
+    }
+
+    /// The output of [`simulate_pseudoranges`].
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct SimulatedPseudoranges {
+        /// The true clock bias (m) and drift (m/s) at every IMU epoch.
+        pub clock: Vec<(f64, f64)>,
+        /// The GNSS epochs.
+        pub epochs: Vec<Observations>,
+    }
+
+    /// Pseudoranges for a strapdown simulation (`data` from [`crate::strapdown::simulate`] with
+    /// `cfg`): the true receiver clock at every IMU epoch, the exact discrete two-state clock of
+    /// `sim.densities` stepped at the IMU interval from `sim.clock0`; and at the GNSS rate, for
+    /// every satellite of [`CircularOrbit::gps_like`] above the mask, the range from the true
+    /// antenna to the satellite at its transmit time in the receive-time ECEF frame,
+    /// |R_z(−ω_e τ) s(t − τ) − r_a(t)| with c τ equal to it (models I's
+    /// [`travel_time`], the code the filter uses at its estimate), plus the clock bias and
+    /// white noise of σ `sim.sigma`. The draws come from `rng`: the same state gives the same
+    /// data. Fails if the clock's
+    /// covariance is not positive definite (a density that is zero or negative) or a travel
+    /// time does not converge.
+    pub fn simulate_pseudoranges(
+        cfg: &SimConfig,
+        data: &[Epoch],
+        sim: &PseudorangeSim,
+        rng: &mut impl Rng,
+    ) -> Result<SimulatedPseudoranges> {
+        let dt = cfg.imu_dt();
+        let Q = discrete_q(dt, &sim.densities)
+            .fixed_view::<2, 2>(6, 6)
+            .into_owned();
+        let L = Q
+            .cholesky()
+            .ok_or(Error::NumericalFailure {
+                what: "the simulated clock's noise covariance (not positive definite)",
+            })?
+            .l();
+        let mut c = Vector2::new(sim.clock0.0, sim.clock0.1);
+        let mut clock = Vec::with_capacity(data.len());
+        for _ in 0..data.len() {
+            clock.push((c.x, c.y));
+            let w = Vector2::new(
+                rng.sample::<f64, _>(StandardNormal),
+                rng.sample::<f64, _>(StandardNormal),
+            );
+            c = Matrix2::new(1.0, dt, 0.0, 1.0) * c + L * w;
+        }
+        let every = (cfg.imu_rate / cfg.gnss_rate).round().max(1.0) as usize;
+        let orbits = CircularOrbit::gps_like();
+        let mut out = Vec::new();
+        for (k, e) in data.iter().enumerate().step_by(every) {
+            let lla = e
+                .truth
+                .antenna(&cfg.lever, &Vector3::zeros(), Switches::ALL)
+                .0;
+            let antenna = geodetic_to_ecef(&Geodetic {
+                lat: lla.x,
+                lon: lla.y,
+                h: lla.z,
+            });
+            let mut sats = Vec::new();
+            for (index, orbit) in orbits.iter().enumerate() {
+                let travel = travel_time(&antenna, |tau| Some(orbit.state(e.t - tau).0)).ok_or(
+                    Error::NumericalFailure {
+                        what: "the simulated signal travel time (did not converge)",
+                    },
+                )?;
+                if az_el(&antenna, &travel.sat).el > sim.mask {
+                    sats.push(SatObs {
+                        index,
+                        orbit: *orbit,
+                        rho: travel.range
+                            + clock[k].0
+                            + sim.sigma * rng.sample::<f64, _>(StandardNormal),
+                        range: travel.range,
+                        antenna,
+                    });
+                }
+            }
+            out.push(Observations {
+                k,
+                t: e.t,
+                sats,
+                clock: clock[k],
+            });
+        }
+        Ok(SimulatedPseudoranges { clock, epochs: out })
     }
 
     /// The rotation from NED to ECEF at latitude `lat`, longitude `lon`: its columns are the

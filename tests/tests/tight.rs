@@ -17,12 +17,14 @@ use common::{
 use estimator_core::consistency::ChiSquareSeries;
 use estimator_core::gating::Gated;
 use estimator_core::monte_carlo::{ChaCha8Rng, MonteCarlo, RunRecord};
-use estimator_core::nalgebra::{Matrix2, SVector, UnitQuaternion, Vector2, Vector3};
+use estimator_core::nalgebra::{Matrix2, SVector, UnitQuaternion, Vector3};
 use estimator_core::{Measurement, Process};
-use estimator_models::gnss::corrections::{earth_rotation, sagnac_range, travel_time};
+use estimator_models::gnss::corrections::{earth_rotation, sagnac_range};
 use estimator_models::gnss::geodesy::{az_el, geodetic_to_ecef, Geodetic, SPEED_OF_LIGHT};
-use estimator_models::gnss::pseudorange::{discrete_q, CircularOrbit, ProcessNoiseDensities};
-use estimator_models::lever_arm::tight::{error_state, ned_to_ecef, TightIns};
+use estimator_models::gnss::pseudorange::CircularOrbit;
+use estimator_models::lever_arm::tight::{
+    error_state, ned_to_ecef, simulate_pseudoranges, Observations, PseudorangeSim, SatObs, TightIns,
+};
 use estimator_models::strapdown::{
     self, radii, simulate, Epoch, Ins, Nominal, SimConfig, Switches,
 };
@@ -202,116 +204,21 @@ const MASK: f64 = 0.17;
 /// The true receiver clock at t = 0: bias (m) and drift (m/s).
 const CLOCK0: (f64, f64) = (50.0, 0.3);
 
-/// One satellite's pseudorange at a GNSS epoch.
-#[derive(Debug, Clone, Copy)]
-struct SatObs {
-    /// Index in the constellation.
-    index: usize,
-    orbit: CircularOrbit,
-    /// The pseudorange (m).
-    rho: f64,
-    /// The geometric range |s_tx − r| (m) from the true antenna, without clock and noise.
-    range: f64,
-    /// The true antenna position in ECEF (m).
-    antenna: Vector3<f64>,
-}
-
-/// A GNSS epoch: the satellites in view with their pseudoranges, and the true clock.
-struct Observations {
-    /// Index of the IMU epoch.
-    k: usize,
-    /// Receive time (s).
-    t: f64,
-    sats: Vec<SatObs>,
-    clock: (f64, f64),
-}
-
-/// The true receiver clock (bias in m, drift in m/s) at each of `steps` IMU epochs from
-/// `clock0`: the exact discrete two-state clock of `pv`'s densities ([`discrete_q`]) stepped at
-/// the IMU interval, so it is defined wherever the filter's error is evaluated and has the
-/// same statistics at the GNSS epochs as one step of the GNSS interval.
-fn clock_truth(
-    cfg: &SimConfig,
-    steps: usize,
-    clock0: (f64, f64),
-    r: &mut impl Rng,
-) -> Vec<(f64, f64)> {
-    let dt = cfg.imu_dt();
-    let Q = discrete_q(dt, &ProcessNoiseDensities::default())
-        .fixed_view::<2, 2>(6, 6)
-        .into_owned();
-    let L = Q.cholesky().unwrap().l();
-    let mut clock = Vector2::new(clock0.0, clock0.1);
-    let mut out = Vec::with_capacity(steps);
-    for _ in 0..steps {
-        out.push((clock.x, clock.y));
-        let w = Vector2::new(
-            r.sample::<f64, _>(StandardNormal),
-            r.sample::<f64, _>(StandardNormal),
-        );
-        clock = Matrix2::new(1.0, dt, 0.0, 1.0) * clock + L * w;
-    }
-    out
-}
-
-/// Pseudoranges at the GNSS rate from the true antenna position to the satellites above the
-/// mask, with the true receiver clock `clock` (one per IMU epoch, see [`clock_truth`]) and
-/// white noise of σ [`RHO_STD`]. The signal left the satellite a travel time τ before the
-/// receive time t and the Earth turned by ω_e τ meanwhile: the range is
-/// |R_z(−ω_e τ) s(t − τ) − r_a(t)| with c τ equal to it, by models I's [`travel_time`] (the
-/// same code the filter uses, at its estimate rather than at the truth).
-fn pseudoranges(
-    cfg: &SimConfig,
-    data: &[Epoch],
-    clock: &[(f64, f64)],
-    r: &mut impl Rng,
-) -> Vec<Observations> {
-    let every = (cfg.imu_rate / cfg.gnss_rate).round() as usize;
-    let orbits = CircularOrbit::gps_like();
-    let mut out = Vec::new();
-    for (k, e) in data.iter().enumerate().step_by(every) {
-        let lla = e
-            .truth
-            .antenna(&cfg.lever, &Vector3::zeros(), Switches::ALL)
-            .0;
-        let antenna = geodetic_to_ecef(&Geodetic {
-            lat: lla.x,
-            lon: lla.y,
-            h: lla.z,
-        });
-        let mut sats = Vec::new();
-        for (index, orbit) in orbits.iter().enumerate() {
-            let travel = travel_time(&antenna, |tau| Some(orbit.state(e.t - tau).0))
-                .expect("a circular orbit has a position at every time");
-            if az_el(&antenna, &travel.sat).el > MASK {
-                sats.push(SatObs {
-                    index,
-                    orbit: *orbit,
-                    rho: travel.range + clock[k].0 + RHO_STD * r.sample::<f64, _>(StandardNormal),
-                    range: travel.range,
-                    antenna,
-                });
-            }
-        }
-        out.push(Observations {
-            k,
-            t: e.t,
-            sats,
-            clock: clock[k],
-        });
-    }
-    out
-}
-
-/// The true clock and the pseudoranges of a simulated run, the clock starting at [`CLOCK0`].
+/// The true clock and the pseudoranges of a simulated run ([`simulate_pseudoranges`]), σ
+/// [`RHO_STD`], mask [`MASK`], the clock starting at [`CLOCK0`].
 fn observe(
     cfg: &SimConfig,
     data: &[Epoch],
     r: &mut impl Rng,
 ) -> (Vec<(f64, f64)>, Vec<Observations>) {
-    let clock = clock_truth(cfg, data.len(), CLOCK0, r);
-    let obs = pseudoranges(cfg, data, &clock, r);
-    (clock, obs)
+    let sim = PseudorangeSim {
+        sigma: RHO_STD,
+        mask: MASK,
+        clock0: CLOCK0,
+        ..PseudorangeSim::default()
+    };
+    let run = simulate_pseudoranges(cfg, data, &sim, r).unwrap();
+    (run.clock, run.epochs)
 }
 
 /// How the filter places the satellite.

@@ -1,0 +1,89 @@
+//! `estimator`: the command-line program of the estimator workspace.
+//!
+//! - `estimator` / `estimator demo`: the course's tunnel scenario (dead reckoning, GNSS alone,
+//!   GNSS/INS fusion), a table of errors and an SVG plot.
+//! - `estimator list`: the ready-made models.
+//! - `estimator explain MODEL`: states, inputs, equations and symbolic Jacobians.
+//! - `estimator simulate MODEL`: truth and noisy sensor data as CSV.
+//! - `estimator run MODEL -i data.csv`: the model's filter over a CSV log.
+//! - `estimator gnss OBS NAV`: single-point positioning and the EKF over RINEX files.
+//!
+//! Exit codes: 0 success, 1 failure at run time (including bad input data), 2 bad usage.
+
+mod demo;
+mod error;
+mod explain;
+mod gnss;
+mod list;
+mod plot;
+mod progress;
+mod registry;
+mod run;
+mod simulate;
+mod table;
+mod tuning;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+pub use error::CliError;
+
+/// State estimation with symbolic Jacobians: ready-made navigation models, simulation, and
+/// filters over sensor logs.
+#[derive(Debug, Parser)]
+#[command(name = "estimator", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do (default: `demo`).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The course's tunnel scenario: a simulated car with an IMU and GNSS loses GNSS for 30 s;
+    /// dead reckoning, GNSS alone and GNSS/INS fusion compared in a table and an SVG plot.
+    Demo(demo::DemoArgs),
+    /// The ready-made models, with their states, inputs and measurements.
+    List(list::ListArgs),
+    /// A model's states, inputs, equations and symbolic Jacobians (F, G, each H).
+    Explain(explain::ExplainArgs),
+    /// Truth and noisy sensor data of a model as CSV.
+    Simulate(simulate::SimulateArgs),
+    /// Runs a model's filter over a CSV log.
+    Run(run::RunArgs),
+    /// Single-point positioning and the EKF over RINEX observation and navigation files.
+    Gnss(gnss::GnssArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => demo::demo(&demo::DemoArgs::default()),
+        Some(Command::Demo(a)) => demo::demo(&a),
+        Some(Command::List(a)) => list::list(&a),
+        Some(Command::Explain(a)) => explain::explain(&a),
+        Some(Command::Simulate(a)) => simulate::simulate(&a),
+        Some(Command::Run(a)) => run::run(&a),
+        Some(Command::Gnss(a)) => gnss::gnss(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+/// An output path argument: `-` is standard output.
+pub fn is_stdout(p: &std::path::Path) -> bool {
+    p == std::path::Path::new("-")
+}
+
+/// Resolves a path argument that may be absent.
+pub fn path_or(p: &Option<PathBuf>, default: &str) -> PathBuf {
+    p.clone().unwrap_or_else(|| PathBuf::from(default))
+}

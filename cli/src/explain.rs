@@ -1,9 +1,22 @@
-//! `estimator explain MODEL`. (Owned by the models/run work.)
+//! `estimator explain MODEL`: states, inputs, equations and the symbolic Jacobians (F, G, each
+//! H) with their sizes and structural zero patterns; `--latex` and `--json` forms; `--at` to
+//! evaluate the values and Jacobians at a point given in JSON.
+//!
+//! The point file has exactly three objects: `state` (every state component by name), `input`
+//! (every input component; `{}` when the model has none) and `params` (every parameter of the
+//! model's functions, e.g. `dt`; a number, or an array of numbers for a vector or matrix
+//! parameter, matrices row by row). A missing or extra key is an error naming it.
 
-use std::path::PathBuf;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
+use estimator_core::symbolic::{Jacobian, Kind, SymbolicFunction};
+use serde_json::{json, Map, Value};
 
+use crate::list::{info_json, names};
+use crate::registry::{self, Model, Params, Var};
+use crate::tuning::print_defaults;
 use crate::CliError;
 
 /// Arguments of `estimator explain`.
@@ -19,11 +32,307 @@ pub struct ExplainArgs {
     pub json: bool,
     /// Evaluate the functions and Jacobians at the state, input and parameters in this JSON
     /// file and print JSON.
-    #[arg(long, value_name = "POINT.json")]
+    #[arg(long, value_name = "POINT.json", conflicts_with = "latex")]
     pub at: Option<PathBuf>,
 }
 
 /// Explains a model.
-pub fn explain(_args: &ExplainArgs) -> Result<(), CliError> {
-    Err(CliError::Run("explain: not implemented yet".into()))
+pub fn explain(args: &ExplainArgs) -> Result<(), CliError> {
+    let model = registry::find(&args.model)?;
+    let text = if let Some(point) = &args.at {
+        let v = evaluate_at(model.as_ref(), point)?;
+        pretty(&v)?
+    } else if args.json {
+        pretty(&explain_json(model.as_ref()))?
+    } else if args.latex {
+        explain_latex(model.as_ref())
+    } else {
+        explain_text(model.as_ref())
+    };
+    crate::table::write_text(Path::new("-"), &text)
+}
+
+fn pretty(v: &Value) -> Result<String, CliError> {
+    let mut s = serde_json::to_string_pretty(v).map_err(|e| CliError::Run(format!("JSON: {e}")))?;
+    s.push('\n');
+    Ok(s)
+}
+
+fn explain_text(model: &dyn Model) -> String {
+    let i = model.info();
+    let mut s = String::new();
+    let _ = writeln!(s, "{}: {}\n", i.name, i.description);
+    let _ = writeln!(s, "state x:  {}", names(&i.states));
+    let _ = writeln!(
+        s,
+        "input u:  {}",
+        if i.inputs.is_empty() {
+            "(none)".into()
+        } else {
+            names(&i.inputs)
+        }
+    );
+    for sensor in &i.sensors {
+        let _ = writeln!(
+            s,
+            "sensor:   {} → columns {}",
+            sensor.function,
+            names(&sensor.columns)
+        );
+    }
+    let _ = writeln!(s, "params:   {}\n", i.params().join(", "));
+    for f in i.symbolic {
+        let _ = writeln!(s, "{f}");
+    }
+    s.push_str(&print_defaults(i.name, &model.tuning()));
+    s
+}
+
+fn explain_latex(model: &dyn Model) -> String {
+    let i = model.info();
+    let mut s = format!("% {}: {}\n", i.name, i.description);
+    for f in i.symbolic {
+        let prime = if f.kind == Kind::Process { "^+" } else { "" };
+        let _ = writeln!(s, "% {}({})", f.name, f.params.join(", "));
+        s.push_str("\\begin{aligned}\n");
+        for (name, v) in f.outputs.iter().zip(f.values) {
+            let _ = writeln!(s, "{}{prime} &= {} \\\\", latex_name(name), v.latex);
+        }
+        s.push_str("\\end{aligned}\n");
+        for j in f.jacobians {
+            let _ = writeln!(
+                s,
+                "% {}: {}×{}, {} nonzeros\n{} = {}",
+                j.name,
+                j.rows(),
+                j.cols(),
+                j.nonzeros(),
+                j.name,
+                j.to_latex()
+            );
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// A component name as LaTeX: `p[0]` → `p_{0}`, `theta` → `\theta`.
+fn latex_name(name: &str) -> String {
+    const GREEK: [&str; 8] = [
+        "theta", "phi", "psi", "omega", "alpha", "beta", "gamma", "rho",
+    ];
+    let (base, index) = match name.split_once('[') {
+        Some((b, rest)) => (b, Some(rest.trim_end_matches(']'))),
+        None => (name, None),
+    };
+    let base = if GREEK.contains(&base) {
+        format!("\\{base}")
+    } else if base.chars().count() > 1 {
+        format!("\\mathrm{{{base}}}")
+    } else {
+        base.to_string()
+    };
+    match index {
+        Some(i) => format!("{base}_{{{i}}}"),
+        None => base,
+    }
+}
+
+fn jacobian_json(j: &Jacobian) -> Value {
+    json!({
+        "name": j.name,
+        "of": j.of,
+        "wrt": j.wrt,
+        "rows": j.rows(),
+        "cols": j.cols(),
+        "row_names": j.row_names,
+        "col_names": j.col_names,
+        "nonzeros": j.nonzeros(),
+        "pattern": j.pattern().lines().collect::<Vec<_>>(),
+        "latex": j.to_latex(),
+        "entries": j.entries.iter().map(|e| json!({
+            "row": e.row,
+            "col": e.col,
+            "infix": e.expr.infix,
+            "latex": e.expr.latex,
+            "constant": e.constant,
+            "state_independent": e.state_independent,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn function_json(f: &SymbolicFunction) -> Value {
+    json!({
+        "name": f.name,
+        "kind": match f.kind { Kind::Process => "process", Kind::Measurement => "measurement" },
+        "params": f.params,
+        "outputs": f.outputs,
+        "values": f.values.iter().map(|v| json!({"infix": v.infix, "latex": v.latex})).collect::<Vec<_>>(),
+        "operations": f.operations,
+        "jacobians": f.jacobians.iter().map(jacobian_json).collect::<Vec<_>>(),
+    })
+}
+
+fn explain_json(model: &dyn Model) -> Value {
+    let i = model.info();
+    let mut v = info_json(i);
+    v["params"] = json!(i.params());
+    v["functions"] = i.symbolic.iter().map(|f| function_json(f)).collect();
+    v["tuning"] = model
+        .tuning()
+        .iter()
+        .map(|k| {
+            let default = match &k.default {
+                crate::tuning::Value::Num(x) => json!(x),
+                crate::tuning::Value::Array(a) => json!(a),
+            };
+            json!({"key": k.key, "default": default, "doc": k.doc})
+        })
+        .collect();
+    v
+}
+
+/// The line (from 1) of the first `"key"` in `text`, 0 if absent.
+fn line_of_key(text: &str, key: &str) -> usize {
+    let quoted = format!("\"{key}\"");
+    text.lines()
+        .position(|l| l.contains(&quoted))
+        .map_or(0, |i| i + 1)
+}
+
+/// Reads a JSON object's numbers for exactly the `names` given.
+fn numbers(
+    path: &Path,
+    text: &str,
+    obj: &Map<String, Value>,
+    what: &str,
+    names: &[(String, usize)],
+) -> Result<Vec<Vec<f64>>, CliError> {
+    for k in obj.keys() {
+        if !names.iter().any(|(n, _)| n == k) {
+            let known: Vec<&str> = names.iter().map(|(n, _)| n.as_str()).collect();
+            return Err(CliError::input(
+                path,
+                line_of_key(text, k),
+                0,
+                format!(
+                    "unknown key `{k}` in `{what}` (the keys are: {})",
+                    known.join(", ")
+                ),
+            ));
+        }
+    }
+    let mut out = Vec::with_capacity(names.len());
+    for (n, len) in names {
+        let Some(v) = obj.get(n) else {
+            return Err(CliError::input(
+                path,
+                0,
+                0,
+                format!("missing key `{n}` in `{what}`"),
+            ));
+        };
+        let mut flat = Vec::new();
+        let ok = flatten(v, &mut flat);
+        if !ok || flat.len() != *len || flat.iter().any(|x| !x.is_finite()) {
+            return Err(CliError::input(
+                path,
+                line_of_key(text, n),
+                0,
+                format!(
+                    "`{what}.{n}` must be {}, not `{v}`",
+                    if *len == 1 {
+                        "a number".to_string()
+                    } else {
+                        format!("an array of {len} numbers")
+                    }
+                ),
+            ));
+        }
+        out.push(flat);
+    }
+    Ok(out)
+}
+
+fn flatten(v: &Value, out: &mut Vec<f64>) -> bool {
+    match v {
+        Value::Number(n) => n.as_f64().map(|x| out.push(x)).is_some(),
+        Value::Array(a) => a.iter().all(|x| flatten(x, out)),
+        _ => false,
+    }
+}
+
+fn single(vars: &[Var]) -> Vec<(String, usize)> {
+    vars.iter().map(|v| (v.name.clone(), 1)).collect()
+}
+
+/// Evaluates every function of `model` at the point in `path`.
+pub fn evaluate_at(model: &dyn Model, path: &Path) -> Result<Value, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+    let root: Value = serde_json::from_str(&text)
+        .map_err(|e| CliError::input(path, e.line(), e.column(), format!("JSON: {e}")))?;
+    let Value::Object(root) = root else {
+        return Err(CliError::input(path, 1, 1, "expected a JSON object"));
+    };
+    let i = model.info();
+    let sections = ["state", "input", "params"];
+    let empty = Map::new();
+    let mut objs = Vec::new();
+    for k in root.keys() {
+        if !sections.contains(&k.as_str()) {
+            return Err(CliError::input(
+                path,
+                line_of_key(&text, k),
+                0,
+                format!("unknown key `{k}` (the keys are: state, input, params)"),
+            ));
+        }
+    }
+    for s in sections {
+        match root.get(s) {
+            Some(Value::Object(o)) => objs.push(o),
+            Some(_) => {
+                return Err(CliError::input(
+                    path,
+                    line_of_key(&text, s),
+                    0,
+                    format!("`{s}` must be an object"),
+                ))
+            }
+            None if s == "input" && i.inputs.is_empty() => objs.push(&empty),
+            None => return Err(CliError::input(path, 0, 0, format!("missing key `{s}`"))),
+        }
+    }
+    let flat = |v: Vec<Vec<f64>>| v.into_iter().flatten().collect::<Vec<f64>>();
+    let x = flat(numbers(path, &text, objs[0], "state", &single(&i.states))?);
+    let u = flat(numbers(path, &text, objs[1], "input", &single(&i.inputs))?);
+    let pnames: Vec<(String, usize)> = i
+        .params()
+        .iter()
+        .map(|p| (p.to_string(), model.param_len(p)))
+        .collect();
+    let pvals = numbers(path, &text, objs[2], "params", &pnames)?;
+    let params: Params = pnames.into_iter().map(|(n, _)| n).zip(pvals).collect();
+    let evals = model.evaluate(&x, &u, &params)?;
+    let functions: Vec<Value> = evals
+        .iter()
+        .zip(i.symbolic)
+        .map(|(e, f)| {
+            let mut o = json!({
+                "name": e.function,
+                "outputs": f.outputs,
+                "values": e.values,
+            });
+            for (name, m) in &e.jacobians {
+                o[*name] = json!(m);
+            }
+            o
+        })
+        .collect();
+    Ok(json!({
+        "model": i.name,
+        "state": i.states.iter().map(|v| v.name.clone()).collect::<Vec<_>>(),
+        "input": i.inputs.iter().map(|v| v.name.clone()).collect::<Vec<_>>(),
+        "functions": functions,
+    }))
 }

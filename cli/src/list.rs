@@ -1,7 +1,11 @@
-//! `estimator list`. (Owned by the models/run work.)
+//! `estimator list`: the ready-made models with their states, inputs and measurements.
+
+use std::fmt::Write as _;
 
 use clap::Args;
+use serde_json::json;
 
+use crate::registry::{self, Info, Var};
 use crate::CliError;
 
 /// Arguments of `estimator list`.
@@ -13,6 +17,70 @@ pub struct ListArgs {
 }
 
 /// Lists the ready-made models.
-pub fn list(_args: &ListArgs) -> Result<(), CliError> {
-    Err(CliError::Run("list: not implemented yet".into()))
+pub fn list(args: &ListArgs) -> Result<(), CliError> {
+    let models = registry::all();
+    let infos: Vec<&Info> = models.iter().map(|m| m.info()).collect();
+    let text = if args.json {
+        let v: Vec<serde_json::Value> = infos.iter().map(|i| info_json(i)).collect();
+        let mut s =
+            serde_json::to_string_pretty(&v).map_err(|e| CliError::Run(format!("JSON: {e}")))?;
+        s.push('\n');
+        s
+    } else {
+        let mut s = String::new();
+        for i in infos {
+            let _ = writeln!(s, "{}: {}", i.name, i.description);
+            let _ = writeln!(s, "  states:       {}", names(&i.states));
+            let _ = writeln!(
+                s,
+                "  inputs:       {}",
+                if i.inputs.is_empty() {
+                    "(none)".to_string()
+                } else {
+                    names(&i.inputs)
+                }
+            );
+            for sensor in &i.sensors {
+                let _ = writeln!(
+                    s,
+                    "  measurement:  {} = {}",
+                    sensor.function,
+                    names(&sensor.columns)
+                );
+            }
+            s.push('\n');
+        }
+        s
+    };
+    crate::table::write_text(std::path::Path::new("-"), &text)
+}
+
+/// `name [unit], …`.
+pub fn names(vars: &[Var]) -> String {
+    let v: Vec<String> = vars
+        .iter()
+        .map(|v| format!("{} [{}]", v.name, v.unit))
+        .collect();
+    v.join(", ")
+}
+
+/// Names and units as JSON objects.
+pub fn vars_json(vars: &[Var]) -> serde_json::Value {
+    vars.iter()
+        .map(|v| json!({"name": v.name, "unit": v.unit}))
+        .collect()
+}
+
+/// A model's description as JSON.
+pub fn info_json(i: &Info) -> serde_json::Value {
+    json!({
+        "name": i.name,
+        "description": i.description,
+        "states": vars_json(&i.states),
+        "inputs": vars_json(&i.inputs),
+        "measurements": i.sensors.iter().map(|s| json!({
+            "function": s.function,
+            "columns": vars_json(&s.columns),
+        })).collect::<Vec<_>>(),
+    })
 }

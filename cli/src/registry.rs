@@ -1,1 +1,903 @@
-//! (Owned by the models/run work.)
+//! The ready-made models the program knows, each behind the object-safe [`Model`] trait: its
+//! names and units, symbolic functions, tuning defaults, simulator and filter.
+//!
+//! Most models are an EKF on a `#[model]` module run over a log row by row ([`EkfModel`]): the
+//! process predicts from one row's time to the next with the earlier row's inputs (an input
+//! reading holds over [t, t + dt], as the simulators define it), then every sensor with cells in
+//! the row is fused in the order the model lists them.
+#![allow(non_snake_case)]
+
+use std::collections::BTreeMap;
+
+use estimator_core::nalgebra::{Matrix2x4, SMatrix, SVector};
+use estimator_core::symbolic::{Kind, SymbolicFunction};
+use estimator_core::{Ekf, Gate, Gated, Layout, Measurement, Process, ProcessNoise};
+use estimator_models::{car, crane};
+
+use crate::tuning::{Key, Tuning, Value};
+use crate::CliError;
+
+/// A named quantity with its unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Var {
+    /// Name (a CSV column, a state component).
+    pub name: String,
+    /// Unit, e.g. `m/s²`.
+    pub unit: &'static str,
+}
+
+/// A sensor: one measurement function and the CSV columns of its components.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorInfo {
+    /// The measurement function's name (`range`).
+    pub function: &'static str,
+    /// One column per component of z.
+    pub columns: Vec<Var>,
+}
+
+/// What a model is: names, units and symbolic functions.
+#[derive(Debug, Clone)]
+pub struct Info {
+    /// The name used on the command line.
+    pub name: &'static str,
+    /// One line.
+    pub description: &'static str,
+    /// The state components.
+    pub states: Vec<Var>,
+    /// The input components.
+    pub inputs: Vec<Var>,
+    /// The sensors.
+    pub sensors: Vec<SensorInfo>,
+    /// The symbolic functions: the process, then the measurements.
+    pub symbolic: &'static [&'static SymbolicFunction],
+}
+
+impl Info {
+    /// Every CSV column a log of this model has: `t`, inputs, measurements (no truth).
+    pub fn data_columns(&self) -> Vec<String> {
+        let mut c = vec!["t".to_string()];
+        c.extend(self.inputs.iter().map(|v| v.name.clone()));
+        for s in &self.sensors {
+            c.extend(s.columns.iter().map(|v| v.name.clone()));
+        }
+        c
+    }
+
+    /// The parameters of the symbolic functions, in order of first use, without repeats.
+    pub fn params(&self) -> Vec<&'static str> {
+        let mut p: Vec<&'static str> = Vec::new();
+        for f in self.symbolic {
+            for &name in f.params {
+                if !p.contains(&name) {
+                    p.push(name);
+                }
+            }
+        }
+        p
+    }
+}
+
+/// Model parameters by name, each flattened (matrices row by row).
+pub type Params = BTreeMap<String, Vec<f64>>;
+
+/// A function evaluated at a point: its values and Jacobians.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// The function's name.
+    pub function: &'static str,
+    /// f(x, u) or h(x), named by the function's outputs.
+    pub values: Vec<f64>,
+    /// (`F`, rows), (`G`, rows) or (`H`, rows).
+    pub jacobians: Vec<(&'static str, Vec<Vec<f64>>)>,
+}
+
+/// Options of `simulate`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    /// Length (s).
+    pub duration: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Outages of the absolute sensor, (start, end) in s: no sample with start ≤ t < end.
+    pub outages: Vec<(f64, f64)>,
+}
+
+impl SimOptions {
+    /// Whether `t` is in an outage.
+    pub fn out(&self, t: f64) -> bool {
+        self.outages.iter().any(|&(a, b)| a <= t && t < b)
+    }
+}
+
+/// A simulated log: columns `t`, inputs, measurements, `true_<state>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sim {
+    /// Column names.
+    pub columns: Vec<String>,
+    /// Rows.
+    pub rows: Vec<Vec<Option<f64>>>,
+}
+
+/// A log ready for a filter: for every row its time, the inputs (held), and each sensor's z.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Log {
+    /// Times (s), nondecreasing.
+    pub t: Vec<f64>,
+    /// Input values of each row (the last reading held where a cell is empty).
+    pub u: Vec<Vec<f64>>,
+    /// For each row and sensor, z when the sensor has a sample.
+    pub z: Vec<Vec<Option<Vec<f64>>>>,
+    /// For each row, the true state when the log has every `true_<state>` column.
+    pub truth: Option<Vec<Vec<f64>>>,
+}
+
+/// The filter's result at one row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// The state after the row's updates.
+    pub x: Vec<f64>,
+    /// Its σ (square roots of P's diagonal).
+    pub sigma: Vec<f64>,
+    /// For each sensor with a sample at this row, its NIS and whether the gate rejected it.
+    pub nis: Vec<Option<(f64, bool)>>,
+    /// NEES against the truth, when the log has it.
+    pub nees: Option<f64>,
+}
+
+/// A ready-made model.
+pub trait Model {
+    /// Names, units, symbolic functions.
+    fn info(&self) -> &Info;
+    /// The tuning keys with their defaults.
+    fn tuning(&self) -> Vec<Key>;
+    /// The size of each parameter of [`Info::params`] (1 for a number).
+    fn param_len(&self, name: &str) -> usize;
+    /// Evaluates every function at state `x`, input `u` and `params`.
+    fn evaluate(&self, x: &[f64], u: &[f64], params: &Params) -> Result<Vec<Evaluation>, CliError>;
+    /// Simulates a log with truth.
+    fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError>;
+    /// Runs the filter over `log`, calling `progress` with each row's index.
+    fn run(
+        &self,
+        log: &Log,
+        tuning: &Tuning,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Vec<Estimate>, CliError>;
+}
+
+/// Every model, in the order `list` shows them.
+pub fn all() -> Vec<Box<dyn Model>> {
+    vec![
+        Box::new(crane_accelerating()),
+        Box::new(crane_four_state()),
+        Box::new(car_compass()),
+        Box::new(car_gyro()),
+        Box::new(car_both()),
+    ]
+}
+
+/// The model named `name`, or a usage error listing the known names.
+pub fn find(name: &str) -> Result<Box<dyn Model>, CliError> {
+    let mut models = all();
+    match models.iter().position(|m| m.info().name == name) {
+        Some(i) => Ok(models.swap_remove(i)),
+        None => {
+            let names: Vec<&str> = models.iter().map(|m| m.info().name).collect();
+            Err(CliError::Usage(format!(
+                "unknown model `{name}`; the models are: {}",
+                names.join(", ")
+            )))
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// A measurement, type-erased over its dimension.
+
+/// A measurement function behind a trait object of the state dimension alone.
+trait DynSensor<const NX: usize> {
+    /// h(x) and H at `x`.
+    fn evaluate(&self, x: &[f64], p: &Params) -> Result<(Vec<f64>, Vec<Vec<f64>>), CliError>;
+    /// The declared σ of each component, if declared.
+    fn default_sigma(&self) -> Option<Vec<f64>>;
+    /// A (gated) update with `z` and R = diag(σ²): the NIS and whether it was rejected.
+    fn update(
+        &self,
+        ekf: &mut Ekf<NX>,
+        z: &[f64],
+        sigma: &[f64],
+        gate: Option<&Gate>,
+        p: &Params,
+    ) -> Result<(f64, bool), CliError>;
+}
+
+/// A generated measurement model with a way to build its parameters.
+struct Sensor<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize> {
+    model: M,
+    params: fn(&Params) -> M::Params,
+    /// A component that is an angle: z is moved by whole turns to lie near h(x).
+    angle: Option<usize>,
+}
+
+impl<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize> DynSensor<NX> for Sensor<M, NX, NZ> {
+    fn evaluate(&self, x: &[f64], p: &Params) -> Result<(Vec<f64>, Vec<Vec<f64>>), CliError> {
+        let x = vector::<NX>(x)?;
+        let o = self.model.observe(&x, &(self.params)(p));
+        Ok((o.z.iter().copied().collect(), rows(&o.H)))
+    }
+
+    fn default_sigma(&self) -> Option<Vec<f64>> {
+        self.model
+            .default_variance()
+            .map(|v| v.iter().map(|v| v.sqrt()).collect())
+    }
+
+    fn update(
+        &self,
+        ekf: &mut Ekf<NX>,
+        z: &[f64],
+        sigma: &[f64],
+        gate: Option<&Gate>,
+        p: &Params,
+    ) -> Result<(f64, bool), CliError> {
+        let params = (self.params)(p);
+        let mut z = vector::<NZ>(z)?;
+        if let Some(i) = self.angle {
+            let zhat = self.model.value(ekf.state(), &params);
+            z[i] = car::heading_near(z[i], zhat[i]);
+        }
+        let R = SMatrix::<f64, NZ, NZ>::from_diagonal(&vector::<NZ>(sigma)?.map(|s| s * s));
+        match gate {
+            None => {
+                let nu = ekf.update(&self.model, &z, &params, &R)?;
+                Ok((nu.nis, false))
+            }
+            Some(g) => match ekf.update_gated(&self.model, &z, &params, &R, g)? {
+                Gated::Accepted(nu) => Ok((nu.nis, false)),
+                Gated::Rejected { innovation, .. } => Ok((innovation.nis, true)),
+            },
+        }
+    }
+}
+
+/// A slice as a fixed-size vector.
+fn vector<const N: usize>(v: &[f64]) -> Result<SVector<f64, N>, CliError> {
+    if v.len() != N {
+        return Err(CliError::Run(format!(
+            "internal: {} values where {N} are needed",
+            v.len()
+        )));
+    }
+    Ok(SVector::<f64, N>::from_column_slice(v))
+}
+
+/// A matrix as nested rows.
+fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
+    (0..R)
+        .map(|r| (0..C).map(|c| m[(r, c)]).collect())
+        .collect()
+}
+
+/// Parameter `name` from `p`, zero-padded to `n` (the callers check the keys first).
+fn param(p: &Params, name: &str, n: usize) -> Vec<f64> {
+    let mut v = p.get(name).cloned().unwrap_or_default();
+    v.resize(n, 0.0);
+    v
+}
+
+// ---------------------------------------------------------------------------------------------
+// The EKF over a `#[model]` module.
+
+/// An EKF model: a generated process, its sensors, and the defaults of its tuning.
+pub struct EkfModel<P: Process<NX, NU>, const NX: usize, const NU: usize> {
+    info: Info,
+    process: P,
+    step_params: fn(f64, &Params) -> P::Params,
+    sensors: Vec<Box<dyn DynSensor<NX>>>,
+    /// Runtime parameters other than `dt`, with their defaults (flattened row by row).
+    params: Vec<(&'static str, Vec<f64>, &'static str)>,
+    x0: [f64; NX],
+    sigma0: [f64; NX],
+    /// σ of the white noise on each input; `None`: the model's declared value.
+    q: Option<[f64; NU]>,
+    /// σ of each state's random walk per √s; `None`: the model's declared value.
+    random_walk: Option<[f64; NX]>,
+    /// σ of each measurement component where the model declares none.
+    r: Vec<Option<Vec<f64>>>,
+    simulate: fn(&SimOptions) -> Result<Sim, CliError>,
+}
+
+impl<P: Process<NX, NU>, const NX: usize, const NU: usize> EkfModel<P, NX, NU> {
+    /// The defaults of Q: (input σ, random-walk σ).
+    fn default_q(&self) -> (Vec<f64>, Vec<f64>) {
+        let declared = self.process.default_noise();
+        let q = match self.q {
+            Some(q) => q.to_vec(),
+            None => declared.input_variance.iter().map(|v| v.sqrt()).collect(),
+        };
+        let rw = match self.random_walk {
+            Some(r) => r.to_vec(),
+            None => declared.random_walk.iter().map(|v| v.sqrt()).collect(),
+        };
+        (q, rw)
+    }
+
+    fn params_of(&self, tuning: &Tuning) -> Result<Params, CliError> {
+        let mut p = Params::new();
+        for (name, default, _) in &self.params {
+            let v = if default.len() == 1 {
+                vec![tuning.num(&format!("params.{name}"))?]
+            } else {
+                tuning.array(&format!("params.{name}"))?.to_vec()
+            };
+            p.insert(name.to_string(), v);
+        }
+        Ok(p)
+    }
+}
+
+impl<P: Process<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<P, NX, NU> {
+    fn info(&self) -> &Info {
+        &self.info
+    }
+
+    fn tuning(&self) -> Vec<Key> {
+        let i = &self.info;
+        let mut k = vec![Key::num(
+            "gate",
+            0.9999,
+            "probability of the χ² gate on every update (1: no gating)",
+        )];
+        for (s, v) in i.states.iter().zip(self.x0) {
+            k.push(Key::num(
+                format!("x0.{}", s.name),
+                v,
+                format!("initial {} ({})", s.name, s.unit),
+            ));
+        }
+        for (s, v) in i.states.iter().zip(self.sigma0) {
+            k.push(Key::num(
+                format!("sigma0.{}", s.name),
+                v,
+                format!("initial σ of {} ({}); P₀ = diag(σ²)", s.name, s.unit),
+            ));
+        }
+        let (q, rw) = self.default_q();
+        for (s, v) in i.inputs.iter().zip(q) {
+            k.push(Key::num(
+                format!("q.{}", s.name),
+                v,
+                format!("white-noise σ of input {} ({})", s.name, s.unit),
+            ));
+        }
+        for (s, v) in i.states.iter().zip(rw) {
+            k.push(Key::num(
+                format!("random_walk.{}", s.name),
+                v,
+                format!("random-walk σ of {} ({}/√s)", s.name, s.unit),
+            ));
+        }
+        for (j, sensor) in i.sensors.iter().enumerate() {
+            let declared = self.sensors[j].default_sigma();
+            let given = self.r.get(j).cloned().flatten();
+            for (c, col) in sensor.columns.iter().enumerate() {
+                let v = given
+                    .as_ref()
+                    .or(declared.as_ref())
+                    .and_then(|s| s.get(c).copied())
+                    .unwrap_or(1.0);
+                k.push(Key::num(
+                    format!("r.{}", col.name),
+                    v,
+                    format!("measurement σ of {} ({})", col.name, col.unit),
+                ));
+            }
+        }
+        for (name, default, doc) in &self.params {
+            k.push(Key {
+                key: format!("params.{name}"),
+                default: if default.len() == 1 {
+                    Value::Num(default[0])
+                } else {
+                    Value::Array(default.clone())
+                },
+                doc: doc.to_string(),
+            });
+        }
+        k
+    }
+
+    fn param_len(&self, name: &str) -> usize {
+        self.params
+            .iter()
+            .find(|p| p.0 == name)
+            .map_or(1, |p| p.1.len())
+    }
+
+    fn evaluate(&self, x: &[f64], u: &[f64], params: &Params) -> Result<Vec<Evaluation>, CliError> {
+        let xv = vector::<NX>(x)?;
+        let uv = vector::<NU>(u)?;
+        let dt = params
+            .get("dt")
+            .and_then(|v| v.first().copied())
+            .unwrap_or(0.0);
+        let tr = self
+            .process
+            .transition(&xv, &uv, &(self.step_params)(dt, params));
+        let symbolic = self.info.symbolic;
+        let mut out = vec![Evaluation {
+            function: symbolic.first().map_or("step", |s| s.name),
+            values: tr.x.iter().copied().collect(),
+            jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
+        }];
+        for (s, f) in self.sensors.iter().zip(&symbolic[1..]) {
+            let (z, H) = s.evaluate(x, params)?;
+            out.push(Evaluation {
+                function: f.name,
+                values: z,
+                jacobians: vec![("H", H)],
+            });
+        }
+        Ok(out)
+    }
+
+    fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
+        (self.simulate)(opts)
+    }
+
+    fn run(
+        &self,
+        log: &Log,
+        tuning: &Tuning,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Vec<Estimate>, CliError> {
+        let i = &self.info;
+        let get = |prefix: &str, names: &mut dyn Iterator<Item = &Var>| {
+            names
+                .map(|v| tuning.num(&format!("{prefix}.{}", v.name)))
+                .collect::<Result<Vec<f64>, CliError>>()
+        };
+        let x0 = get("x0", &mut i.states.iter())?;
+        let s0 = get("sigma0", &mut i.states.iter())?;
+        let q = get("q", &mut i.inputs.iter())?;
+        let rw = get("random_walk", &mut i.states.iter())?;
+        let r: Vec<Vec<f64>> = i
+            .sensors
+            .iter()
+            .map(|s| get("r", &mut s.columns.iter()))
+            .collect::<Result<_, _>>()?;
+        let params = self.params_of(tuning)?;
+        let gate = tuning.gate()?;
+        let noise = ProcessNoise {
+            input_variance: vector::<NU>(&q)?.map(|s| s * s),
+            random_walk: vector::<NX>(&rw)?.map(|s| s * s),
+        };
+        let P0 = SMatrix::<f64, NX, NX>::from_diagonal(&vector::<NX>(&s0)?.map(|s| s * s));
+        let mut ekf = Ekf::new(vector::<NX>(&x0)?, P0)?;
+        let mut out = Vec::with_capacity(log.t.len());
+        let at = |k: usize, e: CliError| match e {
+            CliError::Run(m) => CliError::Run(format!("at t = {} s: {m}", log.t[k])),
+            e => e,
+        };
+        for k in 0..log.t.len() {
+            progress(k);
+            if k > 0 {
+                let dt = log.t[k] - log.t[k - 1];
+                if dt > 0.0 {
+                    let u = vector::<NU>(&log.u[k - 1])?;
+                    ekf.predict(&self.process, &u, &(self.step_params)(dt, &params), &noise)
+                        .map_err(|e| at(k, e.into()))?;
+                }
+            }
+            let mut nis = Vec::with_capacity(self.sensors.len());
+            for (j, s) in self.sensors.iter().enumerate() {
+                nis.push(match &log.z[k][j] {
+                    None => None,
+                    Some(z) => Some(
+                        s.update(&mut ekf, z, &r[j], gate.as_ref(), &params)
+                            .map_err(|e| at(k, e))?,
+                    ),
+                });
+            }
+            let nees = match &log.truth {
+                None => None,
+                Some(truth) => Some(
+                    estimator_core::consistency::nees(
+                        &vector::<NX>(&truth[k])?,
+                        ekf.state(),
+                        ekf.covariance(),
+                    )
+                    .map_err(|e| at(k, e.into()))?,
+                ),
+            };
+            out.push(Estimate {
+                x: ekf.state().iter().copied().collect(),
+                sigma: ekf.standard_deviations().iter().copied().collect(),
+                nis,
+                nees,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// The state, input and measurement names of a generated function, with units.
+fn vars(names: &[&str], units: &[&'static str]) -> Vec<Var> {
+    names
+        .iter()
+        .zip(units.iter().chain(std::iter::repeat(&"")))
+        .map(|(n, u)| Var {
+            name: n.to_string(),
+            unit: u,
+        })
+        .collect()
+}
+
+/// The process of a module's `SYMBOLIC` list, with a check that it comes first.
+fn check_symbolic(
+    symbolic: &'static [&'static SymbolicFunction],
+) -> &'static [&'static SymbolicFunction] {
+    debug_assert!(symbolic.first().is_some_and(|f| f.kind == Kind::Process));
+    symbolic
+}
+
+// ---------------------------------------------------------------------------------------------
+// The crane.
+
+/// Steps of the crane simulator for `duration` at its dt.
+fn crane_sim(opts: &SimOptions) -> Result<Vec<crane::Sample>, CliError> {
+    let mut cfg = crane::SimConfig::default();
+    cfg.steps = steps(opts.duration, cfg.dt)?;
+    Ok(crane::simulate(&cfg, opts.seed))
+}
+
+/// The number of steps of length `dt` in `duration`, or a usage error.
+fn steps(duration: f64, dt: f64) -> Result<usize, CliError> {
+    if !(duration.is_finite() && duration > 0.0 && duration <= 1e6) {
+        return Err(CliError::Usage(format!(
+            "--duration {duration}: a length in seconds in (0, 10⁶]"
+        )));
+    }
+    Ok(((duration / dt).round() as usize).max(1))
+}
+
+/// The accelerating crane: d, v, accelerometer bias b; the accelerometer as input.
+fn crane_accelerating() -> EkfModel<crane::crane::Step, 3, 1> {
+    use crane::crane as m;
+    EkfModel {
+        info: Info {
+            name: "crane",
+            description: "the accelerating crane: distance, speed and accelerometer bias; \
+                          the accelerometer as the input, the laser range at 10 Hz",
+            states: vars(<m::State as Layout>::NAMES, &["m", "m/s", "m/s²"]),
+            inputs: vars(&["f"], &["m/s²"]),
+            sensors: vec![SensorInfo {
+                function: "range",
+                columns: vars(&["range"], &["m"]),
+            }],
+            symbolic: check_symbolic(m::SYMBOLIC),
+        },
+        process: m::Step,
+        step_params: |dt, _| m::StepParams { dt },
+        sensors: vec![Box::new(Sensor {
+            model: m::Range,
+            params: |_| (),
+            angle: None,
+        })],
+        params: vec![],
+        x0: [0.0; 3],
+        sigma0: [10.0, 1.0, 0.2],
+        q: Some([crane::SimConfig::default().accel_std]),
+        random_walk: Some([0.0, 0.0, 1e-4]),
+        r: vec![Some(vec![crane::SimConfig::default().range_std])],
+        simulate: |opts| {
+            let cfg = crane::SimConfig::default();
+            let rows = crane_sim(opts)?
+                .iter()
+                .map(|s| {
+                    let range = s.range.filter(|_| !opts.out(s.t));
+                    vec![
+                        Some(s.t),
+                        Some(s.accel),
+                        range,
+                        Some(s.d),
+                        Some(s.v),
+                        Some(cfg.accel_bias),
+                    ]
+                })
+                .collect();
+            Ok(Sim {
+                columns: columns(&["t", "f", "range"], <m::State as Layout>::NAMES),
+                rows,
+            })
+        },
+    }
+}
+
+/// The four-state crane: d, v, a, b with the laser and the accelerometer as measurements.
+fn crane_four_state() -> EkfModel<crane::four_state::Step, 4, 0> {
+    use crane::four_state as m;
+    EkfModel {
+        info: Info {
+            name: "crane-four-state",
+            description: "the crane with distance, speed, acceleration and accelerometer bias; \
+                          the laser (10 Hz) and the accelerometer (100 Hz) both as measurements",
+            states: vars(<m::State as Layout>::NAMES, &["m", "m/s", "m/s²", "m/s²"]),
+            inputs: vec![],
+            sensors: vec![
+                SensorInfo {
+                    function: "range",
+                    columns: vars(&["range"], &["m"]),
+                },
+                SensorInfo {
+                    function: "accelerometer",
+                    columns: vars(&["f"], &["m/s²"]),
+                },
+            ],
+            symbolic: check_symbolic(m::SYMBOLIC),
+        },
+        process: m::Step,
+        step_params: |dt, _| m::StepParams { dt },
+        sensors: vec![
+            Box::new(Sensor {
+                model: m::Range,
+                params: |_| (),
+                angle: None,
+            }),
+            Box::new(Sensor {
+                model: m::Accelerometer,
+                params: |_| (),
+                angle: None,
+            }),
+        ],
+        params: vec![],
+        x0: [0.0; 4],
+        sigma0: [10.0, 1.0, 0.5, 0.2],
+        q: Some([]),
+        random_walk: None,
+        r: vec![None, None],
+        simulate: |opts| {
+            let cfg = crane::SimConfig::default();
+            let rows = crane_sim(opts)?
+                .iter()
+                .map(|s| {
+                    let range = s.range.filter(|_| !opts.out(s.t));
+                    vec![
+                        Some(s.t),
+                        range,
+                        Some(s.accel),
+                        Some(s.d),
+                        Some(s.v),
+                        Some(s.a),
+                        Some(cfg.accel_bias),
+                    ]
+                })
+                .collect();
+            Ok(Sim {
+                columns: columns(&["t", "range", "f"], <m::State as Layout>::NAMES),
+                rows,
+            })
+        },
+    }
+}
+
+/// `data` followed by `true_<state>` for every state.
+fn columns(data: &[&str], states: &[&str]) -> Vec<String> {
+    data.iter()
+        .map(|s| s.to_string())
+        .chain(states.iter().map(|s| format!("true_{s}")))
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// The car.
+
+/// The car's station coordinates, row by row (x of stations 1–4, then y).
+fn stations_default() -> Vec<f64> {
+    let s = car::SimConfig::default().stations;
+    (0..2)
+        .flat_map(|r| (0..4).map(move |c| s[(r, c)]))
+        .collect()
+}
+
+/// The stations matrix from the parameters.
+fn stations(p: &Params) -> Matrix2x4<f64> {
+    Matrix2x4::from_row_slice(&param(p, "stations", 8))
+}
+
+const STATIONS_DOC: &str = "the four range stations (m): x of stations 1–4, then y of stations 1–4";
+
+/// The car simulator's samples for `duration`.
+fn car_sim(opts: &SimOptions) -> Result<Vec<car::Sample>, CliError> {
+    let mut cfg = car::SimConfig::default();
+    cfg.steps = steps(opts.duration, cfg.dt)?;
+    Ok(car::simulate(&cfg, opts.seed))
+}
+
+/// A car log: inputs a1, a2 (and w), sensors ranges (and heading), truth of `states`.
+fn car_rows(
+    opts: &SimOptions,
+    gyro: bool,
+    compass: bool,
+    truth: fn(&car::Truth) -> Vec<f64>,
+) -> Result<Vec<Vec<Option<f64>>>, CliError> {
+    Ok(car_sim(opts)?
+        .iter()
+        .map(|s| {
+            let mut r = vec![Some(s.t), Some(s.accel[0]), Some(s.accel[1])];
+            if gyro {
+                r.push(Some(s.gyro));
+            }
+            let ranges = s.ranges.filter(|_| !opts.out(s.t));
+            for i in 0..4 {
+                r.push(ranges.map(|d| d[i]));
+            }
+            if compass {
+                r.push(s.compass);
+            }
+            r.extend(truth(&s.truth).into_iter().map(Some));
+            r
+        })
+        .collect())
+}
+
+const CAR_STATE_UNITS: [&str; 8] = ["m", "m", "rad", "m/s²", "m/s²", "m/s", "m/s", "rad/s"];
+
+fn ranges_info() -> SensorInfo {
+    SensorInfo {
+        function: "ranges",
+        columns: vars(&["d1", "d2", "d3", "d4"], &["m"; 4]),
+    }
+}
+
+fn heading_info() -> SensorInfo {
+    SensorInfo {
+        function: "heading",
+        columns: vars(&["heading"], &["rad"]),
+    }
+}
+
+/// The car's initial state: at the origin, standing, heading east (the simulator starts near
+/// the origin at 5 m/s heading east).
+const CAR_SIGMA0: [f64; 8] = [20.0, 20.0, 0.5, 0.2, 0.2, 10.0, 10.0, 0.02];
+
+/// Case 1: ranges and compass, the accelerometer as input.
+fn car_compass() -> EkfModel<car::compass::Step, 7, 2> {
+    use car::compass as m;
+    let mut sigma0 = [0.0; 7];
+    sigma0.copy_from_slice(&CAR_SIGMA0[..7]);
+    EkfModel {
+        info: Info {
+            name: "car-compass",
+            description: "the car, case 1: position, heading, accelerometer biases, velocity; \
+                          the 2-axis accelerometer as input, ranges to four stations and a \
+                          compass (10 Hz each)",
+            states: vars(<m::State as Layout>::NAMES, &CAR_STATE_UNITS[..7]),
+            inputs: vars(&["a1", "a2"], &["m/s²", "m/s²"]),
+            sensors: vec![ranges_info(), heading_info()],
+            symbolic: check_symbolic(&m::SYMBOLIC[..3]),
+        },
+        process: m::Step,
+        step_params: |dt, _| m::StepParams { dt },
+        sensors: vec![
+            Box::new(Sensor {
+                model: m::Ranges,
+                params: |p| m::RangesParams {
+                    stations: stations(p),
+                },
+                angle: None,
+            }),
+            Box::new(Sensor {
+                model: m::Heading,
+                params: |_| (),
+                angle: Some(0),
+            }),
+        ],
+        params: vec![("stations", stations_default(), STATIONS_DOC)],
+        x0: [0.0; 7],
+        sigma0,
+        q: None,
+        random_walk: None,
+        r: vec![None, None],
+        simulate: |opts| {
+            let t = |t: &car::Truth| vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy];
+            Ok(Sim {
+                columns: columns(
+                    &["t", "a1", "a2", "d1", "d2", "d3", "d4", "heading"],
+                    <car::compass::State as Layout>::NAMES,
+                ),
+                rows: car_rows(opts, false, true, t)?,
+            })
+        },
+    }
+}
+
+fn car_truth8(t: &car::Truth) -> Vec<f64> {
+    vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy, t.bg]
+}
+
+/// Case 2: ranges, the accelerometer and the gyro as inputs.
+fn car_gyro() -> EkfModel<car::gyro::Step, 8, 3> {
+    use car::gyro as m;
+    EkfModel {
+        info: Info {
+            name: "car-gyro",
+            description: "the car, case 2: case 1's states and the gyro bias; the accelerometer \
+                          and the gyro as inputs, ranges to four stations (10 Hz)",
+            states: vars(<m::State as Layout>::NAMES, &CAR_STATE_UNITS),
+            inputs: vars(&["a1", "a2", "w"], &["m/s²", "m/s²", "rad/s"]),
+            sensors: vec![ranges_info()],
+            symbolic: check_symbolic(m::SYMBOLIC),
+        },
+        process: m::Step,
+        step_params: |dt, _| m::StepParams { dt },
+        sensors: vec![Box::new(Sensor {
+            model: m::Ranges,
+            params: |p| m::RangesParams {
+                stations: stations(p),
+            },
+            angle: None,
+        })],
+        params: vec![("stations", stations_default(), STATIONS_DOC)],
+        x0: [0.0; 8],
+        sigma0: CAR_SIGMA0,
+        q: None,
+        random_walk: None,
+        r: vec![None],
+        simulate: |opts| {
+            Ok(Sim {
+                columns: columns(
+                    &["t", "a1", "a2", "w", "d1", "d2", "d3", "d4"],
+                    <car::gyro::State as Layout>::NAMES,
+                ),
+                rows: car_rows(opts, true, false, car_truth8)?,
+            })
+        },
+    }
+}
+
+/// Case 3: ranges, gyro and compass.
+fn car_both() -> EkfModel<car::both::Step, 8, 3> {
+    use car::both as m;
+    EkfModel {
+        info: Info {
+            name: "car-both",
+            description: "the car, case 3: case 2 with the compass as well",
+            states: vars(<m::State as Layout>::NAMES, &CAR_STATE_UNITS),
+            inputs: vars(&["a1", "a2", "w"], &["m/s²", "m/s²", "rad/s"]),
+            sensors: vec![ranges_info(), heading_info()],
+            symbolic: check_symbolic(&m::SYMBOLIC[..3]),
+        },
+        process: m::Step,
+        step_params: |dt, _| m::StepParams { dt },
+        sensors: vec![
+            Box::new(Sensor {
+                model: m::Ranges,
+                params: |p| m::RangesParams {
+                    stations: stations(p),
+                },
+                angle: None,
+            }),
+            Box::new(Sensor {
+                model: m::Heading,
+                params: |_| (),
+                angle: Some(0),
+            }),
+        ],
+        params: vec![("stations", stations_default(), STATIONS_DOC)],
+        x0: [0.0; 8],
+        sigma0: CAR_SIGMA0,
+        q: None,
+        random_walk: None,
+        r: vec![None, None],
+        simulate: |opts| {
+            Ok(Sim {
+                columns: columns(
+                    &["t", "a1", "a2", "w", "d1", "d2", "d3", "d4", "heading"],
+                    <car::both::State as Layout>::NAMES,
+                ),
+                rows: car_rows(opts, true, true, car_truth8)?,
+            })
+        },
+    }
+}

@@ -588,7 +588,7 @@ fn crane_accelerating() -> EkfModel<crane::crane::Step, 3, 1> {
         x0: [0.0; 3],
         sigma0: [10.0, 1.0, 0.2],
         q: Some([crane::SimConfig::default().accel_std]),
-        random_walk: Some([0.0, 0.0, 1e-4]),
+        random_walk: Some([0.0, 0.0, 0.0]),
         r: vec![Some(vec![crane::SimConfig::default().range_std])],
         simulate: |opts| {
             let cfg = crane::SimConfig::default();
@@ -757,14 +757,16 @@ fn heading_info() -> SensorInfo {
     }
 }
 
-/// The car's initial state: at the origin, standing, heading east (the simulator starts near
-/// the origin at 5 m/s heading east).
-const CAR_SIGMA0: [f64; 8] = [20.0, 20.0, 0.5, 0.2, 0.2, 10.0, 10.0, 0.02];
+/// The car's initial state: the simulator's start (at (−6.4, −5.2) m heading east at 5 m/s,
+/// biases unknown); its σ.
+const CAR_X0: [f64; 8] = [-6.4, -5.2, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0];
+const CAR_SIGMA0: [f64; 8] = [1.0, 1.0, 0.1, 0.2, 0.2, 0.5, 0.5, 0.02];
 
 /// Case 1: ranges and compass, the accelerometer as input.
 fn car_compass() -> EkfModel<car::compass::Step, 7, 2> {
     use car::compass as m;
-    let mut sigma0 = [0.0; 7];
+    let (mut x0, mut sigma0) = ([0.0; 7], [0.0; 7]);
+    x0.copy_from_slice(&CAR_X0[..7]);
     sigma0.copy_from_slice(&CAR_SIGMA0[..7]);
     EkfModel {
         info: Info {
@@ -794,7 +796,7 @@ fn car_compass() -> EkfModel<car::compass::Step, 7, 2> {
             }),
         ],
         params: vec![("stations", stations_default(), STATIONS_DOC)],
-        x0: [0.0; 7],
+        x0,
         sigma0,
         q: None,
         random_walk: None,
@@ -839,7 +841,7 @@ fn car_gyro() -> EkfModel<car::gyro::Step, 8, 3> {
             angle: None,
         })],
         params: vec![("stations", stations_default(), STATIONS_DOC)],
-        x0: [0.0; 8],
+        x0: CAR_X0,
         sigma0: CAR_SIGMA0,
         q: None,
         random_walk: None,
@@ -885,7 +887,7 @@ fn car_both() -> EkfModel<car::both::Step, 8, 3> {
             }),
         ],
         params: vec![("stations", stations_default(), STATIONS_DOC)],
-        x0: [0.0; 8],
+        x0: CAR_X0,
         sigma0: CAR_SIGMA0,
         q: None,
         random_walk: None,

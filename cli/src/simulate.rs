@@ -1,9 +1,16 @@
-//! `estimator simulate MODEL`. (Owned by the models/run work.)
+//! `estimator simulate MODEL`: truth and noisy sensor data as CSV, from the model's own
+//! simulator in `estimator-models`.
+//!
+//! Columns: `t`, the inputs by name, the measurements by name (an empty cell where that sensor
+//! has no sample at that time) and `true_<state>` for every state. The same seed gives the same
+//! file. An outage removes the absolute sensor's samples (the laser, the ranges) with
+//! START ≤ t < START + LEN.
 
 use std::path::PathBuf;
 
 use clap::Args;
 
+use crate::registry::{self, SimOptions};
 use crate::CliError;
 
 /// Arguments of `estimator simulate`.
@@ -25,7 +32,34 @@ pub struct SimulateArgs {
     pub output: PathBuf,
 }
 
+/// Parses `START:LEN` into (start, end).
+pub fn parse_outage(s: &str) -> Result<(f64, f64), CliError> {
+    let bad = || {
+        CliError::Usage(format!(
+            "--outage {s}: expected START:LEN in seconds, e.g. --outage 20:10"
+        ))
+    };
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    let start: f64 = a.trim().parse().map_err(|_| bad())?;
+    let len: f64 = b.trim().parse().map_err(|_| bad())?;
+    if !(start.is_finite() && len.is_finite() && start >= 0.0 && len > 0.0) {
+        return Err(bad());
+    }
+    Ok((start, start + len))
+}
+
 /// Simulates a model.
-pub fn simulate(_args: &SimulateArgs) -> Result<(), CliError> {
-    Err(CliError::Run("simulate: not implemented yet".into()))
+pub fn simulate(args: &SimulateArgs) -> Result<(), CliError> {
+    let model = registry::find(&args.model)?;
+    let outages = args
+        .outage
+        .iter()
+        .map(|s| parse_outage(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let sim = model.simulate(&SimOptions {
+        duration: args.duration,
+        seed: args.seed,
+        outages,
+    })?;
+    crate::table::write(&args.output, &sim.columns, &sim.rows)
 }

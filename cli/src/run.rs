@@ -401,7 +401,7 @@ fn summary(
     let (t0, t1) = (log.t[0], log.t[log.t.len() - 1]);
     let _ = writeln!(
         s,
-        "{}: {} rows used, t = {t0} … {t1} s, {} rows skipped",
+        "{}: {} rows used, t = {t0:.3} … {t1:.3} s, {} rows skipped",
         info.name,
         estimates.len(),
         table.skipped.len()

@@ -37,11 +37,6 @@ impl Table {
     pub fn column(&self, name: &str) -> Option<usize> {
         self.columns.iter().position(|c| c == name)
     }
-
-    /// The time of row `i` (always present: the reader checks it).
-    pub fn t(&self, i: usize) -> f64 {
-        self.rows[i].cells[0].unwrap_or(f64::NAN)
-    }
 }
 
 /// Reads a log from `path` (`-`: standard input). The first column must be `t`. With

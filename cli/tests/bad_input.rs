@@ -1,0 +1,239 @@
+//! Bad input never crashes and never loses data silently: each case is an error naming the
+//! file, line and column (exit 1), or bad usage (exit 2); `--skip-bad-rows` skips and counts.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn estimator(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_estimator"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Runs and expects exit `code`; returns standard error.
+fn fails(args: &[&str], code: i32) -> String {
+    let out = estimator(args);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
+    assert!(err.starts_with("error: "), "{err}");
+    err
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+const GOOD: &str = "t,f,range\n0,0.1,5.0\n0.01,0.1,\n0.02,0.1,\n0.1,0.1,5.02\n";
+
+/// Writes `text` as `log.csv` and runs the crane over it.
+fn run_crane(text: &str, extra: &[&str], code: i32) -> (String, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("log.csv");
+    std::fs::write(&path, text).unwrap();
+    let mut args = vec!["run", "crane", "-i", s(&path)];
+    args.extend(extra);
+    let err = fails(&args, code);
+    (err, s(&path).to_string())
+}
+
+#[test]
+fn a_good_log_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("log.csv");
+    std::fs::write(&path, GOOD).unwrap();
+    let out = estimator(&["run", "crane", "-i", s(&path)]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_non_numeric_cell_names_line_and_column() {
+    let (err, file) = run_crane(&GOOD.replace("0.02,0.1,", "0.02,abc,"), &[], 1);
+    assert_eq!(
+        err,
+        format!("error: {file}:4:2: column `f`: `abc` is not a number\n")
+    );
+}
+
+#[test]
+fn a_nan_or_an_infinity_names_line_and_column() {
+    let (err, file) = run_crane(&GOOD.replace("5.02", "NaN"), &[], 1);
+    assert!(
+        err.starts_with(&format!("error: {file}:5:3: column `range`")),
+        "{err}"
+    );
+    let (err, file) = run_crane(&GOOD.replace("0.01,0.1,", "0.01,inf,"), &[], 1);
+    assert!(err.starts_with(&format!("error: {file}:3:2:")), "{err}");
+}
+
+#[test]
+fn a_malformed_row_names_its_line() {
+    let (err, file) = run_crane(&GOOD.replace("0.01,0.1,", "0.01,0.1,,7"), &[], 1);
+    assert!(
+        err.starts_with(&format!("error: {file}:3: 4 cells where the header has 3")),
+        "{err}"
+    );
+    let (err, file) = run_crane(&GOOD.replace("0.02,0.1,", "0.02"), &[], 1);
+    assert!(
+        err.starts_with(&format!("error: {file}:4: 1 cells")),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_missing_column_is_named() {
+    let (err, file) = run_crane("t,f\n0,0.1\n", &[], 1);
+    assert!(
+        err.starts_with(&format!("error: {file}:1: missing column `range`")),
+        "{err}"
+    );
+    let (err, _) = run_crane("f,range,t\n0.1,5,0\n", &[], 1);
+    assert!(err.contains(":1:1: the first column must be `t`"), "{err}");
+}
+
+#[test]
+fn an_unknown_column_is_named() {
+    let (err, file) = run_crane("t,f,range,rnage\n0,0.1,5,5\n", &[], 1);
+    assert!(
+        err.starts_with(&format!("error: {file}:1:4: unknown column `rnage`")),
+        "{err}"
+    );
+}
+
+#[test]
+fn time_going_backwards_names_line_and_column() {
+    let (err, file) = run_crane(&GOOD.replace("0.02,0.1,", "0.005,0.1,"), &[], 1);
+    assert!(
+        err.starts_with(&format!("error: {file}:4:1: time goes backwards")),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_input_without_a_first_reading_is_an_error() {
+    let (err, file) = run_crane("t,f,range\n0,,5\n0.1,0.1,5\n", &[], 1);
+    assert!(
+        err.starts_with(&format!("error: {file}:2:2: input `f` has no reading yet")),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_sensor_with_some_of_its_cells_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("car.csv");
+    std::fs::write(
+        &path,
+        "t,a1,a2,w,d1,d2,d3,d4\n0,0,0,0,50,58,64,56\n0.1,0,0,0,50,,64,56\n",
+    )
+    .unwrap();
+    let err = fails(&["run", "car-gyro", "-i", s(&path)], 1);
+    assert!(
+        err.contains(":3:6: sensor `ranges` has some cells in this row but not `d2`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_empty_file_is_an_error() {
+    let (err, _) = run_crane("", &[], 1);
+    assert!(err.contains("empty file"), "{err}");
+    let (err, _) = run_crane("t,f,range\n", &[], 1);
+    assert!(err.contains("no data rows"), "{err}");
+}
+
+/// Every kind of bad row is skipped and counted, and the output has exactly the good rows.
+#[test]
+fn skip_bad_rows_skips_and_counts() {
+    let text = "t,f,range\n0,0.1,5.0\n0.01,x,\n0.02,0.1,,9\n0.03,NaN,\n0.04,0.1,\n0.035,0.1,\n0.1,0.1,5.02\n";
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("log.csv");
+    let out = dir.path().join("out.csv");
+    std::fs::write(&path, text).unwrap();
+    let o = estimator(&[
+        "run",
+        "crane",
+        "-i",
+        s(&path),
+        "-o",
+        s(&out),
+        "--skip-bad-rows",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = String::from_utf8(o.stdout).unwrap();
+    assert!(summary.contains("3 rows used"), "{summary}");
+    assert!(summary.contains("4 rows skipped"), "{summary}");
+    for line in [3, 4, 5, 7] {
+        assert!(
+            summary.contains(&format!("skipped line {line}: ")),
+            "{summary}"
+        );
+    }
+    let written = std::fs::read_to_string(&out).unwrap();
+    let times: Vec<&str> = written
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(times, ["0", "0.04", "0.1"]);
+}
+
+#[test]
+fn an_unknown_model_is_bad_usage_listing_the_models() {
+    for args in [
+        vec!["run", "kran", "-i", "x.csv"],
+        vec!["explain", "kran"],
+        vec!["simulate", "kran"],
+    ] {
+        let err = fails(&args, 2);
+        assert!(err.contains("unknown model `kran`"), "{err}");
+        assert!(
+            err.contains("crane, crane-four-state, car-compass"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn an_unknown_toml_key_names_key_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("log.csv");
+    std::fs::write(&data, GOOD).unwrap();
+    let cfg = dir.path().join("t.toml");
+    std::fs::write(&cfg, "gate = 0.99\n\n[r]\nrange = 0.1\nrnage = 0.2\n").unwrap();
+    let err = fails(&["run", "crane", "-i", s(&data), "--config", s(&cfg)], 1);
+    assert!(
+        err.starts_with(&format!("error: {}:5: unknown key `r.rnage`", s(&cfg))),
+        "{err}"
+    );
+    std::fs::write(&cfg, "[q]\nf = \"loud\"\n").unwrap();
+    let err = fails(&["run", "crane", "-i", s(&data), "--config", s(&cfg)], 1);
+    assert!(err.contains(":2: `q.f` must be a number"), "{err}");
+    std::fs::write(&cfg, "[q\nf = 1\n").unwrap();
+    let err = fails(&["run", "crane", "-i", s(&data), "--config", s(&cfg)], 1);
+    assert!(err.starts_with(&format!("error: {}:1:", s(&cfg))), "{err}");
+    let err = fails(&["run", "crane", "-i", s(&data), "--set", "r.rnage=1"], 2);
+    assert!(err.contains("unknown key `r.rnage`"), "{err}");
+    let err = fails(&["run", "crane", "-i", s(&data), "--set", "r.range=-1"], 2);
+    assert!(err.contains("cannot be negative"), "{err}");
+    let err = fails(&["run", "crane", "-i", s(&data), "--gate", "1.5"], 2);
+    assert!(err.contains("gate"), "{err}");
+}
+
+#[test]
+fn bad_simulate_arguments_are_bad_usage() {
+    let err = fails(&["simulate", "crane", "--outage", "20-10"], 2);
+    assert!(err.contains("START:LEN"), "{err}");
+    let err = fails(&["simulate", "crane", "--duration=-3"], 2);
+    assert!(err.contains("--duration"), "{err}");
+}
+
+#[test]
+fn a_missing_input_file_is_an_error_naming_it() {
+    let err = fails(&["run", "crane", "-i", "/nonexistent/log.csv"], 1);
+    assert!(err.contains("/nonexistent/log.csv"), "{err}");
+}

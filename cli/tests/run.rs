@@ -1,0 +1,315 @@
+//! `estimator run`, end to end: `simulate | run` consistency over seeds, the round trip of the
+//! output, tuning from files and flags, gating, the plot.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use estimator_core::chi2;
+use estimator_core::consistency::mean_bounds;
+
+fn estimator(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_estimator"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = estimator(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A CSV file as (header, rows of optional numbers).
+fn read(path: &Path) -> (Vec<String>, Vec<Vec<Option<f64>>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|c| (!c.is_empty()).then(|| c.parse::<f64>().unwrap()))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+fn col(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// Simulates `model` and runs it, returning the output file.
+fn sim_run(dir: &Path, model: &str, seed: u64, duration: &str, extra: &[&str]) -> PathBuf {
+    let data = dir.join(format!("{model}-{seed}.csv"));
+    let out = dir.join(format!("{model}-{seed}.out.csv"));
+    ok(&[
+        "simulate",
+        model,
+        "--duration",
+        duration,
+        "--seed",
+        &seed.to_string(),
+        "-o",
+        s(&data),
+    ]);
+    let mut args = vec!["run", model, "-i", s(&data), "-o", s(&out)];
+    args.extend(extra);
+    ok(&args);
+    out
+}
+
+/// Monte Carlo over seeds: at several instants the NEES averaged over independent runs, and
+/// each state's normalised squared error, lie inside their χ² bounds — the printed σ describe
+/// the errors.
+fn check_consistency(model: &str, dof: usize, duration: &str, instants: &[f64]) {
+    let dir = tempfile::tempdir().unwrap();
+    let runs = 24;
+    let outputs: Vec<_> = (1..=runs)
+        .map(|seed| read(&sim_run(dir.path(), model, seed, duration, &[])))
+        .collect();
+    let (h, _) = &outputs[0];
+    let t = col(h, "t");
+    let nees = col(h, "nees");
+    let states: Vec<String> = h
+        .iter()
+        .filter_map(|c| c.strip_prefix("true_").map(String::from))
+        .collect();
+    assert_eq!(states.len(), dof);
+    for &when in instants {
+        let rows: Vec<&Vec<Option<f64>>> = outputs
+            .iter()
+            .map(|(_, rows)| {
+                rows.iter()
+                    .find(|r| (r[t].unwrap() - when).abs() < 1e-9)
+                    .unwrap()
+            })
+            .collect();
+        let mean = rows.iter().map(|r| r[nees].unwrap()).sum::<f64>() / runs as f64;
+        let b = mean_bounds(dof, runs as usize, 0.99).unwrap();
+        assert!(
+            b.contains(mean),
+            "{model} at t = {when}: mean NEES {mean} outside {b:?}"
+        );
+        for st in &states {
+            let (x, xt, sg) = (
+                col(h, st),
+                col(h, &format!("true_{st}")),
+                col(h, &format!("sigma_{st}")),
+            );
+            let z2 = rows
+                .iter()
+                .map(|r| ((r[x].unwrap() - r[xt].unwrap()) / r[sg].unwrap()).powi(2))
+                .sum::<f64>()
+                / runs as f64;
+            let b1 = mean_bounds(1, runs as usize, 0.999).unwrap();
+            assert!(
+                b1.contains(z2),
+                "{model} {st} at t = {when}: mean (e/σ)² {z2} outside {b1:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn crane_errors_are_consistent_with_the_printed_sigma() {
+    check_consistency("crane", 3, "30", &[5.0, 15.0, 29.99]);
+}
+
+#[test]
+fn car_gyro_errors_are_consistent_with_the_printed_sigma() {
+    check_consistency("car-gyro", 8, "20", &[10.0, 19.99]);
+}
+
+#[test]
+fn the_summary_reports_errors_and_consistency() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d.csv");
+    ok(&[
+        "simulate",
+        "crane",
+        "--duration",
+        "20",
+        "--seed",
+        "4",
+        "-o",
+        s(&data),
+    ]);
+    let text = ok(&["run", "crane", "-i", s(&data)]);
+    assert!(
+        text.contains("crane: 2000 rows used, t = 0.000 … 19.990 s, 0 rows skipped"),
+        "{text}"
+    );
+    assert!(text.contains("range          200 samples"), "{text}");
+    assert!(text.contains("NEES (dof 3)"), "{text}");
+    for st in ["d", "v", "b"] {
+        assert!(text.contains(&format!("\n  {st:<8} ")), "{text}");
+    }
+    // Without truth there is no error table.
+    let no_truth = dir.path().join("n.csv");
+    let (h, rows) = read(&data);
+    let keep = 3;
+    let mut csv = h[..keep].join(",") + "\n";
+    for r in &rows {
+        let cells: Vec<String> = r[..keep]
+            .iter()
+            .map(|c| c.map_or(String::new(), |v| format!("{v}")))
+            .collect();
+        csv += &(cells.join(",") + "\n");
+    }
+    std::fs::write(&no_truth, csv).unwrap();
+    let text = ok(&["run", "crane", "-i", s(&no_truth)]);
+    assert!(!text.contains("NEES"), "{text}");
+    assert!(text.contains("mean NIS"), "{text}");
+}
+
+/// The output carries the input's columns unchanged, so `run` over its own output writes the
+/// same file again, byte for byte.
+#[test]
+fn the_output_round_trips_through_run() {
+    let dir = tempfile::tempdir().unwrap();
+    for model in ["crane", "crane-four-state", "car-both"] {
+        let first = sim_run(dir.path(), model, 3, "8", &[]);
+        let second = dir.path().join(format!("{model}.again.csv"));
+        ok(&["run", model, "-i", s(&first), "-o", s(&second)]);
+        let (a, b) = (
+            std::fs::read(&first).unwrap(),
+            std::fs::read(&second).unwrap(),
+        );
+        assert!(a == b, "{model}: the second run's output differs");
+        // And the input columns in it are the simulated data, unchanged.
+        let data = std::fs::read_to_string(dir.path().join(format!("{model}-3.csv"))).unwrap();
+        let (h, rows) = read(&first);
+        let dh: Vec<&str> = data.lines().next().unwrap().split(',').collect();
+        assert_eq!(&h[..dh.len()], &dh[..]);
+        assert_eq!(rows.len(), data.lines().count() - 1);
+    }
+}
+
+#[test]
+fn multi_rate_rows_have_nis_only_with_a_sample() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = sim_run(dir.path(), "crane-four-state", 2, "5", &[]);
+    let (h, rows) = read(&out);
+    let (range, nis, rej, nis_f) = (
+        col(&h, "range"),
+        col(&h, "nis_range"),
+        col(&h, "rejected_range"),
+        col(&h, "nis_accelerometer"),
+    );
+    let mut updates = 0;
+    for r in &rows {
+        assert_eq!(r[range].is_some(), r[nis].is_some());
+        assert_eq!(r[range].is_some(), r[rej].is_some());
+        assert!(r[nis_f].is_some());
+        updates += usize::from(r[range].is_some());
+    }
+    assert_eq!(updates, 50);
+}
+
+/// With a gate of probability P a sample is rejected exactly when its NIS exceeds the χ²(dim)
+/// quantile at P.
+#[test]
+fn the_gate_rejects_exactly_above_the_chi2_quantile() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = sim_run(dir.path(), "car-both", 1, "10", &["--gate", "0.6"]);
+    let (h, rows) = read(&out);
+    for (sensor, dim) in [("ranges", 4), ("heading", 1)] {
+        let threshold = chi2::quantile(dim, 0.6).unwrap();
+        let (n, r) = (
+            col(&h, &format!("nis_{sensor}")),
+            col(&h, &format!("rejected_{sensor}")),
+        );
+        let mut rejected = 0;
+        for row in rows.iter().filter(|row| row[n].is_some()) {
+            let above = row[n].unwrap() > threshold;
+            assert_eq!(row[r] == Some(1.0), above, "{sensor}: {row:?}");
+            rejected += usize::from(above);
+        }
+        assert!(rejected > 0, "{sensor}: a 60% gate rejects some samples");
+    }
+}
+
+#[test]
+fn tuning_comes_from_the_printed_defaults_a_file_and_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d.csv");
+    ok(&["simulate", "crane", "--duration", "10", "-o", s(&data)]);
+    let defaults = ok(&["run", "crane", "--print-config"]);
+    assert!(
+        defaults.contains("[r]\n# measurement σ of range (m)\nrange = 0.05\n"),
+        "{defaults}"
+    );
+    let config = dir.path().join("t.toml");
+    std::fs::write(&config, &defaults).unwrap();
+    let run = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let mut args = vec!["run", "crane", "-i", s(&data), "-o", s(&out)];
+        args.extend(extra);
+        ok(&args);
+        std::fs::read(&out).unwrap()
+    };
+    let plain = run(&[], "a.csv");
+    assert_eq!(
+        plain,
+        run(&["--config", s(&config)], "b.csv"),
+        "the printed defaults are the defaults"
+    );
+    // A larger laser σ makes the distance less certain.
+    let wide = run(&["--set", "r.range=0.5"], "c.csv");
+    assert_ne!(plain, wide);
+    let (h, rows_a) = read(&dir.path().join("a.csv"));
+    let (_, rows_c) = read(&dir.path().join("c.csv"));
+    let sd = col(&h, "sigma_d");
+    let last = rows_a.len() - 1;
+    assert!(rows_c[last][sd].unwrap() > 2.0 * rows_a[last][sd].unwrap());
+    // A flag overrides the file.
+    std::fs::write(&config, defaults.replace("range = 0.05", "range = 0.5")).unwrap();
+    assert_eq!(wide, run(&["--config", s(&config)], "d.csv"));
+    assert_eq!(
+        plain,
+        run(&["--config", s(&config), "--set", "r.range=0.05"], "e.csv")
+    );
+}
+
+#[test]
+fn plot_writes_an_svg() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d.csv");
+    let svg = dir.path().join("p.svg");
+    ok(&["simulate", "crane", "--duration", "5", "-o", s(&data)]);
+    ok(&["run", "crane", "-i", s(&data), "--plot", s(&svg)]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("<svg"));
+    assert!(
+        text.contains("±3σ") || text.contains("3σ"),
+        "the bounds are in the legend"
+    );
+}
+
+#[test]
+fn estimates_to_standard_output_keep_the_summary_off_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d.csv");
+    ok(&["simulate", "crane", "--duration", "2", "-o", s(&data)]);
+    let out = estimator(&["run", "crane", "-i", s(&data), "-o", "-"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.starts_with("t,f,range,true_d,true_v,true_b,d,v,b,sigma_d"),
+        "{text}"
+    );
+    assert_eq!(text.lines().count(), 201);
+    assert!(String::from_utf8(out.stderr).unwrap().contains("rows used"));
+}

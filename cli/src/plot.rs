@@ -147,7 +147,7 @@ where
                 .draw_series(
                     pieces
                         .into_iter()
-                        .map(|p| DashedPathElement::new(p.into_iter(), 6, 4, style)),
+                        .map(|p| DashedPathElement::new(p, 6, 4, style)),
                 )
                 .map_err(draw_error)?
         } else {
@@ -174,7 +174,7 @@ where
             let entry = drawn.label(s.name.as_str());
             if s.dashed {
                 entry.legend(move |(lx, ly)| {
-                    DashedPathElement::new(vec![(lx, ly), (lx + 20, ly)].into_iter(), 6, 4, style)
+                    DashedPathElement::new(vec![(lx, ly), (lx + 20, ly)], 6, 4, style)
                 });
             } else {
                 entry

@@ -66,33 +66,32 @@ pub fn demo(args: &DemoArgs) -> Result<(), CliError> {
     print!("{}", explanation(&cfg, args.seed));
     print!("{}", table.render());
     write_svg(&args.plot, &panels(&run))?;
-    println!(
-        "\nPlot: {} (top: the paths, north against east; middle: each method's horizontal \
+    print!(
+        "\n{}",
+        wrap(&format!(
+            "Plot: {} (top: the paths, north against east; middle: each method's horizontal \
          error; bottom: the fusion's north and east errors with its ±3σ bounds; the tunnel \
          between the dashed vertical lines).",
-        args.plot.display()
+            args.plot.display()
+        ))
     );
     Ok(())
 }
 
-/// What the demo does, in words.
+/// What the demo does, in words, wrapped at 96 columns.
 fn explanation(cfg: &SimConfig, seed: u64) -> String {
-    format!(
+    let text = format!(
         "The tunnel scenario of the course. A simulated car (seed {seed}) stands still for 5 s, \
-         then drives figures of eight at about 10 m/s for {dur:.0} s. It carries an IMU \
-         (accelerometers and gyros, {imu:.0} readings a second, tactical grade) and a GNSS \
-         receiver (a position and velocity fix every {gnss_dt:.0} s, noise {sn:.1} m north and \
-         {se:.1} m east). From {t0:.0} s to {t1:.0} s the car is in a tunnel and GNSS is lost. \
-         Three methods start at {al:.1} s from the same initial alignment, found while the car \
-         stands still (roll and pitch from gravity, heading from the magnetometer, position \
-         from the GNSS fixes). Dead reckoning integrates the IMU alone: its small sensor errors \
-         add up and nothing corrects them. GNSS alone takes each fix as it comes: as good as \
-         the receiver outside the tunnel, no position at all inside it. The fusion, a Kalman \
-         filter, integrates the IMU like dead reckoning and corrects it with every fix; the \
-         fixes also teach it the IMU's biases, so in the tunnel it drifts far less. Errors \
-         are horizontal distances to the true position, scored once a second; 3σ is the \
-         filter's own bound on its horizontal error (3 √(σ_N² + σ_E²)).\n\n",
-        dur = cfg.duration - 5.0,
+         then drives figures of eight at about 10 m/s. It has an IMU ({imu:.0} readings a \
+         second) and a GNSS receiver (a fix every {gnss_dt:.0} s, {sn:.1} m noise north and \
+         {se:.1} m east); from {t0:.0} s to {t1:.0} s it is in a tunnel, without GNSS. Three \
+         methods start at {al:.1} s from the same alignment made at rest (roll and pitch from \
+         gravity, heading from the magnetometer). Dead reckoning integrates the IMU alone, so \
+         its errors pile up. GNSS alone uses each fix as it comes: good outside, nothing in \
+         the tunnel. The fusion, a Kalman filter, integrates the IMU and corrects it with each \
+         fix, learning the IMU's biases on the way, so in the tunnel it drifts far less. \
+         Errors are horizontal distances to the truth, scored once a second; 3σ is each \
+         filter's own bound on its error.",
         imu = cfg.imu_rate,
         gnss_dt = 1.0 / cfg.gnss_rate,
         sn = cfg.gnss_position_std.x,
@@ -100,7 +99,28 @@ fn explanation(cfg: &SimConfig, seed: u64) -> String {
         t0 = TUNNEL.0,
         t1 = TUNNEL.1,
         al = ALIGN_SECONDS,
-    )
+    );
+    wrap(&text) + "\n"
+}
+
+/// `text` wrapped at 96 columns, ending with a newline.
+fn wrap(text: &str) -> String {
+    let mut out = String::new();
+    let mut width = 0;
+    for word in text.split_whitespace() {
+        let n = word.chars().count();
+        if width > 0 && width + 1 + n > 96 {
+            out.push('\n');
+            width = 0;
+        } else if width > 0 {
+            out.push(' ');
+            width += 1;
+        }
+        out.push_str(word);
+        width += n;
+    }
+    out.push('\n');
+    out
 }
 
 /// One scored second.
@@ -320,17 +340,17 @@ impl Table {
             .iter()
             .find(|r| r.name.starts_with("GNSS alone"))
             .map_or(0, |r| r.inside.1);
-        s.push_str(&format!(
+        s.push_str(&wrap(&format!(
             "(scored once a second: {} s outside, {} s inside from {:.0} s to {:.0} s; GNSS alone \
              had a position in {} of the {} s in the tunnel and is scored only where it has one; \
-             leaving the tunnel is before the first fix after it is used)\n",
+             “leaving the tunnel” is the error just before the first fix after it is used)\n",
             self.rows[0].outside.1,
             self.inside_seconds,
             TUNNEL.0,
             TUNNEL.1,
             gnss_inside,
             (TUNNEL.1 - TUNNEL.0).round()
-        ));
+        )));
         s
     }
 }

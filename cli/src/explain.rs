@@ -177,6 +177,12 @@ fn explain_json(model: &dyn Model) -> Value {
     let i = model.info();
     let mut v = info_json(i);
     v["params"] = json!(i.params());
+    v["param_sizes"] = i
+        .params()
+        .iter()
+        .map(|p| (p.to_string(), json!(model.param_len(p))))
+        .collect::<Map<String, Value>>()
+        .into();
     v["functions"] = i.symbolic.iter().map(|f| function_json(f)).collect();
     v["tuning"] = model
         .tuning()

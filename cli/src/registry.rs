@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use estimator_core::nalgebra::{Matrix2x4, SMatrix, SVector};
 use estimator_core::symbolic::{Kind, SymbolicFunction};
 use estimator_core::{Ekf, Gate, Gated, Layout, Measurement, Process, ProcessNoise};
+use estimator_models::gnss::pseudorange::{self as pr, pv};
 use estimator_models::{car, crane};
 
 use crate::tuning::{Key, Tuning, Value};
@@ -33,6 +34,9 @@ pub struct SensorInfo {
     pub function: &'static str,
     /// One column per component of z.
     pub columns: Vec<Var>,
+    /// Columns of per-row parameters the sample needs (e.g. the satellite's position), read
+    /// whenever z is present.
+    pub extra: Vec<Var>,
 }
 
 /// What a model is: names, units and symbolic functions.
@@ -58,7 +62,11 @@ impl Info {
         let mut c = vec!["t".to_string()];
         c.extend(self.inputs.iter().map(|v| v.name.clone()));
         for s in &self.sensors {
-            c.extend(s.columns.iter().map(|v| v.name.clone()));
+            for v in s.columns.iter().chain(&s.extra) {
+                if !c.contains(&v.name) {
+                    c.push(v.name.clone());
+                }
+            }
         }
         c
     }
@@ -173,6 +181,7 @@ pub fn all() -> Vec<Box<dyn Model>> {
         Box::new(car_compass()),
         Box::new(car_gyro()),
         Box::new(car_both()),
+        Box::new(gnss_pv()),
     ]
 }
 
@@ -200,7 +209,10 @@ trait DynSensor<const NX: usize> {
     fn evaluate(&self, x: &[f64], p: &Params) -> Result<(Vec<f64>, Vec<Vec<f64>>), CliError>;
     /// The declared σ of each component, if declared.
     fn default_sigma(&self) -> Option<Vec<f64>>;
-    /// A (gated) update with `z` and R = diag(σ²): the NIS and whether it was rejected.
+    /// The parameters taken from each row's extra columns, with their sizes, in column order.
+    fn row_params(&self) -> &'static [(&'static str, usize)];
+    /// A (gated) update with `z` followed by the row's extra cells and R = diag(σ²): the NIS
+    /// and whether it was rejected.
     fn update(
         &self,
         ekf: &mut Ekf<NX>,
@@ -217,6 +229,8 @@ struct Sensor<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize> {
     params: fn(&Params) -> M::Params,
     /// A component that is an angle: z is moved by whole turns to lie near h(x).
     angle: Option<usize>,
+    /// Parameters read from each row (after z), with their sizes.
+    row_params: &'static [(&'static str, usize)],
 }
 
 impl<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize> DynSensor<NX> for Sensor<M, NX, NZ> {
@@ -232,6 +246,10 @@ impl<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize> DynSensor<NX> for
             .map(|v| v.iter().map(|v| v.sqrt()).collect())
     }
 
+    fn row_params(&self) -> &'static [(&'static str, usize)] {
+        self.row_params
+    }
+
     fn update(
         &self,
         ekf: &mut Ekf<NX>,
@@ -240,7 +258,18 @@ impl<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize> DynSensor<NX> for
         gate: Option<&Gate>,
         p: &Params,
     ) -> Result<(f64, bool), CliError> {
-        let params = (self.params)(p);
+        let (z, mut extra) = z.split_at(NZ.min(z.len()));
+        let params = if self.row_params.is_empty() {
+            (self.params)(p)
+        } else {
+            let mut p = p.clone();
+            for &(name, n) in self.row_params {
+                let (v, rest) = extra.split_at(n.min(extra.len()));
+                p.insert(name.to_string(), v.to_vec());
+                extra = rest;
+            }
+            (self.params)(&p)
+        };
         let mut z = vector::<NZ>(z)?;
         if let Some(i) = self.angle {
             let zhat = self.model.value(ekf.state(), &params);
@@ -288,6 +317,9 @@ fn param(p: &Params, name: &str, n: usize) -> Vec<f64> {
 // ---------------------------------------------------------------------------------------------
 // The EKF over a `#[model]` module.
 
+/// The exact discrete Q over dt from the random-walk σ.
+type ExactQ<const NX: usize> = fn(f64, &[f64]) -> SMatrix<f64, NX, NX>;
+
 /// An EKF model: a generated process, its sensors, and the defaults of its tuning.
 pub struct EkfModel<P: Process<NX, NU>, const NX: usize, const NU: usize> {
     info: Info,
@@ -305,6 +337,9 @@ pub struct EkfModel<P: Process<NX, NU>, const NX: usize, const NU: usize> {
     /// σ of each measurement component where the model declares none.
     r: Vec<Option<Vec<f64>>>,
     simulate: fn(&SimOptions) -> Result<Sim, CliError>,
+    /// The exact discrete Q over dt from the random-walk σ (as densities), where the model has
+    /// one (the cross terms a diagonal random walk leaves out).
+    exact_q: Option<ExactQ<NX>>,
 }
 
 impl<P: Process<NX, NU>, const NX: usize, const NU: usize> EkfModel<P, NX, NU> {
@@ -408,10 +443,18 @@ impl<P: Process<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<P,
     }
 
     fn param_len(&self, name: &str) -> usize {
+        let row = self
+            .sensors
+            .iter()
+            .flat_map(|s| s.row_params().iter())
+            .find(|p| p.0 == name)
+            .map(|p| p.1);
         self.params
             .iter()
             .find(|p| p.0 == name)
-            .map_or(1, |p| p.1.len())
+            .map(|p| p.1.len())
+            .or(row)
+            .unwrap_or(1)
     }
 
     fn evaluate(&self, x: &[f64], u: &[f64], params: &Params) -> Result<Vec<Evaluation>, CliError> {
@@ -485,8 +528,12 @@ impl<P: Process<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<P,
                 let dt = log.t[k] - log.t[k - 1];
                 if dt > 0.0 {
                     let u = vector::<NU>(&log.u[k - 1])?;
-                    ekf.predict(&self.process, &u, &(self.step_params)(dt, &params), &noise)
-                        .map_err(|e| at(k, e.into()))?;
+                    let sp = (self.step_params)(dt, &params);
+                    match self.exact_q {
+                        None => ekf.predict(&self.process, &u, &sp, &noise),
+                        Some(q) => ekf.predict_with_q(&self.process, &u, &sp, &q(dt, &rw)),
+                    }
+                    .map_err(|e| at(k, e.into()))?;
                 }
             }
             let mut nis = Vec::with_capacity(self.sensors.len());
@@ -574,6 +621,7 @@ fn crane_accelerating() -> EkfModel<crane::crane::Step, 3, 1> {
             sensors: vec![SensorInfo {
                 function: "range",
                 columns: vars(&["range"], &["m"]),
+                extra: vec![],
             }],
             symbolic: check_symbolic(m::SYMBOLIC),
         },
@@ -583,6 +631,7 @@ fn crane_accelerating() -> EkfModel<crane::crane::Step, 3, 1> {
             model: m::Range,
             params: |_| (),
             angle: None,
+            row_params: &[],
         })],
         params: vec![],
         x0: [0.0; 3],
@@ -590,6 +639,7 @@ fn crane_accelerating() -> EkfModel<crane::crane::Step, 3, 1> {
         q: Some([crane::SimConfig::default().accel_std]),
         random_walk: Some([0.0, 0.0, 0.0]),
         r: vec![Some(vec![crane::SimConfig::default().range_std])],
+        exact_q: None,
         simulate: |opts| {
             let cfg = crane::SimConfig::default();
             let rows = crane_sim(opts)?
@@ -628,10 +678,12 @@ fn crane_four_state() -> EkfModel<crane::four_state::Step, 4, 0> {
                 SensorInfo {
                     function: "range",
                     columns: vars(&["range"], &["m"]),
+                    extra: vec![],
                 },
                 SensorInfo {
                     function: "accelerometer",
                     columns: vars(&["f"], &["m/s²"]),
+                    extra: vec![],
                 },
             ],
             symbolic: check_symbolic(m::SYMBOLIC),
@@ -643,11 +695,13 @@ fn crane_four_state() -> EkfModel<crane::four_state::Step, 4, 0> {
                 model: m::Range,
                 params: |_| (),
                 angle: None,
+                row_params: &[],
             }),
             Box::new(Sensor {
                 model: m::Accelerometer,
                 params: |_| (),
                 angle: None,
+                row_params: &[],
             }),
         ],
         params: vec![],
@@ -656,6 +710,7 @@ fn crane_four_state() -> EkfModel<crane::four_state::Step, 4, 0> {
         q: Some([]),
         random_walk: None,
         r: vec![None, None],
+        exact_q: None,
         simulate: |opts| {
             let cfg = crane::SimConfig::default();
             let rows = crane_sim(opts)?
@@ -747,6 +802,7 @@ fn ranges_info() -> SensorInfo {
     SensorInfo {
         function: "ranges",
         columns: vars(&["d1", "d2", "d3", "d4"], &["m"; 4]),
+        extra: vec![],
     }
 }
 
@@ -754,6 +810,7 @@ fn heading_info() -> SensorInfo {
     SensorInfo {
         function: "heading",
         columns: vars(&["heading"], &["rad"]),
+        extra: vec![],
     }
 }
 
@@ -788,11 +845,13 @@ fn car_compass() -> EkfModel<car::compass::Step, 7, 2> {
                     stations: stations(p),
                 },
                 angle: None,
+                row_params: &[],
             }),
             Box::new(Sensor {
                 model: m::Heading,
                 params: |_| (),
                 angle: Some(0),
+                row_params: &[],
             }),
         ],
         params: vec![("stations", stations_default(), STATIONS_DOC)],
@@ -801,6 +860,7 @@ fn car_compass() -> EkfModel<car::compass::Step, 7, 2> {
         q: None,
         random_walk: None,
         r: vec![None, None],
+        exact_q: None,
         simulate: |opts| {
             let t = |t: &car::Truth| vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy];
             Ok(Sim {
@@ -839,6 +899,7 @@ fn car_gyro() -> EkfModel<car::gyro::Step, 8, 3> {
                 stations: stations(p),
             },
             angle: None,
+            row_params: &[],
         })],
         params: vec![("stations", stations_default(), STATIONS_DOC)],
         x0: CAR_X0,
@@ -846,6 +907,7 @@ fn car_gyro() -> EkfModel<car::gyro::Step, 8, 3> {
         q: None,
         random_walk: None,
         r: vec![None],
+        exact_q: None,
         simulate: |opts| {
             Ok(Sim {
                 columns: columns(
@@ -879,11 +941,13 @@ fn car_both() -> EkfModel<car::both::Step, 8, 3> {
                     stations: stations(p),
                 },
                 angle: None,
+                row_params: &[],
             }),
             Box::new(Sensor {
                 model: m::Heading,
                 params: |_| (),
                 angle: Some(0),
+                row_params: &[],
             }),
         ],
         params: vec![("stations", stations_default(), STATIONS_DOC)],
@@ -892,6 +956,7 @@ fn car_both() -> EkfModel<car::both::Step, 8, 3> {
         q: None,
         random_walk: None,
         r: vec![None, None],
+        exact_q: None,
         simulate: |opts| {
             Ok(Sim {
                 columns: columns(
@@ -899,6 +964,141 @@ fn car_both() -> EkfModel<car::both::Step, 8, 3> {
                     <car::both::State as Layout>::NAMES,
                 ),
                 rows: car_rows(opts, true, true, car_truth8)?,
+            })
+        },
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// GNSS: the constant-velocity receiver with pseudoranges and range rates.
+
+/// The satellite columns of a GNSS row.
+fn sat_columns(velocity: bool) -> Vec<Var> {
+    let mut v = vars(&["sat_x", "sat_y", "sat_z"], &["m"; 3]);
+    if velocity {
+        v.extend(vars(&["sat_vx", "sat_vy", "sat_vz"], &["m/s"; 3]));
+    }
+    v
+}
+
+/// The receiver of `gnss::pseudorange`: ECEF position and velocity, clock bias and drift; one
+/// row per satellite and epoch, the satellite's position and velocity in the row.
+fn gnss_pv() -> EkfModel<pv::Step, 8, 0> {
+    let cfg = pr::SimConfig::default();
+    let n = pr::ProcessNoiseDensities::default();
+    let mut x0 = [0.0; 8];
+    x0.copy_from_slice(cfg.x0.as_slice());
+    EkfModel {
+        info: Info {
+            name: "gnss-pv",
+            description: "GNSS receiver, constant velocity: ECEF position and velocity, clock \
+                          bias and drift (as lengths); one row per satellite and epoch with its \
+                          pseudorange, range rate and ECEF position and velocity; exact \
+                          discrete Q from the random-walk densities",
+            states: vars(
+                <pv::State as Layout>::NAMES,
+                &["m", "m", "m", "m/s", "m/s", "m/s", "m", "m/s"],
+            ),
+            inputs: vec![],
+            sensors: vec![
+                SensorInfo {
+                    function: "pseudorange",
+                    columns: vars(&["pseudorange"], &["m"]),
+                    extra: sat_columns(false),
+                },
+                SensorInfo {
+                    function: "range_rate",
+                    columns: vars(&["range_rate"], &["m/s"]),
+                    extra: sat_columns(true),
+                },
+            ],
+            symbolic: check_symbolic(pv::SYMBOLIC),
+        },
+        process: pv::Step,
+        step_params: |dt, _| pv::StepParams { dt },
+        sensors: vec![
+            Box::new(Sensor {
+                model: pv::Pseudorange,
+                params: |p| pv::PseudorangeParams {
+                    sat: SVector::from_column_slice(&param(p, "sat", 3)),
+                },
+                angle: None,
+                row_params: &[("sat", 3)],
+            }),
+            Box::new(Sensor {
+                model: pv::RangeRate,
+                params: |p| pv::RangeRateParams {
+                    sat: SVector::from_column_slice(&param(p, "sat", 3)),
+                    sat_vel: SVector::from_column_slice(&param(p, "sat_vel", 3)),
+                },
+                angle: None,
+                row_params: &[("sat", 3), ("sat_vel", 3)],
+            }),
+        ],
+        params: vec![],
+        x0,
+        sigma0: [30.0, 30.0, 30.0, 1.0, 1.0, 1.0, 100.0, 5.0],
+        q: Some([]),
+        random_walk: Some([
+            0.0,
+            0.0,
+            0.0,
+            n.q_v.sqrt(),
+            n.q_v.sqrt(),
+            n.q_v.sqrt(),
+            n.s_b.sqrt(),
+            n.s_d.sqrt(),
+        ]),
+        r: vec![
+            Some(vec![cfg.pseudorange_std]),
+            Some(vec![cfg.range_rate_std]),
+        ],
+        exact_q: Some(|dt, rw| {
+            let d = pr::ProcessNoiseDensities {
+                q_v: rw.get(3).map_or(0.0, |s| s * s),
+                s_b: rw.get(6).map_or(0.0, |s| s * s),
+                s_d: rw.get(7).map_or(0.0, |s| s * s),
+            };
+            pr::discrete_q(dt, &d)
+        }),
+        simulate: |opts| {
+            use rand::SeedableRng;
+            let mut cfg = pr::SimConfig::default();
+            cfg.steps = steps(opts.duration, cfg.dt)?;
+            let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
+            let mut rows = Vec::new();
+            for e in pr::simulate(&cfg, &mut rng) {
+                let truth = e.x.iter().map(|&v| Some(v));
+                if opts.out(e.t) || e.observations.is_empty() {
+                    let mut r = vec![Some(e.t)];
+                    r.extend(std::iter::repeat_n(None, 8));
+                    r.extend(truth);
+                    rows.push(r);
+                    continue;
+                }
+                for o in &e.observations {
+                    let mut r = vec![Some(e.t), Some(o.pseudorange), Some(o.range_rate)];
+                    r.extend(o.position.iter().chain(o.velocity.iter()).map(|&v| Some(v)));
+                    r.extend(truth.clone());
+                    rows.push(r);
+                }
+            }
+            Ok(Sim {
+                columns: columns(
+                    &[
+                        "t",
+                        "pseudorange",
+                        "range_rate",
+                        "sat_x",
+                        "sat_y",
+                        "sat_z",
+                        "sat_vx",
+                        "sat_vy",
+                        "sat_vz",
+                    ],
+                    <pv::State as Layout>::NAMES,
+                ),
+                rows,
             })
         },
     }

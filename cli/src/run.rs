@@ -70,7 +70,7 @@ struct Columns {
     inputs: Vec<usize>,
     sensors: Vec<Vec<usize>>,
     truth: Option<Vec<usize>>,
-    /// Columns copied to the output: t, inputs, measurements, truth (in this order).
+    /// Columns copied to the output: t, inputs, measurements, truth, in the input's order.
     carried: Vec<usize>,
     /// `true_*` columns of states this model does not have (ignored, with a note).
     ignored: Vec<String>,
@@ -117,7 +117,13 @@ fn columns(info: &Info, table: &Table) -> Result<Columns, CliError> {
     let sensors = info
         .sensors
         .iter()
-        .map(|s| s.columns.iter().map(|v| need(&v.name)).collect())
+        .map(|s| {
+            s.columns
+                .iter()
+                .chain(&s.extra)
+                .map(|v| need(&v.name))
+                .collect()
+        })
         .collect::<Result<Vec<Vec<usize>>, _>>()?;
     let true_cols: Vec<Option<usize>> = info
         .states
@@ -140,9 +146,17 @@ fn columns(info: &Info, table: &Table) -> Result<Columns, CliError> {
         Some(true_cols.into_iter().flatten().collect::<Vec<_>>())
     };
     let mut carried = vec![0];
-    carried.extend(&inputs);
-    carried.extend(sensors.iter().flatten());
-    carried.extend(truth.iter().flatten());
+    for &c in inputs
+        .iter()
+        .chain(sensors.iter().flatten())
+        .chain(truth.iter().flatten())
+    {
+        if !carried.contains(&c) {
+            carried.push(c);
+        }
+    }
+    // In the input's order, so the output starts with the input's own header.
+    carried.sort_unstable();
     let estimates = estimate_columns(info, true);
     let mut ignored = Vec::new();
     for (i, c) in table.columns.iter().enumerate() {
@@ -207,8 +221,18 @@ fn build_log(info: &Info, table: &mut Table, cols: &Columns, skip: bool) -> Resu
             }
             let mut z = Vec::with_capacity(cols.sensors.len());
             for (j, cs) in cols.sensors.iter().enumerate() {
+                let sensor = &info.sensors[j];
+                let nz = sensor.columns.len();
                 let cells: Vec<Option<f64>> = cs.iter().map(|&c| row.cells[c]).collect();
-                if cells.iter().all(Option::is_none) {
+                let name = |k: usize| {
+                    sensor
+                        .columns
+                        .iter()
+                        .chain(&sensor.extra)
+                        .nth(k)
+                        .map_or("", |v| v.name.as_str())
+                };
+                if cells[..nz].iter().all(Option::is_none) {
                     z.push(None);
                 } else if let Some(k) = cells.iter().position(Option::is_none) {
                     return Err(CliError::input(
@@ -216,8 +240,9 @@ fn build_log(info: &Info, table: &mut Table, cols: &Columns, skip: bool) -> Resu
                         row.line,
                         cs[k] + 1,
                         format!(
-                            "sensor `{}` has some cells in this row but not `{}`",
-                            info.sensors[j].function, info.sensors[j].columns[k].name
+                            "sensor `{}` has a sample in this row but no `{}`",
+                            sensor.function,
+                            name(k)
                         ),
                     ));
                 } else {

@@ -189,9 +189,10 @@ fn csv_error(path: &Path, e: &csv::Error) -> CliError {
     CliError::input(path, line, 0, format!("malformed CSV: {e}"))
 }
 
-/// Formats one cell: empty for `None`, the shortest representation that reads back exactly.
+/// Formats one cell: empty for `None`, else the shortest representation that reads back
+/// exactly (with an exponent for very small and very large magnitudes).
 pub fn cell(v: Option<f64>) -> String {
-    v.map_or_else(String::new, |v| format!("{v}"))
+    v.map_or_else(String::new, |v| format!("{v:?}"))
 }
 
 /// Writes a table to `path` (`-`: standard output).

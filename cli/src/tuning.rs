@@ -294,6 +294,14 @@ pub fn print_defaults(model: &str, keys: &[Key]) -> String {
             last_section = section;
         }
         let _ = writeln!(s, "# {}", k.doc);
+        let bare = name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        let name = if bare {
+            name.to_string()
+        } else {
+            format!("\"{name}\"")
+        };
         let _ = writeln!(s, "{name} = {}", k.default.to_toml());
     }
     s
@@ -308,6 +316,7 @@ mod tests {
             Key::num("gate", 0.999, "gate"),
             Key::num("r.range", 0.05, "laser σ (m)"),
             Key::num("q.f", 0.02, "accelerometer σ"),
+            Key::num("x0.p[0]", 1.5, "a vector's component"),
         ]
     }
 

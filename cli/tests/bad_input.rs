@@ -133,7 +133,25 @@ fn a_sensor_with_some_of_its_cells_is_an_error() {
     .unwrap();
     let err = fails(&["run", "car-gyro", "-i", s(&path)], 1);
     assert!(
-        err.contains(":3:6: sensor `ranges` has some cells in this row but not `d2`"),
+        err.contains(":3:6: sensor `ranges` has a sample in this row but no `d2`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_sample_without_its_row_parameters_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("gnss.csv");
+    std::fs::write(
+        &path,
+        "t,pseudorange,range_rate,sat_x,sat_y,sat_z,sat_vx,sat_vy,sat_vz\n\
+         0,2.2e7,,1.5e7,1e7,2e7,,,\n\
+         1,2.2e7,-400,1.5e7,,2e7,1,2,3\n",
+    )
+    .unwrap();
+    let err = fails(&["run", "gnss-pv", "-i", s(&path)], 1);
+    assert!(
+        err.contains(":3:5: sensor `pseudorange` has a sample in this row but no `sat_y`"),
         "{err}"
     );
 }
@@ -174,12 +192,12 @@ fn skip_bad_rows_skips_and_counts() {
         );
     }
     let written = std::fs::read_to_string(&out).unwrap();
-    let times: Vec<&str> = written
+    let times: Vec<f64> = written
         .lines()
         .skip(1)
-        .map(|l| l.split(',').next().unwrap())
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
         .collect();
-    assert_eq!(times, ["0", "0.04", "0.1"]);
+    assert_eq!(times, [0.0, 0.04, 0.1]);
 }
 
 #[test]

@@ -86,8 +86,8 @@ fn json_patterns_match_the_entries() {
     }
 }
 
-/// A point of `model` with seeded random state and input, `dt` = 0.1 and the default
-/// parameters.
+/// A point of `model` with seeded random state, input and parameters (the defaults where the
+/// tuning has them).
 fn point(model: &Value, rng: &mut rand::rngs::StdRng) -> Value {
     let names = |k: &str| -> Vec<String> {
         model[k]
@@ -114,7 +114,15 @@ fn point(model: &Value, rng: &mut rand::rngs::StdRng) -> Value {
             .iter()
             .find(|k| k["key"] == format!("params.{p}"))
             .map(|k| k["default"].clone());
-        params.insert(p.to_string(), default.unwrap_or(json!(0.1)));
+        let size = model["param_sizes"][p].as_u64().unwrap() as usize;
+        let value = match (default, size) {
+            (Some(d), _) => d,
+            (None, 1) => json!(rng.gen_range(0.01..0.5)),
+            (None, n) => json!((0..n)
+                .map(|_| rng.gen_range(-5.0..5.0))
+                .collect::<Vec<f64>>()),
+        };
+        params.insert(p.to_string(), value);
     }
     json!({"state": state, "input": input, "params": params})
 }

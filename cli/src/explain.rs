@@ -15,7 +15,7 @@ use estimator_core::symbolic::{Jacobian, Kind, SymbolicFunction};
 use serde_json::{json, Map, Value};
 
 use crate::list::{info_json, names};
-use crate::registry::{self, Model, Params, Var};
+use crate::registry::{self, Model, Params};
 use crate::tuning::print_defaults;
 use crate::CliError;
 
@@ -177,6 +177,8 @@ fn explain_json(model: &dyn Model) -> Value {
     let i = model.info();
     let mut v = info_json(i);
     v["params"] = json!(i.params());
+    let (xs, us) = model.point_names();
+    v["point"] = json!({"state": xs, "input": us});
     v["param_sizes"] = i
         .params()
         .iter()
@@ -268,8 +270,8 @@ fn flatten(v: &Value, out: &mut Vec<f64>) -> bool {
     }
 }
 
-fn single(vars: &[Var]) -> Vec<(String, usize)> {
-    vars.iter().map(|v| (v.name.clone(), 1)).collect()
+fn single(names: &[String]) -> Vec<(String, usize)> {
+    names.iter().map(|n| (n.clone(), 1)).collect()
 }
 
 /// Evaluates every function of `model` at the point in `path`.
@@ -281,6 +283,7 @@ pub fn evaluate_at(model: &dyn Model, path: &Path) -> Result<Value, CliError> {
         return Err(CliError::input(path, 1, 1, "expected a JSON object"));
     };
     let i = model.info();
+    let (state_names, input_names) = model.point_names();
     let sections = ["state", "input", "params"];
     let empty = Map::new();
     let mut objs = Vec::new();
@@ -305,13 +308,25 @@ pub fn evaluate_at(model: &dyn Model, path: &Path) -> Result<Value, CliError> {
                     format!("`{s}` must be an object"),
                 ))
             }
-            None if s == "input" && i.inputs.is_empty() => objs.push(&empty),
+            None if s == "input" && input_names.is_empty() => objs.push(&empty),
             None => return Err(CliError::input(path, 0, 0, format!("missing key `{s}`"))),
         }
     }
     let flat = |v: Vec<Vec<f64>>| v.into_iter().flatten().collect::<Vec<f64>>();
-    let x = flat(numbers(path, &text, objs[0], "state", &single(&i.states))?);
-    let u = flat(numbers(path, &text, objs[1], "input", &single(&i.inputs))?);
+    let x = flat(numbers(
+        path,
+        &text,
+        objs[0],
+        "state",
+        &single(&state_names),
+    )?);
+    let u = flat(numbers(
+        path,
+        &text,
+        objs[1],
+        "input",
+        &single(&input_names),
+    )?);
     let pnames: Vec<(String, usize)> = i
         .params()
         .iter()
@@ -337,8 +352,8 @@ pub fn evaluate_at(model: &dyn Model, path: &Path) -> Result<Value, CliError> {
         .collect();
     Ok(json!({
         "model": i.name,
-        "state": i.states.iter().map(|v| v.name.clone()).collect::<Vec<_>>(),
-        "input": i.inputs.iter().map(|v| v.name.clone()).collect::<Vec<_>>(),
+        "state": state_names,
+        "input": input_names,
         "functions": functions,
     }))
 }

@@ -18,6 +18,7 @@ mod list;
 mod plot;
 mod progress;
 mod registry;
+mod registry_ahrs;
 mod run;
 mod simulate;
 mod table;

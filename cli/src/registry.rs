@@ -162,6 +162,13 @@ pub trait Model {
     fn param_len(&self, name: &str) -> usize;
     /// Evaluates every function at state `x`, input `u` and `params`.
     fn evaluate(&self, x: &[f64], u: &[f64], params: &Params) -> Result<Vec<Evaluation>, CliError>;
+    /// The state and input component names a point of `explain --at` gives (the names of the
+    /// symbolic functions' x and u; for an error-state filter, the error state's).
+    fn point_names(&self) -> (Vec<String>, Vec<String>) {
+        let i = self.info();
+        let names = |v: &[Var]| v.iter().map(|v| v.name.clone()).collect();
+        (names(&i.states), names(&i.inputs))
+    }
     /// Simulates a log with truth.
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError>;
     /// Runs the filter over `log`, calling `progress` with each row's index.
@@ -182,6 +189,7 @@ pub fn all() -> Vec<Box<dyn Model>> {
         Box::new(car_gyro()),
         Box::new(car_both()),
         Box::new(gnss_pv()),
+        Box::new(crate::registry_ahrs::Ahrs),
     ]
 }
 
@@ -290,7 +298,7 @@ impl<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize> DynSensor<NX> for
 }
 
 /// A slice as a fixed-size vector.
-fn vector<const N: usize>(v: &[f64]) -> Result<SVector<f64, N>, CliError> {
+pub(crate) fn vector<const N: usize>(v: &[f64]) -> Result<SVector<f64, N>, CliError> {
     if v.len() != N {
         return Err(CliError::Run(format!(
             "internal: {} values where {N} are needed",
@@ -301,14 +309,14 @@ fn vector<const N: usize>(v: &[f64]) -> Result<SVector<f64, N>, CliError> {
 }
 
 /// A matrix as nested rows.
-fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
+pub(crate) fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
     (0..R)
         .map(|r| (0..C).map(|c| m[(r, c)]).collect())
         .collect()
 }
 
 /// Parameter `name` from `p`, zero-padded to `n` (the callers check the keys first).
-fn param(p: &Params, name: &str, n: usize) -> Vec<f64> {
+pub(crate) fn param(p: &Params, name: &str, n: usize) -> Vec<f64> {
     let mut v = p.get(name).cloned().unwrap_or_default();
     v.resize(n, 0.0);
     v
@@ -569,7 +577,7 @@ impl<P: Process<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<P,
 }
 
 /// The state, input and measurement names of a generated function, with units.
-fn vars(names: &[&str], units: &[&'static str]) -> Vec<Var> {
+pub(crate) fn vars(names: &[&str], units: &[&'static str]) -> Vec<Var> {
     names
         .iter()
         .zip(units.iter().chain(std::iter::repeat(&"")))
@@ -599,7 +607,7 @@ fn crane_sim(opts: &SimOptions) -> Result<Vec<crane::Sample>, CliError> {
 }
 
 /// The number of steps of length `dt` in `duration`, or a usage error.
-fn steps(duration: f64, dt: f64) -> Result<usize, CliError> {
+pub(crate) fn steps(duration: f64, dt: f64) -> Result<usize, CliError> {
     if !(duration.is_finite() && duration > 0.0 && duration <= 1e6) {
         return Err(CliError::Usage(format!(
             "--duration {duration}: a length in seconds in (0, 10⁶]"

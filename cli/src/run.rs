@@ -6,7 +6,8 @@
 //! empty cell is "no sample at this time". An input reading holds until the next one (zero-order
 //! hold); a sensor with several components (the car's ranges `d1`…`d4`) has all of them or none
 //! in a row. Optional `true_<state>` columns (all of them) give the truth: `run` then prints the
-//! RMS and maximum error of each state and the NEES against χ² bounds.
+//! RMS and maximum error of each state (of an angle, a state in rad, wrapped to (−π, π]) and
+//! the NEES against χ² bounds.
 //!
 //! # The output log, and what round-trips
 //!
@@ -26,7 +27,7 @@ use clap::Args;
 use estimator_core::consistency::{bounds, mean_bounds};
 
 use crate::plot::{Panel, Series};
-use crate::registry::{self, Estimate, Info, Log, Model};
+use crate::registry::{self, Estimate, Info, Log, Model, Var};
 use crate::table::{self, Table};
 use crate::tuning::{print_defaults, Tuning};
 use crate::CliError;
@@ -366,6 +367,22 @@ fn write_output(
     table::write(out, &header, &rows)
 }
 
+/// The error estimate − truth; for an angle (unit `rad`) wrapped to (−π, π], so a yaw of
+/// 179° against a true −179° is 2° off, not 358°.
+fn error(state: &Var, estimate: f64, truth: f64) -> f64 {
+    let e = estimate - truth;
+    if state.unit != "rad" {
+        return e;
+    }
+    let tau = std::f64::consts::TAU;
+    let w = e - tau * (e / tau).round();
+    if w <= -std::f64::consts::PI {
+        w + tau
+    } else {
+        w
+    }
+}
+
 /// The plot: one panel per state, the error with ±3σ when the truth is known, otherwise the
 /// estimate with ±3σ.
 fn panels(info: &Info, log: &Log, estimates: &[Estimate]) -> Vec<Panel> {
@@ -391,7 +408,7 @@ fn panels(info: &Info, log: &Log, estimates: &[Estimate]) -> Vec<Panel> {
                     x_label: "t (s)".into(),
                     y_label: format!("{} ({})", s.name, s.unit),
                     series: vec![
-                        series("error", pts(&|k, e| e.x[i] - truth[k][i]), false),
+                        series("error", pts(&|k, e| error(s, e.x[i], truth[k][i])), false),
                         series("+3σ", pts(&|_, e| 3.0 * e.sigma[i]), true),
                         series("−3σ", pts(&|_, e| -3.0 * e.sigma[i]), true),
                     ],
@@ -489,7 +506,7 @@ fn summary(
         let e: Vec<f64> = estimates
             .iter()
             .zip(truth)
-            .map(|(e, x)| e.x[i] - x[i])
+            .map(|(e, x)| error(st, e.x[i], x[i]))
             .collect();
         let rms = (e.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
         let max = e.iter().fold(0.0f64, |m, v| m.max(v.abs()));

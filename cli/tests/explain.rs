@@ -89,20 +89,21 @@ fn json_patterns_match_the_entries() {
 /// A point of `model` with seeded random state, input and parameters (the defaults where the
 /// tuning has them).
 fn point(model: &Value, rng: &mut rand::rngs::StdRng) -> Value {
+    // The names of the functions' x and u (an error-state filter's differ from its log's).
     let names = |k: &str| -> Vec<String> {
-        model[k]
+        model["point"][k]
             .as_array()
             .unwrap()
             .iter()
-            .map(|v| v["name"].as_str().unwrap().to_string())
+            .map(|v| v.as_str().unwrap().to_string())
             .collect()
     };
     let mut state = serde_json::Map::new();
-    for s in names("states") {
+    for s in names("state") {
         state.insert(s, json!(rng.gen_range(-2.0..2.0)));
     }
     let mut input = serde_json::Map::new();
-    for s in names("inputs") {
+    for s in names("input") {
         input.insert(s, json!(rng.gen_range(-2.0..2.0)));
     }
     let mut params = serde_json::Map::new();

@@ -132,6 +132,13 @@ fn car_gyro_errors_are_consistent_with_the_printed_sigma() {
     check_consistency("car-gyro", 8, "20", &[10.0, 19.99]);
 }
 
+/// The error-state AHRS: the NEES of its own error (Log(q̂⁻¹ q), b − b̂) against its 6×6 P, and
+/// the Euler-angle σ it prints.
+#[test]
+fn ahrs_errors_are_consistent_with_the_printed_sigma() {
+    check_consistency("ahrs", 6, "10", &[2.0, 9.99]);
+}
+
 /// Several rows share an epoch (one per satellite); the NEES is taken at each epoch's first.
 #[test]
 fn gnss_pv_errors_are_consistent_with_the_printed_sigma() {
@@ -185,7 +192,7 @@ fn the_summary_reports_errors_and_consistency() {
 #[test]
 fn the_output_round_trips_through_run() {
     let dir = tempfile::tempdir().unwrap();
-    for model in ["crane", "crane-four-state", "car-both", "gnss-pv"] {
+    for model in ["crane", "crane-four-state", "car-both", "gnss-pv", "ahrs"] {
         let first = sim_run(dir.path(), model, 3, "8", &[]);
         let second = dir.path().join(format!("{model}.again.csv"));
         ok(&["run", model, "-i", s(&first), "-o", s(&second)]);

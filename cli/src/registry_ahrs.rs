@@ -1,0 +1,321 @@
+//! The AHRS of `estimator_models::ahrs`: an error-state filter (attitude error δθ, gyro-bias
+//! error δb) around a nominal quaternion, so it is run through [`ahrs::Ahrs`] itself rather than
+//! the generic EKF of [`crate::registry::EkfModel`].
+//!
+//! The filter starts at the attitude of the first accelerometer and magnetometer readings
+//! (TRIAD) with zero gyro bias, and fuses the magnetometer against the reference field
+//! `params.field` (the simulator's by default).
+//!
+//! The log's states are the nominal attitude as roll, pitch, yaw (ZYX, ENU, yaw from east
+//! towards north) and the gyro bias; their σ are the attitude-error covariance carried to the
+//! Euler angles to first order (σ² = diag(J P_δθ Jᵀ), J = ∂(roll, pitch, yaw)/∂δθ by central
+//! differences at the estimate). The NEES is the filter's own: of (Log(q̂⁻¹ q), b − b̂) against
+//! the 6×6 error covariance, with the true q from the `true_` Euler angles.
+#![allow(non_snake_case)]
+
+use estimator_core::nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
+use estimator_core::{Layout, Measurement, Process};
+use estimator_models::ahrs::{self, error_state as es};
+
+use crate::registry::{
+    param, rows, steps, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, SensorInfo,
+    Sim, SimOptions, Var,
+};
+use crate::tuning::{Key, Tuning, Value};
+use crate::CliError;
+
+/// The AHRS model.
+pub struct Ahrs;
+
+fn info() -> &'static Info {
+    static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
+    INFO.get_or_init(|| Info {
+        name: "ahrs",
+        description: "attitude and heading reference: an error-state EKF on a quaternion with \
+                      the gyro as input, the accelerometer as gravity and the vector \
+                      magnetometer (100 Hz each); the magnetometer is gated",
+        states: vars(
+            &["roll", "pitch", "yaw", "bx", "by", "bz"],
+            &["rad", "rad", "rad", "rad/s", "rad/s", "rad/s"],
+        ),
+        inputs: vars(&["wx", "wy", "wz"], &["rad/s"; 3]),
+        sensors: vec![
+            SensorInfo {
+                function: "accelerometer",
+                columns: vars(&["ax", "ay", "az"], &["m/s²"; 3]),
+                extra: vec![],
+            },
+            SensorInfo {
+                function: "magnetometer",
+                columns: vars(&["mx", "my", "mz"], &["µT"; 3]),
+                extra: vec![],
+            },
+        ],
+        symbolic: es::SYMBOLIC,
+    })
+}
+
+fn sim_config() -> ahrs::SimConfig {
+    ahrs::SimConfig::default()
+}
+
+/// The attitude from roll, pitch, yaw.
+fn quaternion(e: &[f64]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_euler_angles(e[0], e[1], e[2])
+}
+
+impl Model for Ahrs {
+    fn info(&self) -> &Info {
+        info()
+    }
+
+    fn tuning(&self) -> Vec<Key> {
+        let f = sim_config().filter_config();
+        let sim = sim_config();
+        vec![
+            Key::num(
+                "gate",
+                f.mag_gate.unwrap_or(1.0),
+                "probability of the χ² gate on the magnetometer (1: no gating)",
+            ),
+            Key::num(
+                "sigma0.attitude",
+                f.initial_attitude_std,
+                "initial σ of each attitude-error axis (rad)",
+            ),
+            Key::num(
+                "sigma0.bias",
+                f.initial_bias_std,
+                "initial σ of each gyro-bias axis (rad/s); the bias starts at zero",
+            ),
+            Key::num(
+                "q.gyro",
+                f.gyro_arw,
+                "gyro angle random walk N (rad/√s); one reading has σ = N/√dt",
+            ),
+            Key::num(
+                "random_walk.bias",
+                f.gyro_bias_rw,
+                "gyro-bias random walk (rad/s/√s)",
+            ),
+            Key::num(
+                "r.accelerometer",
+                f.accel_std,
+                "accelerometer σ per axis (m/s²), with any allowance for motion",
+            ),
+            Key::num("r.magnetometer", f.mag_std, "magnetometer σ per axis (µT)"),
+            Key::num(
+                "params.declination",
+                sim.declination,
+                "magnetic declination (rad, east positive) of the frame's north",
+            ),
+            Key::num("params.gravity", f.gravity, "gravity g (m/s²)"),
+            Key {
+                key: "params.field".into(),
+                default: Value::Array(sim.field().iter().copied().collect()),
+                doc: "the Earth's magnetic field in the frame (ENU, µT), the magnetometer's \
+                      reference"
+                    .into(),
+            },
+        ]
+    }
+
+    fn param_len(&self, name: &str) -> usize {
+        match name {
+            "r" => 9,
+            "w" | "g_n" | "m_n" | "m_b" => 3,
+            _ => 1,
+        }
+    }
+
+    fn point_names(&self) -> (Vec<String>, Vec<String>) {
+        let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect();
+        (
+            names(<es::State as Layout>::NAMES),
+            names(<es::Input as Layout>::NAMES),
+        )
+    }
+
+    fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
+        let xv = vector::<6>(x)?;
+        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
+        let r = Matrix3::from_row_slice(&param(p, "r", 9));
+        let dt = param(p, "dt", 1)[0];
+        let tr = es::Step.transition(&xv, &vector::<3>(u)?, &es::StepParams { w: v3("w"), dt });
+        let acc = es::Accelerometer.observe(&xv, &es::AccelerometerParams { r, g_n: v3("g_n") });
+        let mag = es::Magnetometer.observe(&xv, &es::MagnetometerParams { r, m_n: v3("m_n") });
+        let head = es::MagHeading.observe(&xv, &es::MagHeadingParams { r, m_b: v3("m_b") });
+        let eval = |function, values: Vec<f64>, jacobians| Evaluation {
+            function,
+            values,
+            jacobians,
+        };
+        Ok(vec![
+            eval(
+                "step",
+                tr.x.iter().copied().collect(),
+                vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
+            ),
+            eval(
+                "accelerometer",
+                acc.z.iter().copied().collect(),
+                vec![("H", rows(&acc.H))],
+            ),
+            eval(
+                "magnetometer",
+                mag.z.iter().copied().collect(),
+                vec![("H", rows(&mag.H))],
+            ),
+            eval(
+                "mag_heading",
+                head.z.iter().copied().collect(),
+                vec![("H", rows(&head.H))],
+            ),
+        ])
+    }
+
+    fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
+        let mut cfg = sim_config();
+        cfg.steps = steps(opts.duration, cfg.dt)?;
+        let samples = ahrs::simulate(&cfg, opts.seed);
+        let mut out = Vec::with_capacity(samples.len());
+        for (k, s) in samples.iter().enumerate() {
+            // The gyro reading held over [t, t + dt] is the next sample's `gyro_prev`.
+            let gyro = samples.get(k + 1).map_or(s.gyro_prev, |n| n.gyro_prev);
+            let mut r: Vec<Option<f64>> = vec![Some(s.t)];
+            r.extend(gyro.iter().map(|&v| Some(v)));
+            r.extend(s.acc.iter().map(|&v| Some(v)));
+            let mag_out = opts.out(s.t);
+            r.extend(s.mag.iter().map(|&v| (!mag_out).then_some(v)));
+            r.extend(ahrs::euler_zyx(&s.q).iter().map(|&v| Some(v)));
+            r.extend(s.gyro_bias.iter().map(|&v| Some(v)));
+            out.push(r);
+        }
+        let mut columns: Vec<String> = ["t", "wx", "wy", "wz", "ax", "ay", "az", "mx", "my", "mz"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        columns.extend(
+            info()
+                .states
+                .iter()
+                .map(|v: &Var| format!("true_{}", v.name)),
+        );
+        Ok(Sim { columns, rows: out })
+    }
+
+    fn run(
+        &self,
+        log: &Log,
+        tuning: &Tuning,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Vec<Estimate>, CliError> {
+        let gate = tuning.num("gate")?;
+        let cfg = ahrs::AhrsConfig {
+            gyro_arw: tuning.num("q.gyro")?,
+            gyro_bias_rw: tuning.num("random_walk.bias")?,
+            accel_std: tuning.num("r.accelerometer")?,
+            mag_std: tuning.num("r.magnetometer")?,
+            gravity: tuning.num("params.gravity")?,
+            declination: tuning.num("params.declination")?,
+            mag_gate: (gate < 1.0).then_some(gate),
+            initial_attitude_std: tuning.num("sigma0.attitude")?,
+            initial_bias_std: tuning.num("sigma0.bias")?,
+            ..ahrs::AhrsConfig::default()
+        };
+        let (Some(f0), Some(m0)) = (&log.z[0][0], &log.z[0][1]) else {
+            return Err(CliError::Run(
+                "ahrs: the first row needs an accelerometer and a magnetometer reading \
+                 (they give the initial attitude)"
+                    .into(),
+            ));
+        };
+        let at = |k: usize, e: estimator_core::Error| {
+            CliError::Run(format!("ahrs at t = {} s: {e}", log.t[k]))
+        };
+        let field = Vector3::from_column_slice(tuning.array("params.field")?);
+        let q0 = ahrs::attitude_from_acc_mag(
+            &Vector3::from_column_slice(f0),
+            &Vector3::from_column_slice(m0),
+            cfg.declination,
+        )
+        .ok_or_else(|| {
+            CliError::Run(
+                "ahrs: the first accelerometer and magnetometer readings are zero or \
+                 parallel: no initial attitude"
+                    .into(),
+            )
+        })?;
+        let mut filter = ahrs::Ahrs::new(q0, Vector3::zeros(), field, cfg).map_err(|e| at(0, e))?;
+        let mut out = Vec::with_capacity(log.t.len());
+        for k in 0..log.t.len() {
+            progress(k);
+            if k > 0 {
+                let dt = log.t[k] - log.t[k - 1];
+                if dt > 0.0 {
+                    filter
+                        .predict(&Vector3::from_column_slice(&log.u[k - 1]), dt)
+                        .map_err(|e| at(k, e))?;
+                }
+            }
+            let mut nis = vec![None, None];
+            if let Some(f) = &log.z[k][0] {
+                let nu = filter
+                    .update_accelerometer(&Vector3::from_column_slice(f))
+                    .map_err(|e| at(k, e))?;
+                nis[0] = Some((nu.nis, false));
+            }
+            if let Some(m) = &log.z[k][1] {
+                let o = filter
+                    .update_magnetometer(&Vector3::from_column_slice(m), log.t[k])
+                    .map_err(|e| at(k, e))?;
+                nis[1] = Some((o.nis, !o.accepted));
+            }
+            let q = filter.attitude();
+            let P = *filter.covariance();
+            let euler = ahrs::euler_zyx(&q);
+            let J = euler_jacobian(&q);
+            let Pe = J * P.fixed_view::<3, 3>(0, 0) * J.transpose();
+            let b = filter.gyro_bias();
+            let nees = match &log.truth {
+                None => None,
+                Some(truth) => {
+                    let tq = quaternion(&truth[k]);
+                    let tb = Vector3::from_column_slice(&truth[k][3..6]);
+                    let e = filter.error_of(&tq, &tb);
+                    Some(
+                        estimator_core::consistency::nees(&e, &SMatrix::zeros(), &P)
+                            .map_err(|e| at(k, e))?,
+                    )
+                }
+            };
+            out.push(Estimate {
+                x: euler.iter().chain(b.iter()).copied().collect(),
+                sigma: (0..3)
+                    .map(|i| Pe[(i, i)].max(0.0).sqrt())
+                    .chain((3..6).map(|i| P[(i, i)].max(0.0).sqrt()))
+                    .collect(),
+                nis,
+                nees,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// ∂(roll, pitch, yaw)/∂δθ at q, for q ⊗ Exp(δθ), by central differences (angle differences
+/// wrapped).
+fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
+    let h = 1e-6;
+    let mut J = Matrix3::zeros();
+    for c in 0..3 {
+        let mut d = Vector3::zeros();
+        d[c] = h;
+        let plus = ahrs::euler_zyx(&(q * UnitQuaternion::from_scaled_axis(d)));
+        let minus = ahrs::euler_zyx(&(q * UnitQuaternion::from_scaled_axis(-d)));
+        for r in 0..3 {
+            J[(r, c)] = ahrs::wrap_angle(plus[r] - minus[r]) / (2.0 * h);
+        }
+    }
+    J
+}

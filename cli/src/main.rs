@@ -19,6 +19,7 @@ mod plot;
 mod progress;
 mod registry;
 mod registry_ahrs;
+mod registry_ins;
 mod run;
 mod simulate;
 mod table;

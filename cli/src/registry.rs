@@ -189,6 +189,7 @@ pub fn all() -> Vec<Box<dyn Model>> {
         Box::new(car_gyro()),
         Box::new(car_both()),
         Box::new(gnss_pv()),
+        Box::new(crate::registry_ins::Strapdown),
         Box::new(crate::registry_ahrs::Ahrs),
     ]
 }

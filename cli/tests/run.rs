@@ -139,6 +139,70 @@ fn ahrs_errors_are_consistent_with_the_printed_sigma() {
     check_consistency("ahrs", 6, "10", &[2.0, 9.99]);
 }
 
+/// The strapdown INS, each run started with an initial error drawn from its P₀ (through
+/// `--set x0.…`), as a consistent filter's start must be; the biases the simulator draws from
+/// their stationary distribution, which is P₀'s bias block.
+#[test]
+fn strapdown_errors_are_consistent_with_the_printed_sigma() {
+    use rand::{Rng, SeedableRng};
+    use rand_distr::StandardNormal;
+    let dir = tempfile::tempdir().unwrap();
+    let defaults = ok(&["run", "strapdown", "--print-config"]);
+    let default = |section: &str, key: &str| -> f64 {
+        let table: toml::Table = toml::from_str(&defaults).unwrap();
+        table[section][key].as_float().unwrap()
+    };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(99);
+    let runs = 24;
+    let (radius, sp, sv) = (
+        6.37e6,
+        default("sigma0", "position"),
+        default("sigma0", "velocity"),
+    );
+    let (tilt, heading) = (default("sigma0", "tilt"), default("sigma0", "heading"));
+    let mut nees_at: Vec<Vec<f64>> = vec![Vec::new(); 2];
+    for seed in 1..=runs {
+        let mut g = || rng.sample::<f64, _>(StandardNormal);
+        let lat = default("x0", "lat");
+        let sets = [
+            format!("x0.lat={}", lat + sp * g() / radius),
+            format!(
+                "x0.lon={}",
+                default("x0", "lon") + sp * g() / (radius * lat.cos())
+            ),
+            format!("x0.h={}", default("x0", "h") + sp * g()),
+            format!("x0.vn={}", sv * g()),
+            format!("x0.ve={}", sv * g()),
+            format!("x0.vd={}", sv * g()),
+            format!("x0.roll={}", default("x0", "roll") + tilt * g()),
+            format!("x0.pitch={}", default("x0", "pitch") + tilt * g()),
+            format!("x0.yaw={}", default("x0", "yaw") + heading * g()),
+        ];
+        let mut extra: Vec<&str> = Vec::new();
+        for s in &sets {
+            extra.push("--set");
+            extra.push(s);
+        }
+        let (h, rows) = read(&sim_run(dir.path(), "strapdown", seed, "20", &extra));
+        let (t, nees) = (col(&h, "t"), col(&h, "nees"));
+        for (i, when) in [10.0, 19.99].iter().enumerate() {
+            let row = rows
+                .iter()
+                .find(|r| (r[t].unwrap() - when).abs() < 1e-9)
+                .unwrap();
+            nees_at[i].push(row[nees].unwrap());
+        }
+    }
+    let b = mean_bounds(15, runs as usize, 0.99).unwrap();
+    for (i, v) in nees_at.iter().enumerate() {
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        assert!(
+            b.contains(mean),
+            "instant {i}: mean NEES {mean} outside {b:?}"
+        );
+    }
+}
+
 /// Several rows share an epoch (one per satellite); the NEES is taken at each epoch's first.
 #[test]
 fn gnss_pv_errors_are_consistent_with_the_printed_sigma() {
@@ -192,7 +256,14 @@ fn the_summary_reports_errors_and_consistency() {
 #[test]
 fn the_output_round_trips_through_run() {
     let dir = tempfile::tempdir().unwrap();
-    for model in ["crane", "crane-four-state", "car-both", "gnss-pv", "ahrs"] {
+    for model in [
+        "crane",
+        "crane-four-state",
+        "car-both",
+        "gnss-pv",
+        "strapdown",
+        "ahrs",
+    ] {
         let first = sim_run(dir.path(), model, 3, "8", &[]);
         let second = dir.path().join(format!("{model}.again.csv"));
         ok(&["run", model, "-i", s(&first), "-o", s(&second)]);

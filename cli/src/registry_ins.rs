@@ -1,0 +1,440 @@
+//! The strapdown INS of `estimator_models::strapdown`: the closed-loop 15-state error-state
+//! filter ([`strapdown::Ins`]) on a nominal state propagated by the mechanisation, fusing GNSS
+//! antenna positions and velocities through the lever arm.
+//!
+//! The log's states are the nominal position as north, east, down (m) from `params.origin`
+//! (the simulator's start by default; first order, good to millimetres over kilometres), the NED
+//! velocity, roll, pitch, yaw (ZYX, body forward-right-down to NED) and the accelerometer and
+//! gyro biases. Their σ are P's, the attitude's carried to the Euler angles to first order
+//! (σ² = diag(J P_δθ Jᵀ), J = ∂(roll, pitch, yaw)/∂δθ for C = (I + [δθ×]) Ĉ). The NEES is the
+//! filter's own, of [`strapdown::Ins::error_against`] against the 15×15 P.
+#![allow(non_snake_case)]
+
+use estimator_core::nalgebra::{Matrix3, SVector, UnitQuaternion, Vector3};
+use estimator_core::noise::{AngleRandomWalk, GaussMarkov, VelocityRandomWalk};
+use estimator_core::{Gated, Layout, Measurement, Process};
+use estimator_models::strapdown::{self, error_state as es, ImuNoise, Nominal, Switches};
+
+use crate::registry::{
+    param, rows, steps, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, SensorInfo,
+    Sim, SimOptions,
+};
+use crate::tuning::{Key, Tuning, Value};
+use crate::CliError;
+
+/// The strapdown INS model.
+pub struct Strapdown;
+
+const STATES: [&str; 15] = [
+    "n", "e", "d", "vn", "ve", "vd", "roll", "pitch", "yaw", "bax", "bay", "baz", "bgx", "bgy",
+    "bgz",
+];
+
+fn info() -> &'static Info {
+    static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
+    INFO.get_or_init(|| Info {
+        name: "strapdown",
+        description: "strapdown INS, 15-state error-state EKF (position, velocity, attitude, \
+                      accelerometer and gyro biases) with the IMU as input and GNSS antenna \
+                      position and velocity fixes (1 Hz) through the lever arm",
+        states: vars(
+            &STATES,
+            &[
+                "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "m/s²", "m/s²", "m/s²",
+                "rad/s", "rad/s", "rad/s",
+            ],
+        ),
+        inputs: vars(
+            &["fx", "fy", "fz", "wx", "wy", "wz"],
+            &["m/s²", "m/s²", "m/s²", "rad/s", "rad/s", "rad/s"],
+        ),
+        sensors: vec![
+            SensorInfo {
+                function: "position",
+                columns: vars(&["gnss_lat", "gnss_lon", "gnss_h"], &["rad", "rad", "m"]),
+                extra: vec![],
+            },
+            SensorInfo {
+                function: "velocity",
+                columns: vars(&["gnss_vn", "gnss_ve", "gnss_vd"], &["m/s"; 3]),
+                extra: vec![],
+            },
+        ],
+        symbolic: es::SYMBOLIC,
+    })
+}
+
+fn sim_config(opts: &SimOptions) -> Result<strapdown::SimConfig, CliError> {
+    let mut cfg = strapdown::SimConfig::default();
+    steps(opts.duration, cfg.imu_dt())?;
+    cfg.duration = opts.duration;
+    cfg.outages = opts.outages.clone();
+    Ok(cfg)
+}
+
+/// Roll, pitch, yaw of a body-to-NED attitude.
+fn euler(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let (r, p, y) = q.euler_angles();
+    Vector3::new(r, p, y)
+}
+
+fn wrap(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    a - tau * (a / tau).round()
+}
+
+/// ∂(roll, pitch, yaw)/∂δθ for q' = Exp(δθ) q, by central differences.
+fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
+    let h = 1e-6;
+    let mut J = Matrix3::zeros();
+    for c in 0..3 {
+        let mut d = Vector3::zeros();
+        d[c] = h;
+        let plus = euler(&(UnitQuaternion::from_scaled_axis(d) * q));
+        let minus = euler(&(UnitQuaternion::from_scaled_axis(-d) * q));
+        for r in 0..3 {
+            J[(r, c)] = wrap(plus[r] - minus[r]) / (2.0 * h);
+        }
+    }
+    J
+}
+
+/// The origin of n, e, d.
+fn origin(t: &Tuning) -> Result<Nominal, CliError> {
+    let o = t.array("params.origin")?;
+    Ok(Nominal::at_rest(o[0], o[1], o[2]))
+}
+
+/// The start point.
+fn start(t: &Tuning) -> Result<Nominal, CliError> {
+    let q =
+        UnitQuaternion::from_euler_angles(t.num("x0.roll")?, t.num("x0.pitch")?, t.num("x0.yaw")?);
+    Ok(Nominal {
+        v: Vector3::new(t.num("x0.vn")?, t.num("x0.ve")?, t.num("x0.vd")?),
+        q,
+        ..Nominal::at_rest(t.num("x0.lat")?, t.num("x0.lon")?, t.num("x0.h")?)
+    })
+}
+
+fn imu_noise(t: &Tuning) -> Result<ImuNoise, CliError> {
+    let tau = t.num("params.bias_tau")?;
+    let bad = |e: estimator_core::Error| CliError::Usage(format!("IMU noise tuning: {e}"));
+    Ok(ImuNoise {
+        vrw: VelocityRandomWalk::mps_per_sqrt_hour(t.num("q.vrw")?).map_err(bad)?,
+        arw: AngleRandomWalk::deg_per_sqrt_hour(t.num("q.arw")?).map_err(bad)?,
+        accel_bias: GaussMarkov::accel_bias_micro_g(t.num("random_walk.accel_bias")?, tau)
+            .map_err(bad)?,
+        gyro_bias: GaussMarkov::gyro_bias_deg_per_hour(t.num("random_walk.gyro_bias")?, tau)
+            .map_err(bad)?,
+    })
+}
+
+impl Model for Strapdown {
+    fn info(&self) -> &Info {
+        info()
+    }
+
+    fn tuning(&self) -> Vec<Key> {
+        let cfg = strapdown::SimConfig::default();
+        let n = ImuNoise::tactical();
+        let mut k = vec![Key::num(
+            "gate",
+            0.9999,
+            "probability of the χ² gate on every GNSS update (1: no gating)",
+        )];
+        let x0 = [
+            (
+                "lat",
+                cfg.start.x,
+                "initial latitude (rad); the origin of n, e, d",
+            ),
+            ("lon", cfg.start.y, "initial longitude (rad)"),
+            ("h", cfg.start.z, "initial ellipsoidal height (m)"),
+            ("vn", 0.0, "initial north velocity (m/s)"),
+            ("ve", 0.0, "initial east velocity (m/s)"),
+            ("vd", 0.0, "initial down velocity (m/s)"),
+            ("roll", cfg.attitude.x, "initial roll (rad)"),
+            ("pitch", cfg.attitude.y, "initial pitch (rad)"),
+            ("yaw", cfg.attitude.z, "initial yaw (rad)"),
+        ];
+        for (name, v, doc) in x0 {
+            k.push(Key::num(format!("x0.{name}"), v, doc));
+        }
+        let s0 = [
+            ("position", 0.5, "initial position σ per axis (m)"),
+            ("velocity", 0.05, "initial velocity σ per axis (m/s)"),
+            ("tilt", 0.005, "initial roll and pitch σ (rad)"),
+            ("heading", 0.01, "initial heading σ (rad)"),
+            (
+                "accel_bias",
+                n.accel_bias.sigma(),
+                "initial accelerometer-bias σ (m/s²); the biases start at zero",
+            ),
+            (
+                "gyro_bias",
+                n.gyro_bias.sigma(),
+                "initial gyro-bias σ (rad/s)",
+            ),
+        ];
+        for (name, v, doc) in s0 {
+            k.push(Key::num(format!("sigma0.{name}"), v, doc));
+        }
+        k.push(Key::num(
+            "q.vrw",
+            0.05,
+            "accelerometer velocity random walk (m/s/√h)",
+        ));
+        k.push(Key::num("q.arw", 0.1, "gyro angle random walk (deg/√h)"));
+        k.push(Key::num(
+            "random_walk.accel_bias",
+            100.0,
+            "accelerometer bias instability (µg), a Gauss–Markov process of time constant \
+             params.bias_tau",
+        ));
+        k.push(Key::num(
+            "random_walk.gyro_bias",
+            2.0,
+            "gyro bias instability (deg/h), Gauss–Markov",
+        ));
+        let p = cfg.gnss_position_std;
+        k.push(Key::num("r.position_n", p.x, "GNSS position σ north (m)"));
+        k.push(Key::num("r.position_e", p.y, "GNSS position σ east (m)"));
+        k.push(Key::num("r.position_d", p.z, "GNSS position σ down (m)"));
+        k.push(Key::num(
+            "r.velocity",
+            cfg.gnss_velocity_std,
+            "GNSS velocity σ per axis (m/s)",
+        ));
+        k.push(Key::num(
+            "params.bias_tau",
+            3600.0,
+            "time constant of the Gauss–Markov biases (s)",
+        ));
+        k.push(Key {
+            key: "params.origin".into(),
+            default: Value::Array(cfg.start.iter().copied().collect()),
+            doc: "the origin of n, e, d: latitude, longitude (rad), height (m)".into(),
+        });
+        k.push(Key {
+            key: "params.lever".into(),
+            default: Value::Array(cfg.lever.iter().copied().collect()),
+            doc: "lever arm from the IMU to the GNSS antenna, body frame (m)".into(),
+        });
+        k
+    }
+
+    fn param_len(&self, name: &str) -> usize {
+        match name {
+            "c" => 9,
+            "v" | "f" | "lever" | "w" | "w_in" => 3,
+            _ => 1,
+        }
+    }
+
+    fn point_names(&self) -> (Vec<String>, Vec<String>) {
+        let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect();
+        (
+            names(<es::State as Layout>::NAMES),
+            names(<es::Input as Layout>::NAMES),
+        )
+    }
+
+    fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
+        let xv = vector::<15>(x)?;
+        let s = |name: &str| param(p, name, 1)[0];
+        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
+        let c = Matrix3::from_row_slice(&param(p, "c", 9));
+        let sp = es::StepParams {
+            dt: s("dt"),
+            lat: s("lat"),
+            h: s("h"),
+            rm: s("rm"),
+            rn: s("rn"),
+            v: v3("v"),
+            c,
+            f: v3("f"),
+            earth: s("earth"),
+            transport: s("transport"),
+            coriolis: s("coriolis"),
+            phi_a: s("phi_a"),
+            phi_g: s("phi_g"),
+        };
+        let tr = es::Step.transition(&xv, &vector::<6>(u)?, &sp);
+        let pos = es::Position.observe(
+            &xv,
+            &es::PositionParams {
+                c,
+                lever: v3("lever"),
+            },
+        );
+        let vel = es::Velocity.observe(
+            &xv,
+            &es::VelocityParams {
+                c,
+                w: v3("w"),
+                w_in: v3("w_in"),
+                lever: v3("lever"),
+            },
+        );
+        Ok(vec![
+            Evaluation {
+                function: "step",
+                values: tr.x.iter().copied().collect(),
+                jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
+            },
+            Evaluation {
+                function: "position",
+                values: pos.z.iter().copied().collect(),
+                jacobians: vec![("H", rows(&pos.H))],
+            },
+            Evaluation {
+                function: "velocity",
+                values: vel.z.iter().copied().collect(),
+                jacobians: vec![("H", rows(&vel.H))],
+            },
+        ])
+    }
+
+    fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
+        let cfg = sim_config(opts)?;
+        let data = strapdown::simulate(&cfg, opts.seed)?;
+        let o = Nominal::at_rest(cfg.start.x, cfg.start.y, cfg.start.z);
+        let mut out = Vec::with_capacity(data.len());
+        for e in &data {
+            let mut r: Vec<Option<f64>> = vec![Some(e.t)];
+            r.extend(e.f.iter().chain(e.w.iter()).map(|&v| Some(v)));
+            match &e.gnss {
+                Some(fix) => r.extend(fix.lla.iter().chain(fix.velocity.iter()).map(|&v| Some(v))),
+                None => r.extend(std::iter::repeat_n(None, 6)),
+            }
+            r.extend(truth_row(&o, &e.truth).into_iter().map(Some));
+            out.push(r);
+        }
+        let mut columns: Vec<String> = [
+            "t", "fx", "fy", "fz", "wx", "wy", "wz", "gnss_lat", "gnss_lon", "gnss_h", "gnss_vn",
+            "gnss_ve", "gnss_vd",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        columns.extend(STATES.iter().map(|s| format!("true_{s}")));
+        Ok(Sim { columns, rows: out })
+    }
+
+    fn run(
+        &self,
+        log: &Log,
+        tuning: &Tuning,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Vec<Estimate>, CliError> {
+        let o = origin(tuning)?;
+        let x0 = start(tuning)?;
+        let noise = imu_noise(tuning)?;
+        let sigmas = strapdown::Ins::initial_sigmas(
+            tuning.num("sigma0.position")?,
+            tuning.num("sigma0.velocity")?,
+            tuning.num("sigma0.tilt")?,
+            tuning.num("sigma0.heading")?,
+            tuning.num("sigma0.accel_bias")?,
+            tuning.num("sigma0.gyro_bias")?,
+        );
+        let lever = Vector3::from_column_slice(tuning.array("params.lever")?);
+        let sp = Vector3::new(
+            tuning.num("r.position_n")?,
+            tuning.num("r.position_e")?,
+            tuning.num("r.position_d")?,
+        );
+        let Rp = Matrix3::from_diagonal(&sp.component_mul(&sp));
+        let Rv = Matrix3::identity() * tuning.num("r.velocity")?.powi(2);
+        let gate = tuning.gate()?;
+        let at = |k: usize, e: estimator_core::Error| {
+            CliError::Run(format!("strapdown at t = {} s: {e}", log.t[k]))
+        };
+        let mut ins =
+            strapdown::Ins::new(x0, sigmas, noise, Switches::ALL).map_err(|e| at(0, e))?;
+        let outcome = |g: Gated<3>| (g.innovation().nis, !g.is_accepted());
+        let mut out = Vec::with_capacity(log.t.len());
+        for k in 0..log.t.len() {
+            progress(k);
+            if k > 0 {
+                let dt = log.t[k] - log.t[k - 1];
+                if dt > 0.0 {
+                    let u = &log.u[k - 1];
+                    ins.predict(
+                        &Vector3::from_column_slice(&u[..3]),
+                        &Vector3::from_column_slice(&u[3..6]),
+                        dt,
+                    )
+                    .map_err(|e| at(k, e))?;
+                }
+            }
+            let mut nis = vec![None, None];
+            if let Some(z) = &log.z[k][0] {
+                let g = ins
+                    .update_position(&Vector3::from_column_slice(z), &Rp, &lever, gate.as_ref())
+                    .map_err(|e| at(k, e))?;
+                nis[0] = Some(outcome(g));
+            }
+            if let Some(z) = &log.z[k][1] {
+                let g = ins
+                    .update_velocity(&Vector3::from_column_slice(z), &Rv, &lever, gate.as_ref())
+                    .map_err(|e| at(k, e))?;
+                nis[1] = Some(outcome(g));
+            }
+            let n = *ins.nominal();
+            let P = *ins.covariance();
+            let J = euler_jacobian(&n.q);
+            let Pe = J * P.fixed_view::<3, 3>(6, 6) * J.transpose();
+            let nees = match &log.truth {
+                None => None,
+                Some(truth) => {
+                    let e = ins.error_against(&nominal_of(&o, &truth[k]));
+                    Some(
+                        estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
+                            .map_err(|e| at(k, e))?,
+                    )
+                }
+            };
+            let sigma: Vec<f64> = (0..15)
+                .map(|i| match i {
+                    6..=8 => Pe[(i - 6, i - 6)],
+                    _ => P[(i, i)],
+                })
+                .map(|v| v.max(0.0).sqrt())
+                .collect();
+            out.push(Estimate {
+                x: truth_row(&o, &n),
+                sigma,
+                nis,
+                nees,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// The log's 15 values of a nominal state: n, e, d from the origin, v, roll, pitch, yaw, biases.
+fn truth_row(o: &Nominal, n: &Nominal) -> Vec<f64> {
+    let ned = o.ned_offset_of(&Vector3::new(n.lat, n.lon, n.h));
+    ned.iter()
+        .chain(n.v.iter())
+        .chain(euler(&n.q).iter())
+        .chain(n.ba.iter())
+        .chain(n.bg.iter())
+        .copied()
+        .collect()
+}
+
+/// The nominal state of a row of 15 log values (the inverse of [`truth_row`]).
+fn nominal_of(o: &Nominal, x: &[f64]) -> Nominal {
+    let lla = o.displaced(&Vector3::new(x[0], x[1], x[2]));
+    Nominal {
+        lat: lla.x,
+        lon: lla.y,
+        h: lla.z,
+        v: Vector3::new(x[3], x[4], x[5]),
+        q: UnitQuaternion::from_euler_angles(x[6], x[7], x[8]),
+        ba: Vector3::new(x[9], x[10], x[11]),
+        bg: Vector3::new(x[12], x[13], x[14]),
+    }
+}

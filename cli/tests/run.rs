@@ -196,6 +196,10 @@ fn strapdown_errors_are_consistent_with_the_printed_sigma() {
     let b = mean_bounds(15, runs as usize, 0.99).unwrap();
     for (i, v) in nees_at.iter().enumerate() {
         let mean = v.iter().sum::<f64>() / v.len() as f64;
+        println!(
+            "strapdown instant {i}: mean NEES {mean:.2} over {runs} runs, bounds [{:.2}, {:.2}]",
+            b.lower, b.upper
+        );
         assert!(
             b.contains(mean),
             "instant {i}: mean NEES {mean} outside {b:?}"

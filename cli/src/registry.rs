@@ -614,8 +614,17 @@ pub(crate) fn steps(duration: f64, dt: f64) -> Result<usize, CliError> {
             "--duration {duration}: a length in seconds in (0, 10⁶]"
         )));
     }
-    Ok(((duration / dt).round() as usize).max(1))
+    let n = (duration / dt).round();
+    if n > MAX_ROWS as f64 {
+        return Err(CliError::Usage(format!(
+            "--duration {duration}: {n} steps of {dt} s; at most {MAX_ROWS} rows are simulated"
+        )));
+    }
+    Ok((n as usize).max(1))
 }
+
+/// The most rows a simulation writes (about a gigabyte of CSV).
+const MAX_ROWS: usize = 10_000_000;
 
 /// The accelerating crane: d, v, accelerometer bias b; the accelerometer as input.
 fn crane_accelerating() -> EkfModel<crane::crane::Step, 3, 1> {

@@ -246,6 +246,8 @@ fn an_unknown_toml_key_names_key_and_line() {
 fn bad_simulate_arguments_are_bad_usage() {
     let err = fails(&["simulate", "crane", "--outage", "20-10"], 2);
     assert!(err.contains("START:LEN"), "{err}");
+    let err = fails(&["simulate", "crane", "--duration", "500000"], 2);
+    assert!(err.contains("at most"), "{err}");
     let err = fails(&["simulate", "crane", "--duration=-3"], 2);
     assert!(err.contains("--duration"), "{err}");
 }

@@ -401,3 +401,20 @@ fn estimates_to_standard_output_keep_the_summary_off_it() {
     assert_eq!(text.lines().count(), 201);
     assert!(String::from_utf8(out.stderr).unwrap().contains("rows used"));
 }
+
+/// Off a terminal (here, a pipe) there is no progress bar: standard error stays empty.
+#[test]
+fn no_progress_bar_off_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d.csv");
+    let out = dir.path().join("o.csv");
+    ok(&["simulate", "car-gyro", "--duration", "30", "-o", s(&data)]);
+    let o = estimator(&["run", "car-gyro", "-i", s(&data), "-o", s(&out)]);
+    assert!(o.status.success());
+    assert!(
+        o.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!o.stdout.contains(&b'\r') && !o.stdout.contains(&0x1b));
+}

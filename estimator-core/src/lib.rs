@@ -163,7 +163,7 @@ pub use ukf::{unscented_transform, Ukf, UnscentedParameters};
 #[doc(hidden)]
 pub mod __private {
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
-    pub use estimator_macros::__model_with_helpers as model_with_helpers;
     pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, SymbolicFunction};
+    pub use estimator_macros::__model_with_helpers as model_with_helpers;
     pub use nalgebra;
 }

@@ -183,9 +183,12 @@ pub trait Model {
 /// Every model, in the order `list` shows them.
 pub fn all() -> Vec<Box<dyn Model>> {
     vec![
+        Box::new(crane_stationary()),
+        Box::new(crane_constant_velocity()),
         Box::new(crane_accelerating()),
         Box::new(crane_four_state()),
         Box::new(car_compass()),
+        Box::new(car_mounted()),
         Box::new(car_gyro()),
         Box::new(car_both()),
         Box::new(gnss_pv()),
@@ -754,6 +757,130 @@ fn crane_four_state() -> EkfModel<crane::four_state::Step, 4, 0> {
     }
 }
 
+/// The crane simulator's samples for `duration`, standing still.
+fn crane_sim_stationary(opts: &SimOptions) -> Result<Vec<crane::Sample>, CliError> {
+    let mut cfg = crane::SimConfig {
+        accel_amplitude: 0.0,
+        v0: 0.0,
+        ..crane::SimConfig::default()
+    };
+    cfg.steps = steps(opts.duration, cfg.dt)?;
+    Ok(crane::simulate(&cfg, opts.seed))
+}
+
+/// The stationary crane: the distance alone, constant; the laser at 10 Hz.
+fn crane_stationary() -> EkfModel<crane::stationary::Step, 1, 0> {
+    use crane::stationary as m;
+    EkfModel {
+        info: Info {
+            name: "crane-stationary",
+            description: "the crane standing still: the distance alone, constant; the laser \
+                          range at 10 Hz (the filter averages the readings)",
+            states: vars(<m::State as Layout>::NAMES, &["m"]),
+            inputs: vec![],
+            sensors: vec![SensorInfo {
+                function: "range",
+                columns: vars(&["range"], &["m"]),
+                extra: vec![],
+            }],
+            symbolic: check_symbolic(m::SYMBOLIC),
+        },
+        process: m::Step,
+        step_params: |_, _| (),
+        sensors: vec![Box::new(Sensor {
+            model: m::Range,
+            params: |_| (),
+            angle: None,
+            row_params: &[],
+        })],
+        params: vec![],
+        x0: [0.0],
+        sigma0: [10.0],
+        q: Some([]),
+        random_walk: None,
+        r: vec![None],
+        exact_q: None,
+        simulate: |opts| {
+            let rows = crane_sim_stationary(opts)?
+                .iter()
+                .map(|s| vec![Some(s.t), s.range.filter(|_| !opts.out(s.t)), Some(s.d)])
+                .collect();
+            Ok(Sim {
+                columns: columns(&["t", "range"], <m::State as Layout>::NAMES),
+                rows,
+            })
+        },
+    }
+}
+
+/// The constant-velocity crane: distance and speed, the speed a random walk; the laser at 10 Hz.
+fn crane_constant_velocity() -> EkfModel<crane::constant_velocity::Step, 2, 0> {
+    use crane::constant_velocity as m;
+    EkfModel {
+        info: Info {
+            name: "crane-constant-velocity",
+            description: "the crane at a nearly constant speed: distance and speed (a random \
+                          walk); the laser range at 10 Hz; simulated on the model's own process",
+            states: vars(<m::State as Layout>::NAMES, &["m", "m/s"]),
+            inputs: vec![],
+            sensors: vec![SensorInfo {
+                function: "range",
+                columns: vars(&["range"], &["m"]),
+                extra: vec![],
+            }],
+            symbolic: check_symbolic(m::SYMBOLIC),
+        },
+        process: m::Step,
+        step_params: |dt, _| m::StepParams { dt },
+        sensors: vec![Box::new(Sensor {
+            model: m::Range,
+            params: |_| (),
+            angle: None,
+            row_params: &[],
+        })],
+        params: vec![],
+        x0: [0.0, 0.0],
+        sigma0: [10.0, 1.0],
+        q: Some([]),
+        random_walk: None,
+        r: vec![None],
+        exact_q: None,
+        simulate: |opts| {
+            use rand::{Rng, SeedableRng};
+            use rand_distr::StandardNormal;
+            // The model's own process: the speed a random walk of the declared σ, which a
+            // truth of exactly constant speed would leave the filter overcautious about.
+            let cfg = crane::SimConfig::default();
+            let walk = m::Step.default_noise().random_walk[1].sqrt();
+            let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
+            let mut gauss = |sigma: f64| sigma * rng.sample::<f64, _>(StandardNormal);
+            let every = cfg.range_every.max(1);
+            let mut x = m::State {
+                d: cfg.d0,
+                v: cfg.v0,
+            };
+            let n = steps(opts.duration, cfg.dt)?;
+            let mut rows = Vec::with_capacity(n);
+            for k in 0..n {
+                let t = k as f64 * cfg.dt;
+                let range = (k % every == 0).then(|| x.d + gauss(cfg.range_std));
+                rows.push(vec![
+                    Some(t),
+                    range.filter(|_| !opts.out(t)),
+                    Some(x.d),
+                    Some(x.v),
+                ]);
+                x = m::step(&x, cfg.dt);
+                x.v += gauss(walk * cfg.dt.sqrt());
+            }
+            Ok(Sim {
+                columns: columns(&["t", "range"], <m::State as Layout>::NAMES),
+                rows,
+            })
+        },
+    }
+}
+
 /// `data` followed by `true_<state>` for every state.
 fn columns(data: &[&str], states: &[&str]) -> Vec<String> {
     data.iter()
@@ -887,6 +1014,110 @@ fn car_compass() -> EkfModel<car::compass::Step, 7, 2> {
                     <car::compass::State as Layout>::NAMES,
                 ),
                 rows: car_rows(opts, false, true, t)?,
+            })
+        },
+    }
+}
+
+/// The mounting angle α of `car-mounted`'s simulated accelerometer (rad), the default of
+/// `params.alpha`.
+const MOUNTING: f64 = 0.3;
+
+/// The simulator of `car-mounted`: the models' own process ([`car::Motion::Model`], the
+/// heading a random walk of the model's declared σ, the force independent of it) with the
+/// accelerometer mounted at [`MOUNTING`]; the figure-of-eight's force is correlated with a
+/// heading the filter takes for a random walk (see [`car::Motion::FigureOfEight`]).
+fn car_mounted_config(opts: &SimOptions) -> Result<car::SimConfig, CliError> {
+    let mut cfg = car::SimConfig {
+        motion: car::Motion::Model {
+            amplitude: [1.0, 0.5],
+            period: [7.0, 11.0],
+        },
+        speed: 1.0,
+        heading_walk: 0.1,
+        mounting: MOUNTING,
+        ..car::SimConfig::default()
+    };
+    cfg.steps = steps(opts.duration, cfg.dt)?;
+    Ok(cfg)
+}
+
+/// Case 1 with the accelerometer mounted at a known angle α to the car frame.
+fn car_mounted() -> EkfModel<car::mounted::Step, 7, 2> {
+    use car::mounted as m;
+    let (mut x0, mut sigma0) = ([0.0; 7], [0.0; 7]);
+    x0.copy_from_slice(&CAR_X0[..7]);
+    // The simulated car starts at its `speed`, 1 m/s along the heading.
+    x0[5] = 1.0;
+    sigma0.copy_from_slice(&CAR_SIGMA0[..7]);
+    EkfModel {
+        info: Info {
+            name: "car-mounted",
+            description: "the car, case 1 with the accelerometer mounted at a known angle \
+                          (params.alpha) to the car frame; ranges to four stations and the \
+                          compass as one 10 Hz sample; simulated on the model's own process \
+                          (heading a random walk, the car sliding)",
+            states: vars(<m::State as Layout>::NAMES, &CAR_STATE_UNITS[..7]),
+            inputs: vars(&["a1", "a2"], &["m/s²", "m/s²"]),
+            sensors: vec![SensorInfo {
+                function: "ranges_and_heading",
+                columns: vars(
+                    &["d1", "d2", "d3", "d4", "heading"],
+                    &["m", "m", "m", "m", "rad"],
+                ),
+                extra: vec![],
+            }],
+            symbolic: check_symbolic(m::SYMBOLIC),
+        },
+        process: m::Step,
+        step_params: |dt, p| m::StepParams {
+            dt,
+            alpha: param(p, "alpha", 1)[0],
+        },
+        sensors: vec![Box::new(Sensor {
+            model: m::RangesAndHeading,
+            params: |p| m::RangesAndHeadingParams {
+                stations: stations(p),
+            },
+            angle: Some(4),
+            row_params: &[],
+        })],
+        params: vec![
+            (
+                "alpha",
+                vec![MOUNTING],
+                "mounting angle α of the accelerometer's axes to the car frame (rad)",
+            ),
+            ("stations", stations_default(), STATIONS_DOC),
+        ],
+        x0,
+        sigma0,
+        q: None,
+        random_walk: None,
+        r: vec![None],
+        exact_q: None,
+        simulate: |opts| {
+            let cfg = car_mounted_config(opts)?;
+            let rows = car::simulate(&cfg, opts.seed)
+                .iter()
+                .map(|s| {
+                    let z = s.ranges.zip(s.compass).filter(|_| !opts.out(s.t));
+                    let mut r = vec![Some(s.t), Some(s.accel[0]), Some(s.accel[1])];
+                    for i in 0..4 {
+                        r.push(z.map(|(d, _)| d[i]));
+                    }
+                    r.push(z.map(|(_, h)| h));
+                    let t = &s.truth;
+                    r.extend([t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy].map(Some));
+                    r
+                })
+                .collect();
+            Ok(Sim {
+                columns: columns(
+                    &["t", "a1", "a2", "d1", "d2", "d3", "d4", "heading"],
+                    <m::State as Layout>::NAMES,
+                ),
+                rows,
             })
         },
     }

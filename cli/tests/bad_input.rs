@@ -210,7 +210,10 @@ fn an_unknown_model_is_bad_usage_listing_the_models() {
         let err = fails(&args, 2);
         assert!(err.contains("unknown model `kran`"), "{err}");
         assert!(
-            err.contains("crane, crane-four-state, car-compass"),
+            err.contains(
+                "crane-stationary, crane-constant-velocity, crane, crane-four-state, \
+                 car-compass, car-mounted"
+            ),
             "{err}"
         );
     }

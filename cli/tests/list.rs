@@ -27,13 +27,26 @@ fn names(v: &serde_json::Value) -> Vec<String> {
 fn json_lists_the_required_models_with_their_states() {
     let models = models();
     let all: Vec<&str> = models.iter().map(|m| m["name"].as_str().unwrap()).collect();
-    for name in ["crane", "car-compass", "car-gyro", "car-both"] {
+    for name in [
+        "crane-stationary",
+        "crane-constant-velocity",
+        "crane",
+        "car-compass",
+        "car-gyro",
+        "car-both",
+        "car-mounted",
+    ] {
         assert!(all.contains(&name), "{name} missing from {all:?}");
     }
     let crane = models.iter().find(|m| m["name"] == "crane").unwrap();
     assert_eq!(names(&crane["states"]), ["d", "v", "b"]);
     assert_eq!(names(&crane["inputs"]), ["f"]);
     assert_eq!(crane["measurements"][0]["function"], "range");
+    let mounted = models.iter().find(|m| m["name"] == "car-mounted").unwrap();
+    assert_eq!(
+        names(&mounted["measurements"][0]["columns"]),
+        ["d1", "d2", "d3", "d4", "heading"]
+    );
     let gyro = models.iter().find(|m| m["name"] == "car-gyro").unwrap();
     assert_eq!(gyro["states"].as_array().unwrap().len(), 8);
     assert_eq!(

@@ -128,6 +128,23 @@ fn crane_errors_are_consistent_with_the_printed_sigma() {
 }
 
 #[test]
+fn crane_stationary_errors_are_consistent_with_the_printed_sigma() {
+    check_consistency("crane-stationary", 1, "30", &[5.0, 15.0, 29.99]);
+}
+
+/// Simulated on the model's own process, the speed a random walk of the declared σ.
+#[test]
+fn crane_constant_velocity_errors_are_consistent_with_the_printed_sigma() {
+    check_consistency("crane-constant-velocity", 2, "30", &[5.0, 15.0, 29.99]);
+}
+
+/// The mounting angle enters the process; the ranges and the compass are one sample.
+#[test]
+fn car_mounted_errors_are_consistent_with_the_printed_sigma() {
+    check_consistency("car-mounted", 7, "20", &[10.0, 19.99]);
+}
+
+#[test]
 fn car_gyro_errors_are_consistent_with_the_printed_sigma() {
     check_consistency("car-gyro", 8, "20", &[10.0, 19.99]);
 }
@@ -261,9 +278,12 @@ fn the_summary_reports_errors_and_consistency() {
 fn the_output_round_trips_through_run() {
     let dir = tempfile::tempdir().unwrap();
     for model in [
+        "crane-stationary",
+        "crane-constant-velocity",
         "crane",
         "crane-four-state",
         "car-both",
+        "car-mounted",
         "gnss-pv",
         "strapdown",
         "ahrs",

@@ -75,3 +75,25 @@ fn the_truth_follows_the_kinematics() {
         assert!((d1 - (d0 + v0 * dt)).abs() < 1e-9, "{w:?}");
     }
 }
+
+/// The stationary crane does not move; the constant-velocity crane's distance follows its
+/// speed, and the speed is a random walk of σ 0.01 m/s/√s (0.001 m/s per 0.01 s step).
+#[test]
+fn the_coasting_cranes_follow_their_processes() {
+    let (h, rows, _) = simulate(&["crane-stationary", "--duration", "5"]);
+    assert_eq!(h, ["t", "range", "true_d"]);
+    assert!(rows.iter().all(|r| r[2] == rows[0][2]));
+    let (h, rows, _) = simulate(&["crane-constant-velocity", "--duration", "100"]);
+    assert_eq!(h, ["t", "range", "true_d", "true_v"]);
+    let mut dv = Vec::new();
+    for w in rows.windows(2) {
+        let dt = w[1][0].unwrap() - w[0][0].unwrap();
+        let (d0, v0, d1) = (w[0][2].unwrap(), w[0][3].unwrap(), w[1][2].unwrap());
+        assert!((d1 - (d0 + v0 * dt)).abs() < 1e-9, "{w:?}");
+        dv.push(w[1][3].unwrap() - v0);
+    }
+    let n = dv.len() as f64;
+    let sd = (dv.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
+    // σ of the estimate of σ with 10⁴ increments: 0.001/√(2·10⁴) ≈ 7e-6.
+    assert!((sd - 0.001).abs() < 4e-5, "{sd}");
+}

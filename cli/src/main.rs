@@ -20,6 +20,7 @@ mod progress;
 mod registry;
 mod registry_ahrs;
 mod registry_ins;
+mod registry_lever;
 mod run;
 mod simulate;
 mod table;

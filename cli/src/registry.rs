@@ -178,6 +178,12 @@ pub trait Model {
         tuning: &Tuning,
         progress: &mut dyn FnMut(usize),
     ) -> Result<Vec<Estimate>, CliError>;
+    /// A line on the last estimate the summary adds, for a model with a quantity worth naming
+    /// (the lever-arm INS's lever arm).
+    fn report(&self, last: &Estimate) -> Option<String> {
+        let _ = last;
+        None
+    }
 }
 
 /// Every model, in the order `list` shows them.
@@ -193,6 +199,7 @@ pub fn all() -> Vec<Box<dyn Model>> {
         Box::new(car_both()),
         Box::new(gnss_pv()),
         Box::new(crate::registry_ins::Strapdown),
+        Box::new(crate::registry_lever::LeverArm),
         Box::new(crate::registry_ahrs::Ahrs),
     ]
 }

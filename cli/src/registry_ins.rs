@@ -25,7 +25,7 @@ use crate::CliError;
 /// The strapdown INS model.
 pub struct Strapdown;
 
-const STATES: [&str; 15] = [
+pub(crate) const STATES: [&str; 15] = [
     "n", "e", "d", "vn", "ve", "vd", "roll", "pitch", "yaw", "bax", "bay", "baz", "bgx", "bgy",
     "bgz",
 ];
@@ -64,7 +64,7 @@ fn info() -> &'static Info {
     })
 }
 
-fn sim_config(opts: &SimOptions) -> Result<strapdown::SimConfig, CliError> {
+pub(crate) fn sim_config(opts: &SimOptions) -> Result<strapdown::SimConfig, CliError> {
     let mut cfg = strapdown::SimConfig::default();
     steps(opts.duration, cfg.imu_dt())?;
     cfg.duration = opts.duration;
@@ -73,7 +73,7 @@ fn sim_config(opts: &SimOptions) -> Result<strapdown::SimConfig, CliError> {
 }
 
 /// Roll, pitch, yaw of a body-to-NED attitude.
-fn euler(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+pub(crate) fn euler(q: &UnitQuaternion<f64>) -> Vector3<f64> {
     let (r, p, y) = q.euler_angles();
     Vector3::new(r, p, y)
 }
@@ -84,7 +84,7 @@ fn wrap(a: f64) -> f64 {
 }
 
 /// ∂(roll, pitch, yaw)/∂δθ for q' = Exp(δθ) q, by central differences.
-fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
+pub(crate) fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
     let h = 1e-6;
     let mut J = Matrix3::zeros();
     for c in 0..3 {
@@ -100,13 +100,13 @@ fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
 }
 
 /// The origin of n, e, d.
-fn origin(t: &Tuning) -> Result<Nominal, CliError> {
+pub(crate) fn origin(t: &Tuning) -> Result<Nominal, CliError> {
     let o = t.array("params.origin")?;
     Ok(Nominal::at_rest(o[0], o[1], o[2]))
 }
 
 /// The start point.
-fn start(t: &Tuning) -> Result<Nominal, CliError> {
+pub(crate) fn start(t: &Tuning) -> Result<Nominal, CliError> {
     let q =
         UnitQuaternion::from_euler_angles(t.num("x0.roll")?, t.num("x0.pitch")?, t.num("x0.yaw")?);
     Ok(Nominal {
@@ -116,7 +116,7 @@ fn start(t: &Tuning) -> Result<Nominal, CliError> {
     })
 }
 
-fn imu_noise(t: &Tuning) -> Result<ImuNoise, CliError> {
+pub(crate) fn imu_noise(t: &Tuning) -> Result<ImuNoise, CliError> {
     let tau = t.num("params.bias_tau")?;
     let bad = |e: estimator_core::Error| CliError::Usage(format!("IMU noise tuning: {e}"));
     Ok(ImuNoise {
@@ -129,95 +129,107 @@ fn imu_noise(t: &Tuning) -> Result<ImuNoise, CliError> {
     })
 }
 
+/// The tuning keys the strapdown INS and the lever-arm INS share (all but the lever arm's).
+pub(crate) fn keys() -> Vec<Key> {
+    let cfg = strapdown::SimConfig::default();
+    let n = ImuNoise::tactical();
+    let mut k = vec![Key::num(
+        "gate",
+        0.9999,
+        "probability of the χ² gate on every GNSS update (1: no gating)",
+    )];
+    let x0 = [
+        (
+            "lat",
+            cfg.start.x,
+            "initial latitude (rad); the origin of n, e, d",
+        ),
+        ("lon", cfg.start.y, "initial longitude (rad)"),
+        ("h", cfg.start.z, "initial ellipsoidal height (m)"),
+        ("vn", 0.0, "initial north velocity (m/s)"),
+        ("ve", 0.0, "initial east velocity (m/s)"),
+        ("vd", 0.0, "initial down velocity (m/s)"),
+        ("roll", cfg.attitude.x, "initial roll (rad)"),
+        ("pitch", cfg.attitude.y, "initial pitch (rad)"),
+        ("yaw", cfg.attitude.z, "initial yaw (rad)"),
+    ];
+    for (name, v, doc) in x0 {
+        k.push(Key::num(format!("x0.{name}"), v, doc));
+    }
+    let s0 = [
+        ("position", 0.5, "initial position σ per axis (m)"),
+        ("velocity", 0.05, "initial velocity σ per axis (m/s)"),
+        ("tilt", 0.005, "initial roll and pitch σ (rad)"),
+        ("heading", 0.01, "initial heading σ (rad)"),
+        (
+            "accel_bias",
+            n.accel_bias.sigma(),
+            "initial accelerometer-bias σ (m/s²); the biases start at zero",
+        ),
+        (
+            "gyro_bias",
+            n.gyro_bias.sigma(),
+            "initial gyro-bias σ (rad/s)",
+        ),
+    ];
+    for (name, v, doc) in s0 {
+        k.push(Key::num(format!("sigma0.{name}"), v, doc));
+    }
+    k.push(Key::num(
+        "q.vrw",
+        0.05,
+        "accelerometer velocity random walk (m/s/√h)",
+    ));
+    k.push(Key::num("q.arw", 0.1, "gyro angle random walk (deg/√h)"));
+    k.push(Key::num(
+        "random_walk.accel_bias",
+        100.0,
+        "accelerometer bias instability (µg), a Gauss–Markov process of time constant \
+             params.bias_tau",
+    ));
+    k.push(Key::num(
+        "random_walk.gyro_bias",
+        2.0,
+        "gyro bias instability (deg/h), Gauss–Markov",
+    ));
+    let p = cfg.gnss_position_std;
+    k.push(Key::num("r.position_n", p.x, "GNSS position σ north (m)"));
+    k.push(Key::num("r.position_e", p.y, "GNSS position σ east (m)"));
+    k.push(Key::num("r.position_d", p.z, "GNSS position σ down (m)"));
+    k.push(Key::num(
+        "r.velocity",
+        cfg.gnss_velocity_std,
+        "GNSS velocity σ per axis (m/s)",
+    ));
+    k.push(Key::num(
+        "params.bias_tau",
+        3600.0,
+        "time constant of the Gauss–Markov biases (s)",
+    ));
+    k.push(Key {
+        key: "params.origin".into(),
+        default: Value::Array(cfg.start.iter().copied().collect()),
+        doc: "the origin of n, e, d: latitude, longitude (rad), height (m)".into(),
+    });
+    k
+}
+
 impl Model for Strapdown {
     fn info(&self) -> &Info {
         info()
     }
 
     fn tuning(&self) -> Vec<Key> {
-        let cfg = strapdown::SimConfig::default();
-        let n = ImuNoise::tactical();
-        let mut k = vec![Key::num(
-            "gate",
-            0.9999,
-            "probability of the χ² gate on every GNSS update (1: no gating)",
-        )];
-        let x0 = [
-            (
-                "lat",
-                cfg.start.x,
-                "initial latitude (rad); the origin of n, e, d",
-            ),
-            ("lon", cfg.start.y, "initial longitude (rad)"),
-            ("h", cfg.start.z, "initial ellipsoidal height (m)"),
-            ("vn", 0.0, "initial north velocity (m/s)"),
-            ("ve", 0.0, "initial east velocity (m/s)"),
-            ("vd", 0.0, "initial down velocity (m/s)"),
-            ("roll", cfg.attitude.x, "initial roll (rad)"),
-            ("pitch", cfg.attitude.y, "initial pitch (rad)"),
-            ("yaw", cfg.attitude.z, "initial yaw (rad)"),
-        ];
-        for (name, v, doc) in x0 {
-            k.push(Key::num(format!("x0.{name}"), v, doc));
-        }
-        let s0 = [
-            ("position", 0.5, "initial position σ per axis (m)"),
-            ("velocity", 0.05, "initial velocity σ per axis (m/s)"),
-            ("tilt", 0.005, "initial roll and pitch σ (rad)"),
-            ("heading", 0.01, "initial heading σ (rad)"),
-            (
-                "accel_bias",
-                n.accel_bias.sigma(),
-                "initial accelerometer-bias σ (m/s²); the biases start at zero",
-            ),
-            (
-                "gyro_bias",
-                n.gyro_bias.sigma(),
-                "initial gyro-bias σ (rad/s)",
-            ),
-        ];
-        for (name, v, doc) in s0 {
-            k.push(Key::num(format!("sigma0.{name}"), v, doc));
-        }
-        k.push(Key::num(
-            "q.vrw",
-            0.05,
-            "accelerometer velocity random walk (m/s/√h)",
-        ));
-        k.push(Key::num("q.arw", 0.1, "gyro angle random walk (deg/√h)"));
-        k.push(Key::num(
-            "random_walk.accel_bias",
-            100.0,
-            "accelerometer bias instability (µg), a Gauss–Markov process of time constant \
-             params.bias_tau",
-        ));
-        k.push(Key::num(
-            "random_walk.gyro_bias",
-            2.0,
-            "gyro bias instability (deg/h), Gauss–Markov",
-        ));
-        let p = cfg.gnss_position_std;
-        k.push(Key::num("r.position_n", p.x, "GNSS position σ north (m)"));
-        k.push(Key::num("r.position_e", p.y, "GNSS position σ east (m)"));
-        k.push(Key::num("r.position_d", p.z, "GNSS position σ down (m)"));
-        k.push(Key::num(
-            "r.velocity",
-            cfg.gnss_velocity_std,
-            "GNSS velocity σ per axis (m/s)",
-        ));
-        k.push(Key::num(
-            "params.bias_tau",
-            3600.0,
-            "time constant of the Gauss–Markov biases (s)",
-        ));
-        k.push(Key {
-            key: "params.origin".into(),
-            default: Value::Array(cfg.start.iter().copied().collect()),
-            doc: "the origin of n, e, d: latitude, longitude (rad), height (m)".into(),
-        });
+        let mut k = keys();
         k.push(Key {
             key: "params.lever".into(),
-            default: Value::Array(cfg.lever.iter().copied().collect()),
+            default: Value::Array(
+                strapdown::SimConfig::default()
+                    .lever
+                    .iter()
+                    .copied()
+                    .collect(),
+            ),
             doc: "lever arm from the IMU to the GNSS antenna, body frame (m)".into(),
         });
         k
@@ -296,29 +308,7 @@ impl Model for Strapdown {
     }
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
-        let cfg = sim_config(opts)?;
-        let data = strapdown::simulate(&cfg, opts.seed)?;
-        let o = Nominal::at_rest(cfg.start.x, cfg.start.y, cfg.start.z);
-        let mut out = Vec::with_capacity(data.len());
-        for e in &data {
-            let mut r: Vec<Option<f64>> = vec![Some(e.t)];
-            r.extend(e.f.iter().chain(e.w.iter()).map(|&v| Some(v)));
-            match &e.gnss {
-                Some(fix) => r.extend(fix.lla.iter().chain(fix.velocity.iter()).map(|&v| Some(v))),
-                None => r.extend(std::iter::repeat_n(None, 6)),
-            }
-            r.extend(truth_row(&o, &e.truth).into_iter().map(Some));
-            out.push(r);
-        }
-        let mut columns: Vec<String> = [
-            "t", "fx", "fy", "fz", "wx", "wy", "wz", "gnss_lat", "gnss_lon", "gnss_h", "gnss_vn",
-            "gnss_ve", "gnss_vd",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        columns.extend(STATES.iter().map(|s| format!("true_{s}")));
-        Ok(Sim { columns, rows: out })
+        simulate(opts, false)
     }
 
     fn run(
@@ -413,8 +403,45 @@ impl Model for Strapdown {
     }
 }
 
+/// A strapdown log: IMU, GNSS, the truth; with `lever`, the true lever arm as three more
+/// states.
+pub(crate) fn simulate(opts: &SimOptions, lever: bool) -> Result<Sim, CliError> {
+    let cfg = sim_config(opts)?;
+    let data = strapdown::simulate(&cfg, opts.seed)?;
+    let o = Nominal::at_rest(cfg.start.x, cfg.start.y, cfg.start.z);
+    let mut out = Vec::with_capacity(data.len());
+    for e in &data {
+        let mut r: Vec<Option<f64>> = vec![Some(e.t)];
+        r.extend(e.f.iter().chain(e.w.iter()).map(|&v| Some(v)));
+        match &e.gnss {
+            Some(fix) => r.extend(fix.lla.iter().chain(fix.velocity.iter()).map(|&v| Some(v))),
+            None => r.extend(std::iter::repeat_n(None, 6)),
+        }
+        r.extend(truth_row(&o, &e.truth).into_iter().map(Some));
+        if lever {
+            r.extend(cfg.lever.iter().map(|&v| Some(v)));
+        }
+        out.push(r);
+    }
+    let mut columns: Vec<String> = [
+        "t", "fx", "fy", "fz", "wx", "wy", "wz", "gnss_lat", "gnss_lon", "gnss_h", "gnss_vn",
+        "gnss_ve", "gnss_vd",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    columns.extend(STATES.iter().map(|s| format!("true_{s}")));
+    if lever {
+        columns.extend(LEVER.iter().map(|s| format!("true_{s}")));
+    }
+    Ok(Sim { columns, rows: out })
+}
+
+/// The lever arm's components as states of the lever-arm INS.
+pub(crate) const LEVER: [&str; 3] = ["lx", "ly", "lz"];
+
 /// The log's 15 values of a nominal state: n, e, d from the origin, v, roll, pitch, yaw, biases.
-fn truth_row(o: &Nominal, n: &Nominal) -> Vec<f64> {
+pub(crate) fn truth_row(o: &Nominal, n: &Nominal) -> Vec<f64> {
     let ned = o.ned_offset_of(&Vector3::new(n.lat, n.lon, n.h));
     ned.iter()
         .chain(n.v.iter())
@@ -426,7 +453,7 @@ fn truth_row(o: &Nominal, n: &Nominal) -> Vec<f64> {
 }
 
 /// The nominal state of a row of 15 log values (the inverse of [`truth_row`]).
-fn nominal_of(o: &Nominal, x: &[f64]) -> Nominal {
+pub(crate) fn nominal_of(o: &Nominal, x: &[f64]) -> Nominal {
     let lla = o.displaced(&Vector3::new(x[0], x[1], x[2]));
     Nominal {
         lat: lla.x,

@@ -493,6 +493,9 @@ fn summary(
             if b.contains(mean) { "inside" } else { "OUTSIDE" }
         );
     }
+    if let Some(line) = estimates.last().and_then(|e| model.report(e)) {
+        let _ = writeln!(s, "{line}");
+    }
     let Some(truth) = &log.truth else {
         return Ok(s);
     };

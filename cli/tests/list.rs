@@ -35,6 +35,7 @@ fn json_lists_the_required_models_with_their_states() {
         "car-gyro",
         "car-both",
         "car-mounted",
+        "lever-arm",
     ] {
         assert!(all.contains(&name), "{name} missing from {all:?}");
     }
@@ -47,6 +48,9 @@ fn json_lists_the_required_models_with_their_states() {
         names(&mounted["measurements"][0]["columns"]),
         ["d1", "d2", "d3", "d4", "heading"]
     );
+    let lever = models.iter().find(|m| m["name"] == "lever-arm").unwrap();
+    assert_eq!(lever["states"].as_array().unwrap().len(), 18);
+    assert_eq!(names(&lever["states"])[15..], ["lx", "ly", "lz"]);
     let gyro = models.iter().find(|m| m["name"] == "car-gyro").unwrap();
     assert_eq!(gyro["states"].as_array().unwrap().len(), 8);
     assert_eq!(

@@ -161,10 +161,24 @@ fn ahrs_errors_are_consistent_with_the_printed_sigma() {
 /// their stationary distribution, which is P₀'s bias block.
 #[test]
 fn strapdown_errors_are_consistent_with_the_printed_sigma() {
+    ins_consistency("strapdown", 15, &[]);
+}
+
+/// The lever-arm INS as the strapdown one, its lever arm estimate started from the true lever
+/// arm plus an error drawn from its P₀ as well.
+#[test]
+fn lever_arm_errors_are_consistent_with_the_printed_sigma() {
+    ins_consistency("lever-arm", 18, &["lx", "ly", "lz"]);
+}
+
+/// Monte Carlo of an INS over 24 seeded 20 s runs, each started with an initial error drawn
+/// from P₀ (`--set x0.…`); `lever`: the lever arm components, started off their true values
+/// (the `true_` columns) by `sigma0.lever`.
+fn ins_consistency(model: &str, dof: usize, lever: &[&str]) {
     use rand::{Rng, SeedableRng};
     use rand_distr::StandardNormal;
     let dir = tempfile::tempdir().unwrap();
-    let defaults = ok(&["run", "strapdown", "--print-config"]);
+    let defaults = ok(&["run", model, "--print-config"]);
     let default = |section: &str, key: &str| -> f64 {
         let table: toml::Table = toml::from_str(&defaults).unwrap();
         table[section][key].as_float().unwrap()
@@ -195,12 +209,22 @@ fn strapdown_errors_are_consistent_with_the_printed_sigma() {
             format!("x0.pitch={}", default("x0", "pitch") + tilt * g()),
             format!("x0.yaw={}", default("x0", "yaw") + heading * g()),
         ];
+        let mut sets = sets.to_vec();
+        for l in lever {
+            let start = default("x0", l) + default("sigma0", "lever") * g();
+            sets.push(format!("x0.{l}={start}"));
+        }
         let mut extra: Vec<&str> = Vec::new();
         for s in &sets {
             extra.push("--set");
             extra.push(s);
         }
-        let (h, rows) = read(&sim_run(dir.path(), "strapdown", seed, "20", &extra));
+        let (h, rows) = read(&sim_run(dir.path(), model, seed, "20", &extra));
+        for l in lever {
+            // The default start is the simulated lever arm, so the drawn one is off the truth.
+            let truth = rows[0][col(&h, &format!("true_{l}"))].unwrap();
+            assert_eq!(truth, default("x0", l));
+        }
         let (t, nees) = (col(&h, "t"), col(&h, "nees"));
         for (i, when) in [10.0, 19.99].iter().enumerate() {
             let row = rows
@@ -210,16 +234,16 @@ fn strapdown_errors_are_consistent_with_the_printed_sigma() {
             nees_at[i].push(row[nees].unwrap());
         }
     }
-    let b = mean_bounds(15, runs as usize, 0.99).unwrap();
+    let b = mean_bounds(dof, runs as usize, 0.99).unwrap();
     for (i, v) in nees_at.iter().enumerate() {
         let mean = v.iter().sum::<f64>() / v.len() as f64;
         println!(
-            "strapdown instant {i}: mean NEES {mean:.2} over {runs} runs, bounds [{:.2}, {:.2}]",
+            "{model} instant {i}: mean NEES {mean:.2} over {runs} runs, bounds [{:.2}, {:.2}]",
             b.lower, b.upper
         );
         assert!(
             b.contains(mean),
-            "instant {i}: mean NEES {mean} outside {b:?}"
+            "{model} instant {i}: mean NEES {mean} outside {b:?}"
         );
     }
 }
@@ -286,6 +310,7 @@ fn the_output_round_trips_through_run() {
         "car-mounted",
         "gnss-pv",
         "strapdown",
+        "lever-arm",
         "ahrs",
     ] {
         let first = sim_run(dir.path(), model, 3, "8", &[]);
@@ -437,4 +462,64 @@ fn no_progress_bar_off_a_terminal() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(!o.stdout.contains(&b'\r') && !o.stdout.contains(&0x1b));
+}
+
+/// On two figures of eight the lever-arm INS, started 0.3 m off in every component, calibrates
+/// the horizontal lever arm to centimetres while the vertical one, turned only by the small
+/// roll and pitch, stays uncertain; the summary reports the last estimate and its σ.
+#[test]
+fn lever_arm_calibrates_the_horizontal_lever_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d.csv");
+    let out = dir.path().join("o.csv");
+    ok(&[
+        "simulate",
+        "lever-arm",
+        "--duration",
+        "130",
+        "--seed",
+        "7",
+        "-o",
+        s(&data),
+    ]);
+    let (h, rows) = read(&data);
+    let truth: Vec<f64> = ["lx", "ly", "lz"]
+        .iter()
+        .map(|l| rows[0][col(&h, &format!("true_{l}"))].unwrap())
+        .collect();
+    let sets: Vec<String> = ["lx", "ly", "lz"]
+        .iter()
+        .zip(&truth)
+        .zip([0.3, -0.3, 0.3])
+        .map(|((l, t), off)| format!("x0.{l}={}", t + off))
+        .collect();
+    let mut args = vec!["run", "lever-arm", "-i", s(&data), "-o", s(&out)];
+    for set in &sets {
+        args.extend(["--set", set.as_str()]);
+    }
+    let text = ok(&args);
+    let (h, rows) = read(&out);
+    let last = rows.last().unwrap();
+    let get = |c: &str| last[col(&h, c)].unwrap();
+    let sigma: Vec<f64> = ["lx", "ly", "lz"]
+        .iter()
+        .map(|l| get(&format!("sigma_{l}")))
+        .collect();
+    for (i, l) in ["lx", "ly"].iter().enumerate() {
+        let e = get(l) - truth[i];
+        assert!(e.abs() < 3.0 * sigma[i], "{l}: error {e}, σ {}", sigma[i]);
+        assert!(sigma[i] < 0.04, "{l}: σ {}", sigma[i]);
+    }
+    assert!(sigma[2] > 3.0 * sigma[0].max(sigma[1]), "{sigma:?}");
+    let line = format!(
+        "estimated lever arm (body frame, IMU to antenna): lx = {:.4} ± {:.4} m, ly = {:.4} ± \
+         {:.4} m, lz = {:.4} ± {:.4} m",
+        get("lx"),
+        sigma[0],
+        get("ly"),
+        sigma[1],
+        get("lz"),
+        sigma[2]
+    );
+    assert!(text.contains(&line), "{text}");
 }

@@ -1,0 +1,318 @@
+//! The lever-arm INS of `estimator_models::lever_arm`: the strapdown 15-state closed-loop
+//! error-state filter with the lever arm from the IMU to the GNSS antenna as three more states
+//! ([`lever_arm::Ins`], 18 in all), on the strapdown simulator's figure-of-eight, which turns
+//! the body through every heading so that the horizontal lever arm becomes observable.
+//!
+//! The log's states are the strapdown INS's (see [`crate::registry_ins`]) and the estimated
+//! lever arm l̂ = (lx, ly, lz) in the body frame (m), its σ that of P's lever arm block. The
+//! NEES is the filter's own, of [`lever_arm::Ins::error_against`] against the 18×18 P.
+#![allow(non_snake_case)]
+
+use std::fmt::Write;
+
+use estimator_core::nalgebra::{Matrix3, SVector, Vector3};
+use estimator_core::{Gated, Layout, Measurement, Process};
+use estimator_models::lever_arm::{self, error_state as es};
+use estimator_models::strapdown::{self, Switches};
+
+use crate::registry::{
+    param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim,
+    SimOptions,
+};
+use crate::registry_ins::{
+    euler_jacobian, imu_noise, keys, nominal_of, origin, start, truth_row, LEVER, STATES,
+};
+use crate::tuning::{Key, Tuning};
+use crate::CliError;
+
+/// The lever-arm INS model.
+pub struct LeverArm;
+
+fn info() -> &'static Info {
+    static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
+    INFO.get_or_init(|| {
+        let mut names: Vec<&str> = STATES.to_vec();
+        names.extend(LEVER);
+        Info {
+            name: "lever-arm",
+            description: "strapdown INS with the lever arm estimated, 18-state error-state EKF \
+                          (the strapdown 15 and the IMU-to-antenna lever arm in the body \
+                          frame) with the IMU as input and GNSS antenna position and velocity \
+                          fixes (1 Hz); simulated on a figure-of-eight",
+            states: vars(
+                &names,
+                &[
+                    "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "m/s²", "m/s²",
+                    "m/s²", "rad/s", "rad/s", "rad/s", "m", "m", "m",
+                ],
+            ),
+            inputs: vars(
+                &["fx", "fy", "fz", "wx", "wy", "wz"],
+                &["m/s²", "m/s²", "m/s²", "rad/s", "rad/s", "rad/s"],
+            ),
+            sensors: vec![
+                SensorInfo {
+                    function: "position",
+                    columns: vars(&["gnss_lat", "gnss_lon", "gnss_h"], &["rad", "rad", "m"]),
+                    extra: vec![],
+                },
+                SensorInfo {
+                    function: "velocity",
+                    columns: vars(&["gnss_vn", "gnss_ve", "gnss_vd"], &["m/s"; 3]),
+                    extra: vec![],
+                },
+            ],
+            symbolic: es::SYMBOLIC,
+        }
+    })
+}
+
+impl Model for LeverArm {
+    fn info(&self) -> &Info {
+        info()
+    }
+
+    fn tuning(&self) -> Vec<Key> {
+        let lever = strapdown::SimConfig::default().lever;
+        let mut k = keys();
+        // The lever arm's keys go with their sections' (the file is printed by section).
+        let at = |k: &[Key], prefix: &str| {
+            k.iter()
+                .rposition(|key| key.key.starts_with(prefix))
+                .map_or(k.len(), |i| i + 1)
+        };
+        for (i, name) in LEVER.iter().enumerate() {
+            let i0 = at(&k, "x0.");
+            k.insert(
+                i0,
+                Key::num(
+                    format!("x0.{name}"),
+                    lever[i],
+                    format!(
+                        "initial lever arm estimate from the IMU to the GNSS antenna, body \
+                         axis {} (m)",
+                        ["x", "y", "z"][i]
+                    ),
+                ),
+            );
+        }
+        let i = at(&k, "sigma0.");
+        k.insert(
+            i,
+            Key::num(
+                "sigma0.lever",
+                0.3,
+                "initial σ of each lever arm component (m)",
+            ),
+        );
+        let i = at(&k, "random_walk.");
+        k.insert(
+            i,
+            Key::num(
+                "random_walk.lever",
+                1e-5,
+                "random walk of each lever arm component (m/√s); the lever arm is constant, the \
+                 walk only keeps the filter from locking on its first estimate",
+            ),
+        );
+        k
+    }
+
+    fn param_len(&self, name: &str) -> usize {
+        match name {
+            "c" => 9,
+            "v" | "f" | "lever" | "w" | "w_in" => 3,
+            _ => 1,
+        }
+    }
+
+    fn point_names(&self) -> (Vec<String>, Vec<String>) {
+        let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect();
+        (
+            names(<es::State as Layout>::NAMES),
+            names(<es::Input as Layout>::NAMES),
+        )
+    }
+
+    fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
+        let xv = vector::<18>(x)?;
+        let s = |name: &str| param(p, name, 1)[0];
+        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
+        let c = Matrix3::from_row_slice(&param(p, "c", 9));
+        let sp = es::StepParams {
+            dt: s("dt"),
+            lat: s("lat"),
+            h: s("h"),
+            rm: s("rm"),
+            rn: s("rn"),
+            v: v3("v"),
+            c,
+            f: v3("f"),
+            earth: s("earth"),
+            transport: s("transport"),
+            coriolis: s("coriolis"),
+            phi_a: s("phi_a"),
+            phi_g: s("phi_g"),
+        };
+        let tr = es::Step.transition(&xv, &vector::<6>(u)?, &sp);
+        let pos = es::Position.observe(
+            &xv,
+            &es::PositionParams {
+                c,
+                lever: v3("lever"),
+            },
+        );
+        let vel = es::Velocity.observe(
+            &xv,
+            &es::VelocityParams {
+                c,
+                w: v3("w"),
+                w_in: v3("w_in"),
+                lever: v3("lever"),
+            },
+        );
+        Ok(vec![
+            Evaluation {
+                function: "step",
+                values: tr.x.iter().copied().collect(),
+                jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
+            },
+            Evaluation {
+                function: "position",
+                values: pos.z.iter().copied().collect(),
+                jacobians: vec![("H", rows(&pos.H))],
+            },
+            Evaluation {
+                function: "velocity",
+                values: vel.z.iter().copied().collect(),
+                jacobians: vec![("H", rows(&vel.H))],
+            },
+        ])
+    }
+
+    fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
+        crate::registry_ins::simulate(opts, true)
+    }
+
+    fn run(
+        &self,
+        log: &Log,
+        tuning: &Tuning,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Vec<Estimate>, CliError> {
+        let o = origin(tuning)?;
+        let x0 = start(tuning)?;
+        let noise = imu_noise(tuning)?;
+        let sigmas = lever_arm::Ins::initial_sigmas(
+            &strapdown::Ins::initial_sigmas(
+                tuning.num("sigma0.position")?,
+                tuning.num("sigma0.velocity")?,
+                tuning.num("sigma0.tilt")?,
+                tuning.num("sigma0.heading")?,
+                tuning.num("sigma0.accel_bias")?,
+                tuning.num("sigma0.gyro_bias")?,
+            ),
+            tuning.num("sigma0.lever")?,
+        );
+        let lever0 = Vector3::new(
+            tuning.num("x0.lx")?,
+            tuning.num("x0.ly")?,
+            tuning.num("x0.lz")?,
+        );
+        let walk = tuning.num("random_walk.lever")?;
+        if !(walk.is_finite() && walk >= 0.0) {
+            return Err(CliError::Usage(format!(
+                "random_walk.lever = {walk}: a σ (m/√s), finite and not negative"
+            )));
+        }
+        let sp = Vector3::new(
+            tuning.num("r.position_n")?,
+            tuning.num("r.position_e")?,
+            tuning.num("r.position_d")?,
+        );
+        let Rp = Matrix3::from_diagonal(&sp.component_mul(&sp));
+        let Rv = Matrix3::identity() * tuning.num("r.velocity")?.powi(2);
+        let gate = tuning.gate()?;
+        let at = |k: usize, e: estimator_core::Error| {
+            CliError::Run(format!("lever-arm at t = {} s: {e}", log.t[k]))
+        };
+        let mut ins = lever_arm::Ins::new(x0, lever0, sigmas, noise, walk, Switches::ALL)
+            .map_err(|e| at(0, e))?;
+        let outcome = |g: Gated<3>| (g.innovation().nis, !g.is_accepted());
+        let mut out = Vec::with_capacity(log.t.len());
+        for k in 0..log.t.len() {
+            progress(k);
+            if k > 0 {
+                let dt = log.t[k] - log.t[k - 1];
+                if dt > 0.0 {
+                    let u = &log.u[k - 1];
+                    ins.predict(
+                        &Vector3::from_column_slice(&u[..3]),
+                        &Vector3::from_column_slice(&u[3..6]),
+                        dt,
+                    )
+                    .map_err(|e| at(k, e))?;
+                }
+            }
+            let mut nis = vec![None, None];
+            if let Some(z) = &log.z[k][0] {
+                let g = ins
+                    .update_position(&Vector3::from_column_slice(z), &Rp, gate.as_ref())
+                    .map_err(|e| at(k, e))?;
+                nis[0] = Some(outcome(g));
+            }
+            if let Some(z) = &log.z[k][1] {
+                let g = ins
+                    .update_velocity(&Vector3::from_column_slice(z), &Rv, gate.as_ref())
+                    .map_err(|e| at(k, e))?;
+                nis[1] = Some(outcome(g));
+            }
+            let n = *ins.nominal();
+            let P = *ins.covariance();
+            let J = euler_jacobian(&n.q);
+            let Pe = J * P.fixed_view::<3, 3>(6, 6) * J.transpose();
+            let nees = match &log.truth {
+                None => None,
+                Some(truth) => {
+                    let x = &truth[k];
+                    let e = ins.error_against(
+                        &nominal_of(&o, &x[..15]),
+                        &Vector3::from_column_slice(&x[15..18]),
+                    );
+                    Some(
+                        estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
+                            .map_err(|e| at(k, e))?,
+                    )
+                }
+            };
+            let sigma: Vec<f64> = (0..18)
+                .map(|i| match i {
+                    6..=8 => Pe[(i - 6, i - 6)],
+                    _ => P[(i, i)],
+                })
+                .map(|v| v.max(0.0).sqrt())
+                .collect();
+            let mut x = truth_row(&o, &n);
+            x.extend(ins.lever().iter());
+            out.push(Estimate {
+                x,
+                sigma,
+                nis,
+                nees,
+            });
+        }
+        Ok(out)
+    }
+
+    fn report(&self, last: &Estimate) -> Option<String> {
+        let mut s = String::from("estimated lever arm (body frame, IMU to antenna):");
+        for (i, name) in LEVER.iter().enumerate() {
+            let (v, sg) = (last.x.get(15 + i)?, last.sigma.get(15 + i)?);
+            let _ = write!(s, " {name} = {v:.4} ± {sg:.4} m");
+            if i < 2 {
+                s.push(',');
+            }
+        }
+        Some(s)
+    }
+}

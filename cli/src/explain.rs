@@ -80,7 +80,16 @@ fn explain_text(model: &dyn Model) -> String {
             names(&sensor.columns)
         );
     }
-    let _ = writeln!(s, "params:   {}\n", i.params().join(", "));
+    let params = i.params();
+    let _ = writeln!(
+        s,
+        "params:   {}\n",
+        if params.is_empty() {
+            "(none)".into()
+        } else {
+            params.join(", ")
+        }
+    );
     for f in i.symbolic {
         let _ = writeln!(s, "{f}");
     }

@@ -260,3 +260,30 @@ fn a_missing_input_file_is_an_error_naming_it() {
     let err = fails(&["run", "crane", "-i", "/nonexistent/log.csv"], 1);
     assert!(err.contains("/nonexistent/log.csv"), "{err}");
 }
+
+/// The lever-arm INS refuses a negative σ of its lever arm (bad usage) and reports, with the
+/// time, a start that makes its filter diverge (a lever arm of 10³⁰⁰ m), rather than panicking.
+#[test]
+fn lever_arm_tuning_errors_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("l.csv");
+    let out = estimator(&["simulate", "lever-arm", "--duration", "3", "-o", s(&data)]);
+    assert!(out.status.success());
+    let err = fails(
+        &[
+            "run",
+            "lever-arm",
+            "-i",
+            s(&data),
+            "--set",
+            "sigma0.lever=-1",
+        ],
+        2,
+    );
+    assert!(err.contains("sigma0.lever"), "{err}");
+    let err = fails(
+        &["run", "lever-arm", "-i", s(&data), "--set", "x0.lx=1e300"],
+        1,
+    );
+    assert!(err.contains("lever-arm at t = 0 s"), "{err}");
+}

@@ -46,6 +46,28 @@ fn text_shows_sizes_patterns_and_entries() {
     assert!(text.contains("[sigma0]"), "{text}");
 }
 
+/// The mounted car's process takes the mounting angle; the stationary crane takes nothing.
+#[test]
+fn text_names_the_parameters() {
+    let text = |m: &str| String::from_utf8(estimator(&["explain", m]).stdout).unwrap();
+    let mounted = text("car-mounted");
+    assert!(
+        mounted.contains("params:   dt, alpha, stations\n"),
+        "{mounted}"
+    );
+    assert!(mounted.contains("process step(dt, alpha)"), "{mounted}");
+    assert!(
+        mounted.contains("H = ∂ranges_and_heading(x)/∂x: 5×7"),
+        "{mounted}"
+    );
+    let stationary = text("crane-stationary");
+    assert!(stationary.contains("params:   (none)\n"), "{stationary}");
+    assert!(
+        stationary.contains("F = ∂f(x, u)/∂x: 1×1, 1 nonzeros"),
+        "{stationary}"
+    );
+}
+
 #[test]
 fn latex_has_a_matrix_per_jacobian() {
     let out = estimator(&["explain", "car-both", "--latex"]);

@@ -21,6 +21,7 @@ mod registry;
 mod registry_ahrs;
 mod registry_ins;
 mod registry_lever;
+mod registry_tight;
 mod run;
 mod simulate;
 mod table;

@@ -200,6 +200,7 @@ pub fn all() -> Vec<Box<dyn Model>> {
         Box::new(gnss_pv()),
         Box::new(crate::registry_ins::Strapdown),
         Box::new(crate::registry_lever::LeverArm),
+        Box::new(crate::registry_tight::Tight),
         Box::new(crate::registry_ahrs::Ahrs),
     ]
 }

@@ -287,3 +287,47 @@ fn lever_arm_tuning_errors_are_reported() {
     );
     assert!(err.contains("lever-arm at t = 0 s"), "{err}");
 }
+
+/// The tightly coupled INS reports, with the time, a satellite position it cannot use (one at
+/// the receiver, one whose range overflows), and refuses a pseudorange σ of zero as bad usage.
+#[test]
+fn tight_satellite_and_tuning_errors_are_reported() {
+    use estimator_models::gnss::geodesy::{geodetic_to_ecef, Geodetic};
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("t.csv");
+    let out = estimator(&["simulate", "tight", "--duration", "2", "-o", s(&data)]);
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&data).unwrap();
+    let lines: Vec<Vec<String>> = text
+        .lines()
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    let sat = lines[0].iter().position(|c| c == "sat_x").unwrap();
+    let start = estimator_models::strapdown::SimConfig::default().start;
+    let receiver = geodetic_to_ecef(&Geodetic {
+        lat: start.x,
+        lon: start.y,
+        h: start.z,
+    });
+    let cases: [(Vec<f64>, &str); 2] = [
+        (receiver.iter().copied().collect(), "m from the receiver"),
+        (vec![1e300, 0.0, 0.0], "non-finite"),
+    ];
+    for (i, (position, message)) in cases.iter().enumerate() {
+        let mut l = lines.clone();
+        for (k, v) in position.iter().enumerate() {
+            l[1][sat + k] = format!("{v}");
+        }
+        let path = dir.path().join(format!("bad{i}.csv"));
+        let csv: Vec<String> = l.iter().map(|r| r.join(",")).collect();
+        std::fs::write(&path, csv.join("\n") + "\n").unwrap();
+        let err = fails(&["run", "tight", "-i", s(&path)], 1);
+        assert!(err.contains("tight at t = 0 s"), "{err}");
+        assert!(err.contains(message), "{err}");
+    }
+    let err = fails(
+        &["run", "tight", "-i", s(&data), "--set", "r.pseudorange=0"],
+        2,
+    );
+    assert!(err.contains("r.pseudorange"), "{err}");
+}

@@ -36,6 +36,7 @@ fn json_lists_the_required_models_with_their_states() {
         "car-both",
         "car-mounted",
         "lever-arm",
+        "tight",
     ] {
         assert!(all.contains(&name), "{name} missing from {all:?}");
     }
@@ -51,6 +52,10 @@ fn json_lists_the_required_models_with_their_states() {
     let lever = models.iter().find(|m| m["name"] == "lever-arm").unwrap();
     assert_eq!(lever["states"].as_array().unwrap().len(), 18);
     assert_eq!(names(&lever["states"])[15..], ["lx", "ly", "lz"]);
+    let tight = models.iter().find(|m| m["name"] == "tight").unwrap();
+    assert_eq!(tight["states"].as_array().unwrap().len(), 17);
+    assert_eq!(names(&tight["states"])[15..], ["clock_b", "clock_d"]);
+    assert_eq!(names(&tight["measurements"][0]["columns"]), ["pseudorange"]);
     let gyro = models.iter().find(|m| m["name"] == "car-gyro").unwrap();
     assert_eq!(gyro["states"].as_array().unwrap().len(), 8);
     assert_eq!(

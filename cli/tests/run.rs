@@ -168,13 +168,30 @@ fn strapdown_errors_are_consistent_with_the_printed_sigma() {
 /// arm plus an error drawn from its P₀ as well.
 #[test]
 fn lever_arm_errors_are_consistent_with_the_printed_sigma() {
-    ins_consistency("lever-arm", 18, &["lx", "ly", "lz"]);
+    ins_consistency(
+        "lever-arm",
+        18,
+        &[("lx", "lever"), ("ly", "lever"), ("lz", "lever")],
+    );
+}
+
+/// The tightly coupled INS on raw pseudoranges (one row per satellite, the NEES at an instant
+/// taken at its first row), its clock estimate started from the true clock plus an error drawn
+/// from its P₀ as well.
+#[test]
+fn tight_errors_are_consistent_with_the_printed_sigma() {
+    ins_consistency(
+        "tight",
+        17,
+        &[("clock_b", "clock_b"), ("clock_d", "clock_d")],
+    );
 }
 
 /// Monte Carlo of an INS over 24 seeded 20 s runs, each started with an initial error drawn
-/// from P₀ (`--set x0.…`); `lever`: the lever arm components, started off their true values
-/// (the `true_` columns) by `sigma0.lever`.
-fn ins_consistency(model: &str, dof: usize, lever: &[&str]) {
+/// from P₀ (`--set x0.…`); `more`: the states beyond the strapdown 15 (the lever arm, the
+/// clock) with their `sigma0` keys, each started off its true value (its `true_` column, the
+/// default `x0`) by an error drawn with that σ.
+fn ins_consistency(model: &str, dof: usize, more: &[(&str, &str)]) {
     use rand::{Rng, SeedableRng};
     use rand_distr::StandardNormal;
     let dir = tempfile::tempdir().unwrap();
@@ -210,8 +227,8 @@ fn ins_consistency(model: &str, dof: usize, lever: &[&str]) {
             format!("x0.yaw={}", default("x0", "yaw") + heading * g()),
         ];
         let mut sets = sets.to_vec();
-        for l in lever {
-            let start = default("x0", l) + default("sigma0", "lever") * g();
+        for (l, sigma) in more {
+            let start = default("x0", l) + default("sigma0", sigma) * g();
             sets.push(format!("x0.{l}={start}"));
         }
         let mut extra: Vec<&str> = Vec::new();
@@ -220,8 +237,8 @@ fn ins_consistency(model: &str, dof: usize, lever: &[&str]) {
             extra.push(s);
         }
         let (h, rows) = read(&sim_run(dir.path(), model, seed, "20", &extra));
-        for l in lever {
-            // The default start is the simulated lever arm, so the drawn one is off the truth.
+        for (l, _) in more {
+            // The default start is the simulated value, so the drawn one is off the truth.
             let truth = rows[0][col(&h, &format!("true_{l}"))].unwrap();
             assert_eq!(truth, default("x0", l));
         }
@@ -311,6 +328,7 @@ fn the_output_round_trips_through_run() {
         "gnss-pv",
         "strapdown",
         "lever-arm",
+        "tight",
         "ahrs",
     ] {
         let first = sim_run(dir.path(), model, 3, "8", &[]);

@@ -97,3 +97,54 @@ fn the_coasting_cranes_follow_their_processes() {
     // σ of the estimate of σ with 10⁴ increments: 0.001/√(2·10⁴) ≈ 7e-6.
     assert!((sd - 0.001).abs() < 4e-5, "{sd}");
 }
+
+/// The tightly coupled INS's satellite columns are the satellite's ECEF position and velocity
+/// at the row's time (the receive time): from the true antenna, the first-order transmit-time
+/// position s − ṡ τ with the Earth's rotation during the travel (what the filter computes)
+/// explains the pseudorange to the simulated noise (σ 2 m) after the true clock bias, while the
+/// receive-time position itself is tens of metres off.
+#[test]
+fn tight_satellite_columns_are_the_receive_time_state() {
+    use estimator_core::nalgebra::{UnitQuaternion, Vector3};
+    use estimator_models::gnss::corrections::travel_time;
+    use estimator_models::gnss::geodesy::{geodetic_to_ecef, Geodetic};
+    use estimator_models::strapdown::{Nominal, SimConfig, Switches};
+    let (h, rows, _) = simulate(&["tight", "--duration", "30", "--seed", "2"]);
+    let c = |name: &str| h.iter().position(|x| x == name).unwrap();
+    let cfg = SimConfig::default();
+    let o = Nominal::at_rest(cfg.start.x, cfg.start.y, cfg.start.z);
+    let (mut sum, mut sum2, mut receive, mut n) = (0.0, 0.0, 0.0_f64, 0);
+    for r in rows.iter().filter(|r| r[c("pseudorange")].is_some()) {
+        let v = |name: &str| r[c(name)].unwrap();
+        let lla = o.displaced(&Vector3::new(v("true_n"), v("true_e"), v("true_d")));
+        let truth = Nominal {
+            lat: lla.x,
+            lon: lla.y,
+            h: lla.z,
+            q: UnitQuaternion::from_euler_angles(v("true_roll"), v("true_pitch"), v("true_yaw")),
+            ..o
+        };
+        let a = truth
+            .antenna(&cfg.lever, &Vector3::zeros(), Switches::ALL)
+            .0;
+        let antenna = geodetic_to_ecef(&Geodetic {
+            lat: a.x,
+            lon: a.y,
+            h: a.z,
+        });
+        let s = Vector3::new(v("sat_x"), v("sat_y"), v("sat_z"));
+        let sv = Vector3::new(v("sat_vx"), v("sat_vy"), v("sat_vz"));
+        let travel = travel_time(&antenna, |tau| Some(s - sv * tau)).unwrap();
+        let e = v("pseudorange") - v("true_clock_b") - travel.range;
+        sum += e;
+        sum2 += e * e;
+        receive = receive.max((v("pseudorange") - v("true_clock_b") - (s - antenna).norm()).abs());
+        n += 1;
+    }
+    let (mean, rms) = (sum / n as f64, (sum2 / n as f64).sqrt());
+    println!("tight: {n} pseudoranges, residual mean {mean:.3} m, RMS {rms:.3} m; at the receive time up to {receive:.1} m");
+    assert!(n > 150, "{n} pseudoranges");
+    assert!(mean.abs() < 0.5, "mean residual {mean} m over {n}");
+    assert!((1.7..2.3).contains(&rms), "RMS residual {rms} m over {n}");
+    assert!(receive > 20.0, "receive-time residual at most {receive} m");
+}

@@ -1,0 +1,387 @@
+//! The tightly coupled GNSS/INS of `estimator_models::lever_arm::tight`: the strapdown 15-state
+//! closed-loop error-state filter with the receiver clock bias and drift as two more states
+//! ([`TightIns`], 17 in all), fusing raw pseudoranges instead of GNSS fixes.
+//!
+//! The log has a row at every IMU epoch; at a GNSS epoch one row per satellite in view, all at
+//! the same `t` with the same IMU reading (rows of one time are fused in order, with no
+//! prediction between them). A pseudorange row carries the satellite's ECEF position
+//! `sat_x, sat_y, sat_z` (m) and velocity `sat_vx, sat_vy, sat_vz` (m/s) at the row's time,
+//! the receive time, in the ECEF frame of that time. The filter puts the satellite at the
+//! signal's transmit time itself: it iterates the travel time τ from its own antenna estimate
+//! with the satellite at s(t − τ) ≈ s − ṡ τ (first order; the neglected ½ a τ² is a few
+//! millimetres for a GPS orbit, whose ECEF acceleration is under 1.5 m/s² and τ under 0.09 s)
+//! and applies the Earth's rotation during the travel, the Sagnac correction
+//! ([`TightIns::update_pseudorange_from`]). The simulator writes the exact receive-time
+//! position and velocity of its orbits and computes the pseudoranges from the exact transmit
+//! time positions ([`tight::simulate_pseudoranges`]), so the columns mean what the filter
+//! assumes.
+//!
+//! The log's states are the strapdown INS's (see [`crate::registry_ins`]), then the clock bias
+//! `clock_b` = c·δt (m) and drift `clock_d` = c·δṫ (m/s). The NEES is the filter's own, of
+//! [`TightIns::error_against`] against the 17×17 P.
+#![allow(non_snake_case)]
+
+use estimator_core::nalgebra::{Matrix3, SVector, Vector3};
+use estimator_core::{Gated, Layout, Measurement, Process};
+use estimator_models::gnss::geodesy::geodetic_to_ecef;
+use estimator_models::gnss::geodesy::Geodetic;
+use estimator_models::lever_arm::tight::{self, error_state as es, PseudorangeSim, TightIns};
+use estimator_models::strapdown::{self, Nominal, Switches};
+
+use crate::registry::{
+    param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim,
+    SimOptions,
+};
+use crate::registry_ins::{
+    euler_jacobian, imu_noise, keys, nominal_of, origin, sim_config, start, truth_row, STATES,
+};
+use crate::tuning::{Key, Tuning, Value};
+use crate::CliError;
+
+/// The tightly coupled GNSS/INS model.
+pub struct Tight;
+
+/// The clock's components as states.
+const CLOCK: [&str; 2] = ["clock_b", "clock_d"];
+
+/// The satellite columns of a pseudorange row.
+const SAT: [&str; 6] = ["sat_x", "sat_y", "sat_z", "sat_vx", "sat_vy", "sat_vz"];
+
+/// The stream of the pseudorange draws, apart from the strapdown simulator's.
+const PSEUDORANGE_STREAM: u64 = 0x7469_6768_7450_5253;
+
+fn info() -> &'static Info {
+    static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
+    INFO.get_or_init(|| {
+        let mut names: Vec<&str> = STATES.to_vec();
+        names.extend(CLOCK);
+        Info {
+            name: "tight",
+            description: "tightly coupled GNSS/INS, 17-state error-state EKF (the strapdown 15 \
+                          and the receiver clock bias and drift) with the IMU as input and raw \
+                          pseudoranges (1 Hz): one row per satellite and epoch with the \
+                          satellite's ECEF position and velocity at the receive time; the \
+                          filter applies the travel time and the Sagnac correction",
+            states: vars(
+                &names,
+                &[
+                    "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "m/s²", "m/s²",
+                    "m/s²", "rad/s", "rad/s", "rad/s", "m", "m/s",
+                ],
+            ),
+            inputs: vars(
+                &["fx", "fy", "fz", "wx", "wy", "wz"],
+                &["m/s²", "m/s²", "m/s²", "rad/s", "rad/s", "rad/s"],
+            ),
+            sensors: vec![SensorInfo {
+                function: "pseudorange",
+                columns: vars(&["pseudorange"], &["m"]),
+                extra: vars(&SAT, &["m", "m", "m", "m/s", "m/s", "m/s"]),
+            }],
+            symbolic: es::SYMBOLIC,
+        }
+    })
+}
+
+impl Model for Tight {
+    fn info(&self) -> &Info {
+        info()
+    }
+
+    fn tuning(&self) -> Vec<Key> {
+        let sim = PseudorangeSim::default();
+        // The fixes' σ are not this filter's; the pseudorange's σ is.
+        let mut k: Vec<Key> = keys()
+            .into_iter()
+            .filter(|key| !key.key.starts_with("r."))
+            .collect();
+        let at = |k: &[Key], prefix: &str| {
+            k.iter()
+                .rposition(|key| key.key.starts_with(prefix))
+                .map_or(k.len(), |i| i + 1)
+        };
+        let i = at(&k, "x0.");
+        k.insert(
+            i,
+            Key::num(
+                "x0.clock_d",
+                sim.clock0.1,
+                "initial receiver clock drift c·δṫ (m/s)",
+            ),
+        );
+        k.insert(
+            i,
+            Key::num(
+                "x0.clock_b",
+                sim.clock0.0,
+                "initial receiver clock bias c·δt (m)",
+            ),
+        );
+        let i = at(&k, "sigma0.");
+        k.insert(
+            i,
+            Key::num("sigma0.clock_d", 1.0, "initial σ of the clock drift (m/s)"),
+        );
+        k.insert(
+            i,
+            Key::num("sigma0.clock_b", 30.0, "initial σ of the clock bias (m)"),
+        );
+        let i = at(&k, "random_walk.");
+        k.insert(
+            i,
+            Key::num(
+                "r.pseudorange",
+                sim.sigma,
+                "pseudorange σ (m); the clock's noise is the library's TCXO densities (fixed)",
+            ),
+        );
+        k.push(Key {
+            key: "params.lever".into(),
+            default: Value::Array(
+                strapdown::SimConfig::default()
+                    .lever
+                    .iter()
+                    .copied()
+                    .collect(),
+            ),
+            doc: "lever arm from the IMU to the GNSS antenna, body frame (m)".into(),
+        });
+        k
+    }
+
+    fn param_len(&self, name: &str) -> usize {
+        match name {
+            "c" | "c_en" => 9,
+            "v" | "f" | "lever" | "r_ant" | "sat" => 3,
+            _ => 1,
+        }
+    }
+
+    fn point_names(&self) -> (Vec<String>, Vec<String>) {
+        let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect();
+        (
+            names(<es::State as Layout>::NAMES),
+            names(<es::Input as Layout>::NAMES),
+        )
+    }
+
+    fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
+        let xv = vector::<17>(x)?;
+        let s = |name: &str| param(p, name, 1)[0];
+        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
+        let m3 = |name: &str| Matrix3::from_row_slice(&param(p, name, 9));
+        let c = m3("c");
+        let sp = es::StepParams {
+            dt: s("dt"),
+            lat: s("lat"),
+            h: s("h"),
+            rm: s("rm"),
+            rn: s("rn"),
+            v: v3("v"),
+            c,
+            f: v3("f"),
+            earth: s("earth"),
+            transport: s("transport"),
+            coriolis: s("coriolis"),
+            phi_a: s("phi_a"),
+            phi_g: s("phi_g"),
+        };
+        let tr = es::Step.transition(&xv, &vector::<6>(u)?, &sp);
+        let pr = es::Pseudorange.observe(
+            &xv,
+            &es::PseudorangeParams {
+                r_ant: v3("r_ant"),
+                c_en: m3("c_en"),
+                c,
+                lever: v3("lever"),
+                sat: v3("sat"),
+                b: s("b"),
+            },
+        );
+        Ok(vec![
+            Evaluation {
+                function: "step",
+                values: tr.x.iter().copied().collect(),
+                jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
+            },
+            Evaluation {
+                function: "pseudorange",
+                values: pr.z.iter().copied().collect(),
+                jacobians: vec![("H", rows(&pr.H))],
+            },
+        ])
+    }
+
+    fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
+        use rand::SeedableRng;
+        let cfg = sim_config(opts)?;
+        let data = strapdown::simulate(&cfg, opts.seed)?;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed ^ PSEUDORANGE_STREAM);
+        let sim = PseudorangeSim::default();
+        let obs = tight::simulate_pseudoranges(&cfg, &data, &sim, &mut rng)?;
+        let o = Nominal::at_rest(cfg.start.x, cfg.start.y, cfg.start.z);
+        let mut epochs = obs.epochs.iter().peekable();
+        let mut out = Vec::with_capacity(data.len());
+        for (k, e) in data.iter().enumerate() {
+            let mut head: Vec<Option<f64>> = vec![Some(e.t)];
+            head.extend(e.f.iter().chain(e.w.iter()).map(|&v| Some(v)));
+            let mut truth: Vec<Option<f64>> =
+                truth_row(&o, &e.truth).into_iter().map(Some).collect();
+            truth.extend([Some(obs.clock[k].0), Some(obs.clock[k].1)]);
+            let sats = match epochs.next_if(|g| g.k == k) {
+                Some(g) if !opts.out(e.t) => g.sats.as_slice(),
+                _ => &[],
+            };
+            if sats.is_empty() {
+                let mut r = head.clone();
+                r.extend(std::iter::repeat_n(None, 1 + SAT.len()));
+                r.extend(truth.iter().copied());
+                out.push(r);
+            }
+            for s in sats {
+                let (p, v) = s.orbit.state(e.t);
+                let mut r = head.clone();
+                r.push(Some(s.rho));
+                r.extend(p.iter().chain(v.iter()).map(|&v| Some(v)));
+                r.extend(truth.iter().copied());
+                out.push(r);
+            }
+        }
+        let mut columns: Vec<String> = ["t", "fx", "fy", "fz", "wx", "wy", "wz", "pseudorange"]
+            .iter()
+            .chain(SAT.iter())
+            .map(|s| s.to_string())
+            .collect();
+        columns.extend(
+            STATES
+                .iter()
+                .chain(CLOCK.iter())
+                .map(|s| format!("true_{s}")),
+        );
+        Ok(Sim { columns, rows: out })
+    }
+
+    fn run(
+        &self,
+        log: &Log,
+        tuning: &Tuning,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Vec<Estimate>, CliError> {
+        let o = origin(tuning)?;
+        let x0 = start(tuning)?;
+        let noise = imu_noise(tuning)?;
+        let sigmas = TightIns::initial_sigmas(
+            &strapdown::Ins::initial_sigmas(
+                tuning.num("sigma0.position")?,
+                tuning.num("sigma0.velocity")?,
+                tuning.num("sigma0.tilt")?,
+                tuning.num("sigma0.heading")?,
+                tuning.num("sigma0.accel_bias")?,
+                tuning.num("sigma0.gyro_bias")?,
+            ),
+            tuning.num("sigma0.clock_b")?,
+            tuning.num("sigma0.clock_d")?,
+        );
+        let clock0 = (tuning.num("x0.clock_b")?, tuning.num("x0.clock_d")?);
+        let lever = Vector3::from_column_slice(tuning.array("params.lever")?);
+        let sigma = tuning.num("r.pseudorange")?;
+        if !(sigma.is_finite() && sigma > 0.0) {
+            return Err(CliError::Usage(format!(
+                "r.pseudorange = {sigma}: a σ (m), finite and positive"
+            )));
+        }
+        let gate = tuning.gate()?;
+        let at = |k: usize, e: estimator_core::Error| {
+            CliError::Run(format!("tight at t = {} s: {e}", log.t[k]))
+        };
+        let mut ins =
+            TightIns::new(x0, clock0, sigmas, noise, Switches::ALL).map_err(|e| at(0, e))?;
+        let outcome = |g: Gated<1>| (g.innovation().nis, !g.is_accepted());
+        let mut out = Vec::with_capacity(log.t.len());
+        for k in 0..log.t.len() {
+            progress(k);
+            if k > 0 {
+                let dt = log.t[k] - log.t[k - 1];
+                if dt > 0.0 {
+                    let u = &log.u[k - 1];
+                    ins.predict(
+                        &Vector3::from_column_slice(&u[..3]),
+                        &Vector3::from_column_slice(&u[3..6]),
+                        dt,
+                    )
+                    .map_err(|e| at(k, e))?;
+                }
+            }
+            let mut nis = vec![None];
+            if let Some(z) = &log.z[k][0] {
+                let (rho, sat) = (z[0], &z[1..]);
+                let s = Vector3::new(sat[0], sat[1], sat[2]);
+                let sv = Vector3::new(sat[3], sat[4], sat[5]);
+                check_satellite(&s, &ins)
+                    .map_err(|m| CliError::Run(format!("tight at t = {} s: {m}", log.t[k])))?;
+                let g = ins
+                    .update_pseudorange_from(
+                        |tau| Some(s - sv * tau),
+                        rho,
+                        sigma,
+                        &lever,
+                        gate.as_ref(),
+                    )
+                    .map_err(|e| at(k, e))?;
+                nis[0] = Some(outcome(g));
+            }
+            let n = *ins.nominal();
+            let P = *ins.covariance();
+            let J = euler_jacobian(&n.q);
+            let Pe = J * P.fixed_view::<3, 3>(6, 6) * J.transpose();
+            let nees = match &log.truth {
+                None => None,
+                Some(truth) => {
+                    let x = &truth[k];
+                    let e = ins.error_against(&nominal_of(&o, &x[..15]), (x[15], x[16]));
+                    Some(
+                        estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
+                            .map_err(|e| at(k, e))?,
+                    )
+                }
+            };
+            let sigma: Vec<f64> = (0..17)
+                .map(|i| match i {
+                    6..=8 => Pe[(i - 6, i - 6)],
+                    _ => P[(i, i)],
+                })
+                .map(|v| v.max(0.0).sqrt())
+                .collect();
+            let mut x = truth_row(&o, &n);
+            let (b, d) = ins.clock();
+            x.extend([b, d]);
+            out.push(Estimate {
+                x,
+                sigma,
+                nis,
+                nees,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// A satellite position the travel-time iteration can work with: well away from the antenna
+/// (a position at the receiver, in the wrong units or frame, would give a meaningless range).
+fn check_satellite(s: &Vector3<f64>, ins: &TightIns) -> Result<(), String> {
+    let n = ins.nominal();
+    let r = geodetic_to_ecef(&Geodetic {
+        lat: n.lat,
+        lon: n.lon,
+        h: n.h,
+    });
+    let d = (s - r).norm();
+    if d < 1.0e5 {
+        return Err(format!(
+            "the satellite ({:.1}, {:.1}, {:.1}) m is {d:.1} m from the receiver; sat_x, sat_y, \
+             sat_z are its ECEF position in metres",
+            s.x, s.y, s.z
+        ));
+    }
+    Ok(())
+}

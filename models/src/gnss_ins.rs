@@ -499,7 +499,8 @@ pub fn outage_windows(imu: &[ImuSample], gnss: &[GnssEpoch]) -> Vec<Outage> {
 /// rate of the IMU's body z axis (down, through `c_bi`; the tilt of a road is a few degrees)
 /// over the same interval shifted by δ. Returns the δ on a grid of `step` over
 /// [−`max`, `max`] with the least RMS difference, refined by a parabola; `None` with fewer than
-/// ten such epochs, a grid of fewer than three points, or a minimum at the grid's edge.
+/// ten such epochs, a grid of fewer than three or more than 2·10⁵ points, or a minimum at the
+/// grid's edge.
 pub fn imu_time_offset(
     imu: &[ImuSample],
     gnss: &[GnssEpoch],
@@ -510,7 +511,7 @@ pub fn imu_time_offset(
     step: f64,
 ) -> Option<f64> {
     let n = gnss.len();
-    if n < 5 || imu.len() < 2 || !(step > 0.0 && max >= step && max.is_finite()) {
+    if n < 5 || imu.len() < 2 || !(step > 0.0 && max >= step && max / step <= 1e5) {
         return None;
     }
     let frame = LocalNed::new(&gnss[0].lla);
@@ -592,13 +593,14 @@ fn parabola_minimum(grid: &[f64]) -> Option<f64> {
 /// |v(t_k) − ṗ(t_k − τ)|, where ṗ is the central difference of the positions (NED about the
 /// first epoch) at each epoch, interpolated linearly in time; refined by the vertex of the
 /// parabola through the best grid point and its neighbours. `None` for fewer than five epochs,
-/// a grid of fewer than three points, or a minimum at the grid's edge (no lag inside it).
+/// a grid of fewer than three or more than 10⁵ points, or a minimum at the grid's edge (no lag
+/// inside it).
 ///
 /// On drive-0708 the RMS falls from 0.152 m/s at τ = 0 to 0.053 m/s at τ ≈ 0.13 s: the
 /// velocity lags its time tag by about half the 0.25 s epoch interval.
 pub fn velocity_lag(gnss: &[GnssEpoch], max: f64, step: f64) -> Option<f64> {
     let n = gnss.len();
-    if n < 5 || !(step > 0.0 && max >= 2.0 * step && max.is_finite()) {
+    if n < 5 || !(step > 0.0 && max >= 2.0 * step && max / step <= 1e5) {
         return None;
     }
     let frame = LocalNed::new(&gnss[0].lla);

@@ -3,77 +3,15 @@
 //! `#[model]` estimates distance, speed and the bias. Prints the Jacobians it used and the
 //! estimation error against the truth.
 //!
+//! The work is done by [`estimator_models::crane::accelerating_report`], so that the book can
+//! include the same output (book/src/generated/crane-output.txt, checked by
+//! tests/tests/book_generated.rs).
+//!
 //! Run with `cargo run --release --example crane`.
-#![allow(non_snake_case)]
 
-use estimator_core::nalgebra::{Matrix1, Matrix3, Vector1, Vector3};
-use estimator_core::{Ekf, Process, ProcessNoise};
-use estimator_models::crane::{crane, simulate, SimConfig};
+use estimator_models::crane::{accelerating_report, SimConfig};
 
 fn main() -> Result<(), estimator_core::Error> {
-    let cfg = SimConfig::default();
-    let data = simulate(&cfg, 42);
-    println!("The accelerating crane: {} s of simulated data, accelerometer at {:.0} Hz (bias {} m/s², σ {} m/s²), laser at {:.0} Hz (σ {} m).\n",
-        cfg.steps as f64 * cfg.dt, 1.0 / cfg.dt, cfg.accel_bias, cfg.accel_std, 1.0 / (cfg.dt * cfg.range_every as f64), cfg.range_std);
-    print!("{}", crane::Step.symbolic());
-    println!();
-
-    // Start 5 m off, not knowing the speed or the bias.
-    let mut ekf = Ekf::new(
-        Vector3::new(data[0].d + 5.0, 0.0, 0.0),
-        Matrix3::from_diagonal(&Vector3::new(25.0, 1.0, 0.1)),
-    )?;
-    let noise = ProcessNoise {
-        input_variance: Vector1::new(cfg.accel_std.powi(2)),
-        random_walk: Vector3::new(0.0, 0.0, 1e-8),
-    };
-    let R = Matrix1::new(cfg.range_std.powi(2));
-    let params = crane::StepParams { dt: cfg.dt };
-
-    println!(
-        "{:>6} {:>10} {:>10} {:>12} {:>10} {:>10} {:>12}",
-        "t (s)", "d err (m)", "3σ d (m)", "v err (m/s)", "3σ v", "b err", "3σ b"
-    );
-    let mut sq = [0.0f64; 3];
-    let mut n = 0usize;
-    let mut inside = 0usize;
-    for (k, w) in data.windows(2).enumerate() {
-        let u = crane::Input { f: w[0].accel }.to_vector();
-        ekf.predict(&crane::Step, &u, &params, &noise)?;
-        if let Some(z) = w[1].range {
-            ekf.update(&crane::Range, &Vector1::new(z), &(), &R)?;
-        }
-        let x = crane::State::from_vector(ekf.state());
-        let sd = ekf.standard_deviations();
-        let e = [x.d - w[1].d, x.v - w[1].v, x.b - cfg.accel_bias];
-        if w[1].t >= 5.0 {
-            for i in 0..3 {
-                sq[i] += e[i] * e[i];
-            }
-            n += 1;
-            inside += usize::from((0..3).all(|i| e[i].abs() <= 3.0 * sd[i]));
-        }
-        if (k + 1) % 500 == 0 {
-            println!(
-                "{:>6.1} {:>10.4} {:>10.4} {:>12.5} {:>10.5} {:>10.5} {:>12.5}",
-                w[1].t,
-                e[0],
-                3.0 * sd[0],
-                e[1],
-                3.0 * sd[1],
-                e[2],
-                3.0 * sd[2]
-            );
-        }
-    }
-    let rms: Vec<f64> = sq.iter().map(|s| (s / n as f64).sqrt()).collect();
-    println!(
-        "\nRMS error after the first 5 s: distance {:.4} m, speed {:.5} m/s, bias {:.5} m/s²",
-        rms[0], rms[1], rms[2]
-    );
-    println!(
-        "Steps with every error inside its 3σ bound: {:.1}%",
-        100.0 * inside as f64 / n as f64
-    );
+    print!("{}", accelerating_report(&SimConfig::default(), 42)?);
     Ok(())
 }

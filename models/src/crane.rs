@@ -8,7 +8,8 @@
 //! | [`crane`] (accelerating) | d, v, b | accelerometer f | range |
 //! | [`four_state`] | d, v, a, b | – | range, accelerometer (different rates) |
 //!
-//! [`simulate`] produces truth and sensor data for all of them.
+//! [`simulate`] produces truth and sensor data for all of them; [`accelerating_report`] runs the
+//! accelerating crane's filter on it and returns what `cargo run --example crane` prints.
 //!
 //! # Example
 //!
@@ -29,11 +30,14 @@
 //! ```
 
 use estimator_core::model;
+use estimator_core::nalgebra::{Matrix1, Matrix3, Vector1, Vector3};
+use estimator_core::{Ekf, Process, ProcessNoise};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_distr::StandardNormal;
 
 /// Case 1: the crane does not move; the filter averages the laser readings.
+// ANCHOR: stationary
 #[model]
 pub mod stationary {
     /// Distance to the wall (m).
@@ -54,8 +58,10 @@ pub mod stationary {
         x.d
     }
 }
+// ANCHOR_END: stationary
 
 /// Case 2: the crane moves at a nearly constant velocity (a random walk on v).
+// ANCHOR: constant_velocity
 #[model]
 pub mod constant_velocity {
     /// Distance and speed.
@@ -82,6 +88,7 @@ pub mod constant_velocity {
         x.d
     }
 }
+// ANCHOR_END: constant_velocity
 
 /// Case 3: the accelerating crane, with the accelerometer as the control input and its bias as a
 /// state — the model of the foundation issue, as written there.
@@ -125,6 +132,7 @@ pub mod crane {
 
 /// Case 4: distance, velocity, true acceleration and accelerometer bias, with the distance
 /// sensor and the accelerometer both as measurements, at different rates.
+// ANCHOR: four_state
 #[model]
 pub mod four_state {
     /// Distance, speed, acceleration, accelerometer bias.
@@ -164,6 +172,7 @@ pub mod four_state {
         x.a + x.b
     }
 }
+// ANCHOR_END: four_state
 
 /// Settings of the crane simulator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -254,4 +263,123 @@ pub fn simulate(cfg: &SimConfig, seed: u64) -> Vec<Sample> {
         x = crane::step(&x, &crane::Input { f: a }, cfg.dt);
     }
     out
+}
+
+/// Run the accelerating crane's EKF on [`simulate`]'s data and report, as text, what
+/// `cargo run --example crane` prints: the configuration, the process model's symbolic
+/// Jacobians, the estimation errors against the truth with their 3σ bounds every 5 s, the RMS
+/// errors after the first 5 s and the share of steps inside the 3σ bounds. The filter starts 5 m
+/// off, knowing neither the speed nor the bias. Seeded: the same `cfg` and `seed` give the same
+/// text (the book includes it for `SimConfig::default()` and seed 42).
+///
+/// # Errors
+///
+/// A filter error (a non-finite input, a covariance that stops being positive definite).
+///
+/// # Example
+///
+/// ```
+/// use estimator_models::crane::{accelerating_report, SimConfig};
+///
+/// let cfg = SimConfig { steps: 600, ..SimConfig::default() };
+/// let text = accelerating_report(&cfg, 7).unwrap();
+/// assert!(text.contains("Steps with every error inside its 3σ bound"));
+/// assert_eq!(text, accelerating_report(&cfg, 7).unwrap());
+/// ```
+#[allow(non_snake_case)]
+pub fn accelerating_report(cfg: &SimConfig, seed: u64) -> Result<String, estimator_core::Error> {
+    use std::fmt::Write;
+    // Writing to a String cannot fail; `out!` drops the always-Ok result.
+    let mut s = String::new();
+    macro_rules! out {
+        ($($arg:tt)*) => {{
+            let _ = write!(s, $($arg)*);
+        }};
+    }
+    let data = simulate(cfg, seed);
+    out!(
+        "The accelerating crane: {} s of simulated data, accelerometer at {:.0} Hz (bias {} m/s², σ {} m/s²), laser at {:.0} Hz (σ {} m).\n\n",
+        cfg.steps as f64 * cfg.dt,
+        1.0 / cfg.dt,
+        cfg.accel_bias,
+        cfg.accel_std,
+        1.0 / (cfg.dt * cfg.range_every as f64),
+        cfg.range_std
+    );
+    out!("{}\n", crane::Step.symbolic());
+
+    // ANCHOR: filter
+    // Start 5 m off, not knowing the speed or the bias.
+    let mut ekf = Ekf::new(
+        Vector3::new(data[0].d + 5.0, 0.0, 0.0),
+        Matrix3::from_diagonal(&Vector3::new(25.0, 1.0, 0.1)),
+    )?;
+    // Q: the accelerometer's white noise enters through G; the bias is a slow random walk.
+    let noise = ProcessNoise {
+        input_variance: Vector1::new(cfg.accel_std.powi(2)),
+        random_walk: Vector3::new(0.0, 0.0, 1e-8),
+    };
+    // R: the laser's variance.
+    let R = Matrix1::new(cfg.range_std.powi(2));
+    let params = crane::StepParams { dt: cfg.dt };
+    // ANCHOR_END: filter
+
+    out!(
+        "{:>6} {:>10} {:>10} {:>12} {:>10} {:>10} {:>12}\n",
+        "t (s)",
+        "d err (m)",
+        "3σ d (m)",
+        "v err (m/s)",
+        "3σ v",
+        "b err",
+        "3σ b"
+    );
+    let mut sq = [0.0f64; 3];
+    let mut n = 0usize;
+    let mut inside = 0usize;
+    // ANCHOR: loop
+    for (k, w) in data.windows(2).enumerate() {
+        // Predict with the accelerometer reading as the input u …
+        let u = crane::Input { f: w[0].accel }.to_vector();
+        ekf.predict(&crane::Step, &u, &params, &noise)?;
+        // … and correct with the laser when it has a reading (every 10th step).
+        if let Some(z) = w[1].range {
+            ekf.update(&crane::Range, &Vector1::new(z), &(), &R)?;
+        }
+        // ANCHOR_END: loop
+        let x = crane::State::from_vector(ekf.state());
+        let sd = ekf.standard_deviations();
+        let e = [x.d - w[1].d, x.v - w[1].v, x.b - cfg.accel_bias];
+        if w[1].t >= 5.0 {
+            for i in 0..3 {
+                sq[i] += e[i] * e[i];
+            }
+            n += 1;
+            inside += usize::from((0..3).all(|i| e[i].abs() <= 3.0 * sd[i]));
+        }
+        if (k + 1) % 500 == 0 {
+            out!(
+                "{:>6.1} {:>10.4} {:>10.4} {:>12.5} {:>10.5} {:>10.5} {:>12.5}\n",
+                w[1].t,
+                e[0],
+                3.0 * sd[0],
+                e[1],
+                3.0 * sd[1],
+                e[2],
+                3.0 * sd[2]
+            );
+        }
+    }
+    let rms: Vec<f64> = sq.iter().map(|q| (q / n as f64).sqrt()).collect();
+    out!(
+        "\nRMS error after the first 5 s: distance {:.4} m, speed {:.5} m/s, bias {:.5} m/s²\n",
+        rms[0],
+        rms[1],
+        rms[2]
+    );
+    out!(
+        "Steps with every error inside its 3σ bound: {:.1}%\n",
+        100.0 * inside as f64 / n as f64
+    );
+    Ok(s)
 }

@@ -11,6 +11,7 @@ use estimator_models::crane::{
     constant_velocity, crane, four_state, simulate, stationary, SimConfig,
 };
 
+// ANCHOR: running_mean
 #[test]
 fn stationary_crane_reproduces_the_running_mean() {
     let cfg = SimConfig {
@@ -48,6 +49,7 @@ fn stationary_crane_reproduces_the_running_mean() {
         assert!((ekf.covariance()[(0, 0)] - r / (k as f64 + 1.0)).abs() < 1e-15);
     }
 }
+// ANCHOR_END: running_mean
 
 #[test]
 fn constant_velocity_crane_tracks() {

@@ -36,5 +36,38 @@ fn book_builds_and_includes_the_code() {
         page.contains("fn step"),
         "the crane listing was not included"
     );
+    // The crane chapter: the Jacobians generated from the models' symbolic output
+    // (book/src/generated, kept current by tests/tests/book_generated.rs), the code by anchor.
+    let crane = std::fs::read_to_string(out.join("kalman-crane.html"))
+        .expect("the Kalman filter chapter is built");
+    assert!(
+        crane.contains("F = \\begin{bmatrix}"),
+        "the generated Jacobians were not included"
+    );
+    // The accelerating crane's F, row by row (mdBook escapes `&` and turns `\\` into `\`).
+    assert!(
+        crane.contains("1 &amp; \\Delta t &amp; 0"),
+        "the accelerating crane's F is not on the page"
+    );
+    for listing in [
+        "pub mod stationary",
+        "pub mod constant_velocity",
+        "pub mod four_state",
+        "ekf.predict(&amp;crane::Step",
+        "fn stationary_crane_reproduces_the_running_mean",
+    ] {
+        assert!(
+            crane.contains(listing),
+            "the listing with `{listing}` was not included"
+        );
+    }
+    assert!(
+        crane.contains("Steps with every error inside its 3σ bound"),
+        "the example's output was not included"
+    );
+    assert!(
+        !crane.contains("{{#include"),
+        "an include was left unexpanded"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }

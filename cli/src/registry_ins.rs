@@ -25,6 +25,79 @@ use crate::CliError;
 /// The strapdown INS model.
 pub struct Strapdown;
 
+/// The strapdown step's parameters `$module::StepParams` from `estimator explain --at`'s
+/// parameter lookups (`$s` a scalar, `$v3` a 3-vector, `$c` the rotation): the INS models
+/// (`strapdown`, `lever-arm`, `tight`) share the strapdown process and so its parameters.
+macro_rules! strapdown_step_params {
+    ($module:ident, $s:ident, $v3:ident, $c:expr) => {
+        $module::StepParams {
+            dt: $s("dt"),
+            lat: $s("lat"),
+            h: $s("h"),
+            rm: $s("rm"),
+            rn: $s("rn"),
+            v: $v3("v"),
+            c: $c,
+            f: $v3("f"),
+            earth: $s("earth"),
+            transport: $s("transport"),
+            coriolis: $s("coriolis"),
+            phi_a: $s("phi_a"),
+            phi_g: $s("phi_g"),
+        }
+    };
+}
+pub(crate) use strapdown_step_params;
+
+/// `estimator explain --at` for a loosely coupled INS model `$module` with `$n` error states:
+/// the step with F and G and the GNSS position and velocity with their H.
+macro_rules! loosely_coupled_evaluate {
+    ($module:ident, $n:literal, $x:expr, $u:expr, $p:expr) => {{
+        use $module as es;
+        let p = $p;
+        let xv = vector::<$n>($x)?;
+        let s = |name: &str| param(p, name, 1)[0];
+        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
+        let c = Matrix3::from_row_slice(&param(p, "c", 9));
+        let sp = crate::registry_ins::strapdown_step_params!(es, s, v3, c);
+        let tr = es::Step.transition(&xv, &vector::<6>($u)?, &sp);
+        let pos = es::Position.observe(
+            &xv,
+            &es::PositionParams {
+                c,
+                lever: v3("lever"),
+            },
+        );
+        let vel = es::Velocity.observe(
+            &xv,
+            &es::VelocityParams {
+                c,
+                w: v3("w"),
+                w_in: v3("w_in"),
+                lever: v3("lever"),
+            },
+        );
+        Ok::<Vec<Evaluation>, CliError>(vec![
+            Evaluation {
+                function: "step",
+                values: tr.x.iter().copied().collect(),
+                jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
+            },
+            Evaluation {
+                function: "position",
+                values: pos.z.iter().copied().collect(),
+                jacobians: vec![("H", rows(&pos.H))],
+            },
+            Evaluation {
+                function: "velocity",
+                values: vel.z.iter().copied().collect(),
+                jacobians: vec![("H", rows(&vel.H))],
+            },
+        ])
+    }};
+}
+pub(crate) use loosely_coupled_evaluate;
+
 pub(crate) const STATES: [&str; 15] = [
     "n", "e", "d", "vn", "ve", "vd", "roll", "pitch", "yaw", "bax", "bay", "baz", "bgx", "bgy",
     "bgz",
@@ -252,59 +325,7 @@ impl Model for Strapdown {
     }
 
     fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
-        let xv = vector::<15>(x)?;
-        let s = |name: &str| param(p, name, 1)[0];
-        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
-        let c = Matrix3::from_row_slice(&param(p, "c", 9));
-        let sp = es::StepParams {
-            dt: s("dt"),
-            lat: s("lat"),
-            h: s("h"),
-            rm: s("rm"),
-            rn: s("rn"),
-            v: v3("v"),
-            c,
-            f: v3("f"),
-            earth: s("earth"),
-            transport: s("transport"),
-            coriolis: s("coriolis"),
-            phi_a: s("phi_a"),
-            phi_g: s("phi_g"),
-        };
-        let tr = es::Step.transition(&xv, &vector::<6>(u)?, &sp);
-        let pos = es::Position.observe(
-            &xv,
-            &es::PositionParams {
-                c,
-                lever: v3("lever"),
-            },
-        );
-        let vel = es::Velocity.observe(
-            &xv,
-            &es::VelocityParams {
-                c,
-                w: v3("w"),
-                w_in: v3("w_in"),
-                lever: v3("lever"),
-            },
-        );
-        Ok(vec![
-            Evaluation {
-                function: "step",
-                values: tr.x.iter().copied().collect(),
-                jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
-            },
-            Evaluation {
-                function: "position",
-                values: pos.z.iter().copied().collect(),
-                jacobians: vec![("H", rows(&pos.H))],
-            },
-            Evaluation {
-                function: "velocity",
-                values: vel.z.iter().copied().collect(),
-                jacobians: vec![("H", rows(&vel.H))],
-            },
-        ])
+        loosely_coupled_evaluate!(es, 15, x, u, p)
     }
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {

@@ -135,59 +135,7 @@ impl Model for LeverArm {
     }
 
     fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
-        let xv = vector::<18>(x)?;
-        let s = |name: &str| param(p, name, 1)[0];
-        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
-        let c = Matrix3::from_row_slice(&param(p, "c", 9));
-        let sp = es::StepParams {
-            dt: s("dt"),
-            lat: s("lat"),
-            h: s("h"),
-            rm: s("rm"),
-            rn: s("rn"),
-            v: v3("v"),
-            c,
-            f: v3("f"),
-            earth: s("earth"),
-            transport: s("transport"),
-            coriolis: s("coriolis"),
-            phi_a: s("phi_a"),
-            phi_g: s("phi_g"),
-        };
-        let tr = es::Step.transition(&xv, &vector::<6>(u)?, &sp);
-        let pos = es::Position.observe(
-            &xv,
-            &es::PositionParams {
-                c,
-                lever: v3("lever"),
-            },
-        );
-        let vel = es::Velocity.observe(
-            &xv,
-            &es::VelocityParams {
-                c,
-                w: v3("w"),
-                w_in: v3("w_in"),
-                lever: v3("lever"),
-            },
-        );
-        Ok(vec![
-            Evaluation {
-                function: "step",
-                values: tr.x.iter().copied().collect(),
-                jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
-            },
-            Evaluation {
-                function: "position",
-                values: pos.z.iter().copied().collect(),
-                jacobians: vec![("H", rows(&pos.H))],
-            },
-            Evaluation {
-                function: "velocity",
-                values: vel.z.iter().copied().collect(),
-                jacobians: vec![("H", rows(&vel.H))],
-            },
-        ])
+        crate::registry_ins::loosely_coupled_evaluate!(es, 18, x, u, p)
     }
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {

@@ -171,21 +171,7 @@ impl Model for Tight {
         let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
         let m3 = |name: &str| Matrix3::from_row_slice(&param(p, name, 9));
         let c = m3("c");
-        let sp = es::StepParams {
-            dt: s("dt"),
-            lat: s("lat"),
-            h: s("h"),
-            rm: s("rm"),
-            rn: s("rn"),
-            v: v3("v"),
-            c,
-            f: v3("f"),
-            earth: s("earth"),
-            transport: s("transport"),
-            coriolis: s("coriolis"),
-            phi_a: s("phi_a"),
-            phi_g: s("phi_g"),
-        };
+        let sp = crate::registry_ins::strapdown_step_params!(es, s, v3, c);
         let tr = es::Step.transition(&xv, &vector::<6>(u)?, &sp);
         let pr = es::Pseudorange.observe(
             &xv,

@@ -61,28 +61,7 @@ fn error_state_structure() {
 }
 
 fn random_params(r: &mut rand::rngs::StdRng) -> error_state::StepParams {
-    let lat = r.gen_range(-1.3..1.3);
-    let h = r.gen_range(-100.0..5000.0);
-    let (rm, rn) = radii(lat);
-    let axis: Vector3<f64> = uniform(r, -3.0, 3.0);
-    let flag = |r: &mut rand::rngs::StdRng| if r.gen_bool(0.7) { 1.0 } else { 0.0 };
-    error_state::StepParams {
-        dt: r.gen_range(0.001..0.1),
-        lat,
-        h,
-        rm,
-        rn,
-        v: uniform(r, -30.0, 30.0),
-        c: UnitQuaternion::from_scaled_axis(axis)
-            .to_rotation_matrix()
-            .into_inner(),
-        f: uniform::<3>(r, -20.0, 20.0),
-        earth: flag(r),
-        transport: flag(r),
-        coriolis: flag(r),
-        phi_a: r.gen_range(0.9..1.0),
-        phi_g: r.gen_range(0.9..1.0),
-    }
+    crate::random_strapdown_params!(error_state::StepParams, r)
 }
 
 fn random_error(r: &mut rand::rngs::StdRng) -> SVector<f64, 15> {

@@ -12,7 +12,8 @@
 mod common;
 
 use common::{
-    assert_close, check_measurement, check_process, listing, proptest_config, rng, uniform,
+    assert_close, check_measurement, check_process, listing, proptest_config, random_rotation, rng,
+    uniform,
 };
 use estimator_core::consistency::ChiSquareSeries;
 use estimator_core::gating::Gated;
@@ -25,9 +26,7 @@ use estimator_models::gnss::pseudorange::CircularOrbit;
 use estimator_models::lever_arm::tight::{
     error_state, ned_to_ecef, simulate_pseudoranges, Observations, PseudorangeSim, SatObs, TightIns,
 };
-use estimator_models::strapdown::{
-    self, radii, simulate, Epoch, Ins, Nominal, SimConfig, Switches,
-};
+use estimator_models::strapdown::{self, simulate, Epoch, Ins, Nominal, SimConfig, Switches};
 use proptest::prelude::*;
 use rand::rngs::StdRng;
 use rand::Rng;
@@ -39,32 +38,7 @@ fn snapshot_error_state() {
 }
 
 fn random_params(r: &mut StdRng) -> error_state::StepParams {
-    let lat = r.gen_range(-1.3..1.3);
-    let h = r.gen_range(-100.0..5000.0);
-    let (rm, rn) = radii(lat);
-    let flag = |r: &mut StdRng| if r.gen_bool(0.7) { 1.0 } else { 0.0 };
-    error_state::StepParams {
-        dt: r.gen_range(0.001..0.1),
-        lat,
-        h,
-        rm,
-        rn,
-        v: uniform(r, -30.0, 30.0),
-        c: random_rotation(r),
-        f: uniform::<3>(r, -20.0, 20.0),
-        earth: flag(r),
-        transport: flag(r),
-        coriolis: flag(r),
-        phi_a: r.gen_range(0.9..1.0),
-        phi_g: r.gen_range(0.9..1.0),
-    }
-}
-
-fn random_rotation(r: &mut StdRng) -> estimator_core::nalgebra::Matrix3<f64> {
-    let axis: Vector3<f64> = uniform(r, -3.0, 3.0);
-    UnitQuaternion::from_scaled_axis(axis)
-        .to_rotation_matrix()
-        .into_inner()
+    crate::random_strapdown_params!(error_state::StepParams, r)
 }
 
 fn random_error(r: &mut StdRng) -> SVector<f64, 17> {

@@ -194,3 +194,42 @@ pub fn assert_nees_and_nis_consistent<const NX: usize>(
         nis.time_average_bounds
     );
 }
+
+/// A random rotation matrix (a rotation vector uniform in [−3, 3]³).
+pub fn random_rotation(r: &mut StdRng) -> estimator_core::nalgebra::Matrix3<f64> {
+    let axis: estimator_core::nalgebra::Vector3<f64> = uniform(r, -3.0, 3.0);
+    estimator_core::nalgebra::UnitQuaternion::from_scaled_axis(axis)
+        .to_rotation_matrix()
+        .into_inner()
+}
+
+/// Random nominal parameters of the strapdown error step for the finite-difference property
+/// tests, as the `StepParams` of any model that shares the strapdown process (strapdown,
+/// lever_arm, lever_arm::tight): latitude within ±1.3 rad, height −100 to 5000 m, speed up to
+/// 30 m/s, specific force up to 20 m/s², each Earth-rate / transport / Coriolis switch on
+/// with probability 0.7.
+#[macro_export]
+macro_rules! random_strapdown_params {
+    ($($ty:ident)::+, $r:expr) => {{
+        let r: &mut rand::rngs::StdRng = $r;
+        let lat = rand::Rng::gen_range(r, -1.3..1.3);
+        let h = rand::Rng::gen_range(r, -100.0..5000.0);
+        let (rm, rn) = estimator_models::strapdown::radii(lat);
+        let flag = |r: &mut rand::rngs::StdRng| if rand::Rng::gen_bool(r, 0.7) { 1.0 } else { 0.0 };
+        $($ty)::+ {
+            dt: rand::Rng::gen_range(r, 0.001..0.1),
+            lat,
+            h,
+            rm,
+            rn,
+            v: $crate::common::uniform(r, -30.0, 30.0),
+            c: $crate::common::random_rotation(r),
+            f: $crate::common::uniform::<3>(r, -20.0, 20.0),
+            earth: flag(r),
+            transport: flag(r),
+            coriolis: flag(r),
+            phi_a: rand::Rng::gen_range(r, 0.9..1.0),
+            phi_g: rand::Rng::gen_range(r, 0.9..1.0),
+        }
+    }};
+}

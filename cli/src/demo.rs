@@ -355,14 +355,10 @@ impl Table {
     }
 }
 
-/// The plot: the paths, the horizontal errors, and the fusion's N/E errors with ±3σ.
+/// The plot: the paths, the horizontal errors, and the fusion's N/E errors with ±3σ, the
+/// tunnel shaded.
 fn panels(run: &Run) -> Vec<Panel> {
     let ne = |v: &[Vector3<f64>]| v.iter().map(|p| (p.y, p.x)).collect::<Vec<_>>();
-    let line = |name: &str, points: Vec<(f64, f64)>, dashed: bool| Series {
-        name: name.into(),
-        points,
-        dashed,
-    };
     let gap = (f64::NAN, f64::NAN);
     let gnss_path = run
         .gnss
@@ -372,85 +368,44 @@ fn panels(run: &Run) -> Vec<Panel> {
     let series = |f: &dyn Fn(&Score) -> f64| -> Vec<(f64, f64)> {
         run.scores.iter().map(|s| (s.t, f(s))).collect()
     };
-    // The tunnel's ends as two vertical lines over `lo..hi`.
-    let tunnel = |lo: f64, hi: f64| {
-        line(
-            "tunnel (no GNSS)",
-            vec![
-                (TUNNEL.0, lo),
-                (TUNNEL.0, hi),
-                gap,
-                (TUNNEL.1, lo),
-                (TUNNEL.1, hi),
-            ],
-            true,
-        )
-    };
-    let errors = [
-        line("dead reckoning", series(&|s| s.dr.0), false),
-        line("GNSS alone", series(&|s| s.gnss.unwrap_or(f64::NAN)), false),
-        line("fusion", series(&|s| s.fusion.0), false),
-    ];
-    let top = errors
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::max);
-    let mut error_series = errors.to_vec();
-    error_series.push(tunnel(0.0, top));
-
-    let bound = |i: usize, sign: f64| series(&|s| sign * 3.0 * s.fusion_ne[i]);
-    let both = |i: usize| {
-        let mut v = bound(i, 1.0);
-        v.push(gap);
-        v.extend(bound(i, -1.0));
-        v
-    };
-    let big = run
-        .scores
-        .iter()
-        .flat_map(|s| {
-            [
-                s.fusion_ne[0].abs(),
-                s.fusion_ne[1].abs(),
-                3.0 * s.fusion_ne[2],
-                3.0 * s.fusion_ne[3],
-            ]
-        })
-        .fold(0.0, f64::max);
+    let tunnel = vec![TUNNEL];
+    let mut paths = Panel::new(
+        "Paths (the car drives figures of eight)",
+        "east (m)",
+        "north (m)",
+        vec![
+            // In the colours of the error panel (by position), the truth last, on top.
+            Series::line("dead reckoning", ne(&run.dr)),
+            Series::line("GNSS fixes", gnss_path),
+            Series::line("fusion", ne(&run.fusion)),
+            Series::line("truth", ne(&run.truth)),
+        ],
+    );
+    paths.equal_axes = true;
     vec![
-        Panel {
-            title: "Paths (the car drives figures of eight)".into(),
-            x_label: "east (m)".into(),
-            y_label: "north (m)".into(),
-            series: vec![
-                // In the colours of the error panel (by position), the truth last, on top.
-                line("dead reckoning", ne(&run.dr), false),
-                line("GNSS fixes", gnss_path, false),
-                line("fusion", ne(&run.fusion), false),
-                line("truth", ne(&run.truth), false),
+        paths,
+        Panel::new(
+            "Horizontal position error",
+            "time (s)",
+            "error (m)",
+            vec![
+                Series::line("dead reckoning", series(&|s| s.dr.0)),
+                Series::line("GNSS alone", series(&|s| s.gnss.unwrap_or(f64::NAN))),
+                Series::line("fusion", series(&|s| s.fusion.0)),
             ],
-            equal_axes: true,
-        },
-        Panel {
-            title: "Horizontal position error".into(),
-            x_label: "time (s)".into(),
-            y_label: "error (m)".into(),
-            series: error_series,
-            equal_axes: false,
-        },
-        Panel {
-            title: "Fusion: north and east error with ±3σ".into(),
-            x_label: "time (s)".into(),
-            y_label: "error (m)".into(),
-            series: vec![
-                line("north error", series(&|s| s.fusion_ne[0]), false),
-                line("east error", series(&|s| s.fusion_ne[1]), false),
-                line("±3σ north", both(2), true),
-                line("±3σ east", both(3), true),
-                tunnel(-big, big),
+        )
+        .shaded("tunnel (no GNSS)", tunnel.clone()),
+        Panel::new(
+            "Fusion: north and east error with ±3σ",
+            "time (s)",
+            "error (m)",
+            vec![
+                Series::line("north error", series(&|s| s.fusion_ne[0])),
+                Series::line("east error", series(&|s| s.fusion_ne[1])),
+                Series::plus_minus("±3σ north", series(&|s| 3.0 * s.fusion_ne[2])),
+                Series::plus_minus("±3σ east", series(&|s| 3.0 * s.fusion_ne[3])),
             ],
-            equal_axes: false,
-        },
+        )
+        .shaded("tunnel (no GNSS)", tunnel),
     ]
 }

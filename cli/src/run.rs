@@ -397,34 +397,29 @@ fn panels(info: &Info, log: &Log, estimates: &[Estimate]) -> Vec<Panel> {
                     .map(|(k, e)| (log.t[k], f(k, e)))
                     .collect()
             };
-            let series = |name: &str, points, dashed| Series {
-                name: name.to_string(),
-                points,
-                dashed,
-            };
             match &log.truth {
-                Some(truth) => Panel {
-                    title: format!("{}: error (estimate − truth) and ±3σ", s.name),
-                    x_label: "t (s)".into(),
-                    y_label: format!("{} ({})", s.name, s.unit),
-                    series: vec![
-                        series("error", pts(&|k, e| error(s, e.x[i], truth[k][i])), false),
-                        series("+3σ", pts(&|_, e| 3.0 * e.sigma[i]), true),
-                        series("−3σ", pts(&|_, e| -3.0 * e.sigma[i]), true),
+                Some(truth) => Panel::new(
+                    &format!("{}: error (estimate − truth) and ±3σ", s.name),
+                    "t (s)",
+                    &format!("{} ({})", s.name, s.unit),
+                    vec![
+                        Series::line("error", pts(&|k, e| error(s, e.x[i], truth[k][i]))),
+                        Series::plus_minus("±3σ", pts(&|_, e| 3.0 * e.sigma[i])),
                     ],
-                    equal_axes: false,
-                },
-                None => Panel {
-                    title: format!("{}: estimate and ±3σ", s.name),
-                    x_label: "t (s)".into(),
-                    y_label: format!("{} ({})", s.name, s.unit),
-                    series: vec![
-                        series("estimate", pts(&|_, e| e.x[i]), false),
-                        series("+3σ", pts(&|_, e| e.x[i] + 3.0 * e.sigma[i]), true),
-                        series("−3σ", pts(&|_, e| e.x[i] - 3.0 * e.sigma[i]), true),
+                ),
+                None => Panel::new(
+                    &format!("{}: estimate and ±3σ", s.name),
+                    "t (s)",
+                    &format!("{} ({})", s.name, s.unit),
+                    vec![
+                        Series::line("estimate", pts(&|_, e| e.x[i])),
+                        Series::band(
+                            "±3σ",
+                            pts(&|_, e| e.x[i] + 3.0 * e.sigma[i]),
+                            pts(&|_, e| e.x[i] - 3.0 * e.sigma[i]),
+                        ),
                     ],
-                    equal_axes: false,
-                },
+                ),
             }
         })
         .collect()

@@ -19,7 +19,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::figure::{dashed, panel, series, svg};
+use crate::figure::{panel, plus_minus, series, svg};
 
 /// One row of [`quiz_tilt`]: the number of readings so far, the error of (roll, pitch) and its
 /// σ (rad).
@@ -266,8 +266,7 @@ pub fn run_figure(run: &AhrsRun) -> String {
             unit,
             vec![
                 series("error", pick(&|r| r.error[i])),
-                dashed("+3σ", pick(&|r| 3.0 * r.sigma[i])),
-                dashed("−3σ", pick(&|r| -3.0 * r.sigma[i])),
+                plus_minus("±3σ", pick(&|r| 3.0 * r.sigma[i])),
             ],
         ));
     }

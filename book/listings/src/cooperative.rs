@@ -24,7 +24,7 @@ use estimator_models::coop::{
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::figure::{dashed, panel, series, svg};
+use crate::figure::{panel, plus_minus, series, svg};
 
 // ANCHOR: cooperative_ci
 /// The result of a covariance intersection: the fused estimate, its covariance and the weight ω.
@@ -441,12 +441,11 @@ pub fn error_figure() -> Result<String> {
                 .enumerate()
                 .map(|(k, v)| (t(k), 3.0 * v[1].1[(0, 0)].sqrt()))
                 .collect();
-            let neg: Vec<(f64, f64)> = s3.iter().map(|&(t, s)| (t, -s)).collect();
             panel(
                 &format!("vehicle 1 (no GNSS), {}: x error and ±3σ", METHODS[m]),
                 "t (s)",
                 "x error (m)",
-                vec![series("error", err), dashed("+3σ", s3), dashed("-3σ", neg)],
+                vec![series("error", err), plus_minus("±3σ", s3)],
             )
         })
         .collect::<Vec<_>>();

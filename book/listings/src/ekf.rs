@@ -26,7 +26,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::figure::{dashed, panel, series, svg};
+use crate::figure::{panel, plus_minus, series, svg, Series};
 use crate::jacobians::{case_section, PATTERN_LEGEND};
 
 /// Strips the trailing blank lines of a generated page to one newline.
@@ -651,9 +651,9 @@ pub fn car_figure(runs: &CarRuns) -> String {
         "error (rad)",
         vec![
             series("case 2: e_θ", thin(&g.t, |i| g.error[i][th], 2)),
-            dashed("case 2: ±3σ", pm(&g.t, |i| 3.0 * g.sigma[i][th])),
+            pm("case 2: ±3σ", &g.t, |i| 3.0 * g.sigma[i][th]),
             series("case 3: e_θ", thin(&b.t, |i| b.error[i][th], 2)),
-            dashed("case 3: ±3σ", pm(&b.t, |i| 3.0 * b.sigma[i][th])),
+            pm("case 3: ±3σ", &b.t, |i| 3.0 * b.sigma[i][th]),
         ],
     );
     let gyro_bias = panel(
@@ -662,9 +662,9 @@ pub fn car_figure(runs: &CarRuns) -> String {
         "error (rad/s)",
         vec![
             series("case 2: e_bg", thin(&g.t, |i| g.error[i][7], 2)),
-            dashed("case 2: ±3σ", pm(&g.t, |i| 3.0 * g.sigma[i][7])),
+            pm("case 2: ±3σ", &g.t, |i| 3.0 * g.sigma[i][7]),
             series("case 3: e_bg", thin(&b.t, |i| b.error[i][7], 2)),
-            dashed("case 3: ±3σ", pm(&b.t, |i| 3.0 * b.sigma[i][7])),
+            pm("case 3: ±3σ", &b.t, |i| 3.0 * b.sigma[i][7]),
         ],
     );
     let c = &runs.compass;
@@ -674,20 +674,17 @@ pub fn car_figure(runs: &CarRuns) -> String {
         "error (m)",
         vec![
             series("case 1: e_x", thin(&c.t, |i| c.error[i][0], 2)),
-            dashed("case 1: ±3σ", pm(&c.t, |i| 3.0 * c.sigma[i][0])),
+            pm("case 1: ±3σ", &c.t, |i| 3.0 * c.sigma[i][0]),
             series("case 3: e_x", thin(&b.t, |i| b.error[i][0], 2)),
-            dashed("case 3: ±3σ", pm(&b.t, |i| 3.0 * b.sigma[i][0])),
+            pm("case 3: ±3σ", &b.t, |i| 3.0 * b.sigma[i][0]),
         ],
     );
     svg(&[heading, gyro_bias, position])
 }
 
-/// A ±bound as one series: the upper line, a break (NaN), the lower line.
-fn pm(t: &[f64], bound: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
-    let mut points = thin(t, &bound, 2);
-    points.push((f64::NAN, f64::NAN));
-    points.extend(thin(t, |i| -bound(i), 2));
-    points
+/// The dashed band ±`bound` about zero, thinned as the lines are.
+fn pm(name: &str, t: &[f64], bound: impl Fn(usize) -> f64) -> Series {
+    plus_minus(name, thin(t, bound, 2))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -873,11 +870,8 @@ pub fn gnss_report(run: &GnssRun) -> String {
 /// The figure of the GNSS run: the east, north and up errors with their ±3σ, and the clock
 /// bias error with its ±3σ.
 pub fn gnss_figure(run: &GnssRun) -> String {
-    let bound = |f: &dyn Fn(usize) -> f64| {
-        let mut p: Vec<(f64, f64)> = (0..run.t.len()).map(|k| (run.t[k], f(k))).collect();
-        p.push((f64::NAN, f64::NAN));
-        p.extend((0..run.t.len()).map(|k| (run.t[k], -f(k))));
-        p
+    let bound = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
+        (0..run.t.len()).map(|k| (run.t[k], f(k))).collect()
     };
     let axis = |i: usize, name: &str| {
         panel(
@@ -891,7 +885,7 @@ pub fn gnss_figure(run: &GnssRun) -> String {
                         .map(|k| (run.t[k], run.enu_error[k][i]))
                         .collect(),
                 ),
-                dashed("±3σ", bound(&|k| 3.0 * run.enu_sigma[k][i])),
+                plus_minus("±3σ", bound(&|k| 3.0 * run.enu_sigma[k][i])),
             ],
         )
     };

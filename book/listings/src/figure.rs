@@ -17,31 +17,48 @@ pub fn svg(panels: &[Panel]) -> String {
 
 /// A line from `(x, y)` points.
 pub fn series(name: &str, points: Vec<(f64, f64)>) -> Series {
-    Series {
-        name: name.to_string(),
-        points,
-        dashed: false,
-    }
+    Series::line(name, points)
 }
 
-/// A dashed line (a bound such as ±3σ) from `(x, y)` points.
+/// A dashed line from `(x, y)` points.
 pub fn dashed(name: &str, points: Vec<(f64, f64)>) -> Series {
-    Series {
-        name: name.to_string(),
-        points,
-        dashed: true,
+    Series::dashed(name, points)
+}
+
+/// A bound on both sides (`upper`, `lower`), dashed, in one colour under one legend entry.
+pub fn band(name: &str, upper: Vec<(f64, f64)>, lower: Vec<(f64, f64)>) -> Series {
+    Series::band(name, upper, lower)
+}
+
+/// The band ±y about zero (such as ±3σ about an error) for `(x, y)` points with y ≥ 0.
+pub fn plus_minus(name: &str, points: Vec<(f64, f64)>) -> Series {
+    Series::plus_minus(name, points)
+}
+
+/// The spans of x where a flag is set, from `(x, flag)` pairs in order of x: each from the
+/// first x with the flag to the first x after it without (or the last x with it), for
+/// [`Panel::shaded`] (such as the GNSS outages of a run).
+pub fn spans(points: impl IntoIterator<Item = (f64, bool)>) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    let mut open: Option<(f64, f64)> = None;
+    for (x, flag) in points {
+        match (open, flag) {
+            (None, true) => open = Some((x, x)),
+            (Some((a, _)), true) => open = Some((a, x)),
+            (Some((a, _)), false) => {
+                out.push((a, x));
+                open = None;
+            }
+            (None, false) => {}
+        }
     }
+    out.extend(open);
+    out
 }
 
 /// A panel with a title, axis labels and lines.
 pub fn panel(title: &str, x_label: &str, y_label: &str, series: Vec<Series>) -> Panel {
-    Panel {
-        title: title.to_string(),
-        x_label: x_label.to_string(),
-        y_label: y_label.to_string(),
-        series,
-        equal_axes: false,
-    }
+    Panel::new(title, x_label, y_label, series)
 }
 
 /// `p` with room above its lines for the legend, which the plots draw in the upper right: an

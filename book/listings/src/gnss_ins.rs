@@ -21,7 +21,7 @@ use estimator_models::strapdown::{
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::figure::{dashed, panel, series, svg};
+use crate::figure::{dashed, panel, plus_minus, series, spans, svg};
 
 /// The simulated drive of the chapter: figures of eight at 50 Hz for `duration` seconds, the
 /// default tactical-grade IMU and GNSS at 1 Hz, with the GNSS out over `outages`.
@@ -191,26 +191,26 @@ pub fn tunnel_figure(run: &LooseRun) -> String {
     let mut panels = Vec::new();
     for (name, i) in [("north", 0), ("east", 1)] {
         let err = run.records.iter().map(|r| (r.t, r.error[i])).collect();
-        let up = run
+        let bound = run
             .records
             .iter()
             .map(|r| (r.t, 3.0 * r.sigma[i]))
             .collect();
-        let down = run
-            .records
-            .iter()
-            .map(|r| (r.t, -3.0 * r.sigma[i]))
-            .collect();
-        panels.push(panel(
-            &format!("{name} position error, GNSS out from 60 s to 90 s"),
-            "t (s)",
-            "error (m)",
-            vec![
-                series(&format!("error {name}"), err),
-                dashed("+3σ", up),
-                dashed("−3σ", down),
-            ],
-        ));
+        panels.push(
+            panel(
+                &format!("{name} position error, GNSS out from 60 s to 90 s"),
+                "t (s)",
+                "error (m)",
+                vec![
+                    series(&format!("error {name}"), err),
+                    plus_minus("±3σ", bound),
+                ],
+            )
+            .shaded(
+                "GNSS outage",
+                spans(run.records.iter().map(|r| (r.t, r.outage))),
+            ),
+        );
     }
     svg(&panels)
 }

@@ -14,7 +14,7 @@ use estimator_core::Result;
 use estimator_models::lever_arm::{simulate_straight, Ins};
 use estimator_models::strapdown::{simulate, Ins as Ins15, Nominal, SimConfig, Switches};
 
-use crate::figure::{dashed, panel, series, svg};
+use crate::figure::{panel, plus_minus, series, svg};
 
 /// The drive of the chapter: 130 s at 50 Hz with the default tactical IMU, GNSS at 1 Hz and the
 /// default lever arm (0.5, −0.2, −1.0) m: forward, left and up of the IMU.
@@ -160,13 +160,12 @@ pub fn calibration_figure(eight: &[LeverRecord], straight: &[LeverRecord]) -> St
             .iter()
             .map(|r| (r.t, r.estimate[i] - truth[i]))
             .collect();
-        let up = eight.iter().map(|r| (r.t, 3.0 * r.sigma[i])).collect();
-        let down = eight.iter().map(|r| (r.t, -3.0 * r.sigma[i])).collect();
+        let bound = eight.iter().map(|r| (r.t, 3.0 * r.sigma[i])).collect();
         panels.push(panel(
             &format!("figure of eight: error of {name}"),
             "t (s)",
             "error (m)",
-            vec![series("error", err), dashed("+3σ", up), dashed("−3σ", down)],
+            vec![series("error", err), plus_minus("±3σ", bound)],
         ));
     }
     let sig = |i: usize| straight.iter().map(|r| (r.t, r.sigma[i])).collect();

@@ -14,7 +14,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::figure::{dashed, panel, series, svg};
+use crate::figure::{dashed, panel, plus_minus, series, svg};
 
 /// A draw from N(0, σ²).
 fn gauss(rng: &mut impl Rng, sigma: f64) -> f64 {
@@ -899,12 +899,11 @@ pub fn uwb_figure() -> Result<String> {
                 .iter()
                 .map(|(t, _, P)| (*t, 3.0 * P[(c, c)].sqrt()))
                 .collect();
-            let n = s.iter().map(|&(t, v)| (t, -v)).collect();
             panel(
                 &format!("UWB EKF, {} error and ±3σ", ["x", "y"][c]),
                 "t (s)",
                 &format!("{} error (m)", ["x", "y"][c]),
-                vec![series("error", e), dashed("+3σ", s), dashed("-3σ", n)],
+                vec![series("error", e), plus_minus("±3σ", s)],
             )
         })
         .collect::<Vec<_>>();

@@ -487,6 +487,10 @@ pub fn errors_figure(d: &Drive, r: &Runs) -> String {
             horizontal_error("real time, NHC", &r.nhc.output, d, 10),
             horizontal_error("NHC, RTS smoothed", smoothed, d, 10),
         ],
+    )
+    .shaded(
+        "GNSS withheld",
+        d.outages.iter().map(|o| (o.t_a - T0, o.t_b - T0)).collect(),
     );
     let per = |e: &Evaluation| -> Vec<(f64, f64)> {
         e.outages

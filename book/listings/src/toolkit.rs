@@ -25,7 +25,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use crate::ekf::{figure_of_eight, imu, ranges_and_compass, sd0_both, truth8};
-use crate::figure::{dashed, panel, series, svg};
+use crate::figure::{dashed, panel, plus_minus, series, svg};
 
 // ANCHOR: toolkit_tracker
 /// A target in the plane seen from a sensor at the origin: its range and bearing.
@@ -598,12 +598,8 @@ pub fn smoother_figure(s: &Smoothed) -> String {
     let thin = |v: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
         (0..s.t.len()).step_by(10).map(|i| (s.t[i], v(i))).collect()
     };
-    let pm = |sd: &dyn Fn(usize) -> f64| {
-        let mut p = thin(&|i| 3.0 * sd(i));
-        p.push((f64::NAN, f64::NAN));
-        p.extend(thin(&|i| -3.0 * sd(i)));
-        p
-    };
+    let pm = |name: &str, sd: &dyn Fn(usize) -> f64| plus_minus(name, thin(&|i| 3.0 * sd(i)));
+    let outage = vec![s.outage];
     let east = panel(
         &format!(
             "East position error through an outage ({:.0}–{:.0} s): forward filter and RTS smoother",
@@ -613,21 +609,23 @@ pub fn smoother_figure(s: &Smoothed) -> String {
         "error (m)",
         vec![
             series("forward e_x", thin(&|i| s.forward[i][0])),
-            dashed("forward ±3σ", pm(&|i| s.forward_sigma[i][0])),
+            pm("forward ±3σ", &|i| s.forward_sigma[i][0]),
             series("smoothed e_x", thin(&|i| s.smoothed[i][0])),
-            dashed("smoothed ±3σ", pm(&|i| s.smoothed_sigma[i][0])),
+            pm("smoothed ±3σ", &|i| s.smoothed_sigma[i][0]),
         ],
-    );
+    )
+    .shaded("outage (no ranges, no compass)", outage.clone());
     let heading = panel(
         "Heading error: forward filter and RTS smoother",
         "t (s)",
         "error (rad)",
         vec![
             series("forward e_θ", thin(&|i| s.forward[i][2])),
-            dashed("forward ±3σ", pm(&|i| s.forward_sigma[i][2])),
+            pm("forward ±3σ", &|i| s.forward_sigma[i][2]),
             series("smoothed e_θ", thin(&|i| s.smoothed[i][2])),
-            dashed("smoothed ±3σ", pm(&|i| s.smoothed_sigma[i][2])),
+            pm("smoothed ±3σ", &|i| s.smoothed_sigma[i][2]),
         ],
-    );
+    )
+    .shaded("outage (no ranges, no compass)", outage);
     svg(&[east, heading])
 }

@@ -22,8 +22,9 @@ use estimator_core::{chi2, Ekf, Error, Innovation, Kf, Process, ProcessNoise, Re
 use estimator_models::crane::{crane, four_state, simulate, Sample, SimConfig};
 use rand::Rng;
 use rand_distr::StandardNormal;
+use statrs::distribution::{ContinuousCDF, StudentsT};
 
-use crate::figure::{dashed, panel, series, svg, with_headroom};
+use crate::figure::{band, dashed, panel, plus_minus, series, svg, with_headroom};
 
 /// The crane of this chapter: 60 s, the accelerometer at 100 Hz with σ 0.1 m/s² (a cheaper one
 /// than the crane chapter's 0.02), the laser at 2 Hz (a reading every 50 accelerometer
@@ -464,6 +465,138 @@ pub fn verdict_table(verdicts: &[Verdict], cfg: &SimConfig) -> String {
     lines.join("\n") + "\n"
 }
 
+/// The time-averaged NEES of one filter over its Monte Carlo runs, and the two bounds it can be
+/// judged by.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeAverage {
+    /// Number of runs N.
+    pub runs: usize,
+    /// Steps K of each run.
+    pub steps: usize,
+    /// NEES degrees of freedom n (the state dimension).
+    pub dof: usize,
+    /// Each run's own time-averaged NEES, ε̄⁽ʳ⁾ = (1/K) Σₖ εₖ⁽ʳ⁾.
+    pub run_averages: Vec<f64>,
+    /// Their mean, the ANEES.
+    pub anees: f64,
+    /// Their sample standard deviation s.
+    pub spread: f64,
+    /// The Student-t quantile with N − 1 degrees of freedom at (1 + p)/2.
+    pub t: f64,
+    /// The run-to-run bound n ± t·s/√N at probability p.
+    pub run_to_run: (f64, f64),
+    /// The χ² bound χ²(N K n)/(N K), which treats all N·K values as independent.
+    pub chi2: (f64, f64),
+    /// What the spread would be if the K steps of a run were independent: √(2n/K).
+    pub independent_spread: f64,
+}
+
+/// The time-averaged NEES of `records` with its run-to-run bound and, for comparison, the χ²
+/// bound of independent steps, both at `probability`.
+///
+/// # Errors
+///
+/// Fewer than two runs, runs of different lengths, runs whose averages are all equal, or a
+/// probability outside (0, 1).
+pub fn time_average(records: &[Record], probability: f64) -> Result<TimeAverage> {
+    let bad = |reason| Error::InvalidArgument {
+        what: "time-averaged NEES",
+        reason,
+    };
+    let steps = records.first().map_or(0, |r| r.nees.len());
+    if records.len() < 2 || steps == 0 || records.iter().any(|r| r.nees.len() != steps) {
+        return Err(bad("needs two or more runs of the same, nonzero length"));
+    }
+    let dof = records[0].dof;
+    // ANCHOR: kalman_checking_run_to_run
+    // One number per run: its own time average. The K steps of a run are correlated (an error
+    // persists from one step to the next), but the N runs are independent of one another.
+    let run_averages: Vec<f64> = records
+        .iter()
+        .map(|r| r.nees.iter().sum::<f64>() / steps as f64)
+        .collect();
+    let N = run_averages.len() as f64;
+    let anees = run_averages.iter().sum::<f64>() / N;
+    // Their spread, measured rather than assumed.
+    let s = (run_averages
+        .iter()
+        .map(|a| (a - anees).powi(2))
+        .sum::<f64>()
+        / (N - 1.0))
+        .sqrt();
+    // The mean of N independent values with sample spread s lies within t·s/√N of the true
+    // mean (n, for a consistent filter) with the given probability.
+    let t = StudentsT::new(0.0, 1.0, N - 1.0)
+        .map_err(|_| bad("no Student-t distribution for that many runs"))?
+        .inverse_cdf(0.5 * (1.0 + probability));
+    let half = t * s / N.sqrt();
+    let run_to_run = (dof as f64 - half, dof as f64 + half);
+    // ANCHOR_END: kalman_checking_run_to_run
+    if !(half.is_finite() && half > 0.0) {
+        return Err(bad("the runs' averages have no spread"));
+    }
+    let values = records.len() * steps;
+    let (lo, hi) = chi2::interval(values * dof, probability)?;
+    Ok(TimeAverage {
+        runs: records.len(),
+        steps,
+        dof,
+        run_averages,
+        anees,
+        spread: s,
+        t,
+        run_to_run,
+        chi2: (lo / values as f64, hi / values as f64),
+        independent_spread: (2.0 * dof as f64 / steps as f64).sqrt(),
+    })
+}
+
+/// The text of [`time_average`]: the two bounds side by side.
+pub fn time_average_text(a: &TimeAverage, probability: f64) -> String {
+    let inside = |b: (f64, f64)| {
+        if (b.0..=b.1).contains(&a.anees) {
+            "inside"
+        } else {
+            "OUTSIDE"
+        }
+    };
+    let (lo, hi) = a
+        .run_averages
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    let pct = 100.0 * probability;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "The well-tuned filter: N = {} runs of K = {} steps, n = {} states.\n\
+         Each run's time-averaged NEES: from {lo:.2} to {hi:.2}, sample spread s = {:.3}\n\
+         (were the steps of a run independent, it would be √(2n/K) = {:.3}).\n\
+         ANEES, their mean: {:.3}\n",
+        a.runs, a.steps, a.dof, a.spread, a.independent_spread, a.anees
+    );
+    let _ = writeln!(
+        s,
+        "{pct:.0} % run-to-run bound, n ± t·s/√N with t = {:.3} (N − 1 = {} dof):
+    [{:.3}, {:.3}]  {}",
+        a.t,
+        a.runs - 1,
+        a.run_to_run.0,
+        a.run_to_run.1,
+        inside(a.run_to_run)
+    );
+    let _ = writeln!(
+        s,
+        "{pct:.0} % χ² bound of N·K independent values, χ²(N K n)/(N K):
+    [{:.3}, {:.3}]  {}",
+        a.chi2.0,
+        a.chi2.1,
+        inside(a.chi2)
+    );
+    s
+}
+
 /// The points of a sawtooth: for each reading the value just before it and just after it, at
 /// the same time.
 fn sawtooth(t: &[f64], prior: &[f64], post: &[f64]) -> Vec<(f64, f64)> {
@@ -488,15 +621,13 @@ pub fn position_figure(records: &[(Tuning, &Record)], from: f64) -> String {
             let e_post = pick(&r.d_post, &|p| p.0);
             let s_prior = pick(&r.d_prior, &|p| 3.0 * p.1);
             let s_post = pick(&r.d_post, &|p| 3.0 * p.1);
-            let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<f64>>();
             let p = panel(
                 &format!("Distance error, {}", tuning.name()),
                 "t (s)",
                 "d − d̂ (m)",
                 vec![
                     series("error", sawtooth(t, &e_prior, &e_post)),
-                    dashed("+3σ", sawtooth(t, &s_prior, &s_post)),
-                    dashed("−3σ", sawtooth(t, &neg(&s_prior), &neg(&s_post))),
+                    plus_minus("±3σ", sawtooth(t, &s_prior, &s_post)),
                 ],
             );
             with_headroom(p, 0.2)
@@ -531,8 +662,11 @@ pub fn bias_figure(records: &[(Tuning, &Record, f64)]) -> String {
                 "b (m/s²)",
                 vec![
                     series("estimate b̂", pts(&|b| b.0)),
-                    dashed("b̂ + 3σ", pts(&|b| b.0 + 3.0 * b.1)),
-                    dashed("b̂ − 3σ", pts(&|b| b.0 - 3.0 * b.1)),
+                    band(
+                        "b̂ ± 3σ",
+                        pts(&|b| b.0 + 3.0 * b.1),
+                        pts(&|b| b.0 - 3.0 * b.1),
+                    ),
                     series(
                         "true bias",
                         r.t[i0..]

@@ -6,13 +6,15 @@
 
 use estimator_book::generated::check_or_bless;
 use estimator_book::kalman_checking::*;
-use estimator_core::consistency::{mean_bounds, whiteness_scalar};
+use estimator_core::consistency::{mean_bounds, whiteness_scalar, ChiSquareSeries};
+use estimator_core::monte_carlo::Aggregate;
 use estimator_core::monte_carlo::ChaCha8Rng;
 use estimator_core::nalgebra::{matrix, vector};
 use estimator_core::{chi2, Kf};
 use estimator_models::crane::SimConfig;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
+use statrs::distribution::{ContinuousCDF, StudentsT};
 
 const RUNS: usize = 30;
 const SEED: u64 = 2026;
@@ -22,13 +24,18 @@ fn the_tuned_filter_passes_and_the_mistuned_ones_fail() {
     let cfg = config();
     let mut verdicts = Vec::new();
     let mut single = Vec::new();
+    let mut tuned_records = Vec::new();
     for tuning in Tuning::ALL {
         let records = monte_carlo(tuning, &cfg, RUNS, SEED).unwrap();
         let v = verdict(tuning, &records).unwrap();
         println!("{v:?}");
         single.push((tuning, records[0].clone()));
         verdicts.push(v);
+        if tuning == Tuning::Tuned {
+            tuned_records = records;
+        }
     }
+    the_time_average_has_its_run_to_run_bound(&tuned_records, verdicts[0].anees);
     let text = verdict_table(&verdicts, &cfg);
     println!("{text}");
 
@@ -99,6 +106,55 @@ fn the_tuned_filter_passes_and_the_mistuned_ones_fail() {
 }
 
 /// On white noise the test rejects each lag at its nominal rate: 5 % at 95 %.
+/// The time-averaged NEES of the well-tuned filter against the run-to-run bound (the one the
+/// other chapters use, explained here) and the χ² bound of independent steps.
+fn the_time_average_has_its_run_to_run_bound(records: &[Record], anees: f64) {
+    let a = time_average(records, 0.99).unwrap();
+    println!("{a:?}");
+    // The same ANEES as the verdict's (the mean over steps of the run-averaged NEES).
+    assert!((a.anees - anees).abs() < 1e-12 * anees);
+    // t for 29 degrees of freedom at 0.995, from a published table (NIST/SEMATECH 1.3.6.7.2:
+    // 2.756).
+    assert!((a.t - 2.756).abs() < 5e-4, "{}", a.t);
+    // The library's bound from the same run averages is the same.
+    let library = Aggregate::<3> {
+        runs: a.runs,
+        nees: ChiSquareSeries::new(vec![a.anees], 3, a.runs).unwrap(),
+        nis: None,
+        mean_error: Vec::new(),
+        rms_error: Vec::new(),
+        nees_run_averages: a.run_averages.clone(),
+    }
+    .nees_time_average_bounds(0.99)
+    .unwrap();
+    assert!((library.lower - a.run_to_run.0).abs() < 1e-12);
+    assert!((library.upper - a.run_to_run.1).abs() < 1e-12);
+    // The steps of a run are correlated: the runs' averages spread several times more than
+    // independent steps would make them.
+    assert!(a.spread > 3.0 * a.independent_spread, "{a:?}");
+    // The consistent filter is inside the run-to-run bound.
+    assert!(
+        (a.run_to_run.0..=a.run_to_run.1).contains(&a.anees),
+        "{a:?}"
+    );
+    // The χ² bound is the narrower by the ratio of the spreads.
+    let width = |b: (f64, f64)| b.1 - b.0;
+    assert!(width(a.chi2) < width(a.run_to_run) / 2.0, "{a:?}");
+    check_or_bless(
+        "kalman-checking-time-average.txt",
+        &time_average_text(&a, 0.99),
+    );
+
+    // The chapter's "why 99 %": five filters at once fail at least one bound for 23 % of the
+    // seed choices at 95 %, 4.9 % at 99 %; for 16 runs the 99 % bound is 1.38 times the 95 %
+    // one (t quantiles 2.947 and 2.131, NIST/SEMATECH 1.3.6.7.2).
+    assert!((1.0 - 0.95f64.powi(5) - 0.226).abs() < 1e-3);
+    assert!((1.0 - 0.99f64.powi(5) - 0.049).abs() < 1e-3);
+    let t16 = |p: f64| StudentsT::new(0.0, 1.0, 15.0).unwrap().inverse_cdf(p);
+    assert!((t16(0.995) - 2.947).abs() < 5e-4 && (t16(0.975) - 2.131).abs() < 5e-4);
+    assert!((t16(0.995) / t16(0.975) - 1.38).abs() < 5e-3);
+}
+
 #[test]
 fn the_whiteness_test_on_white_noise_rejects_at_its_nominal_rate() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);

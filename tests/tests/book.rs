@@ -1,10 +1,16 @@
-//! The book builds with mdbook and mdbook-katex without a warning, every link and file it names
-//! is there, no page loads anything from the network, every chapter has the course's shape, and
-//! its listings are included from the code (not copied).
+//! The book as a reader gets it, checked on the **built HTML**: it builds with mdbook and
+//! mdbook-katex without a warning; every chapter page has the course's sections as real
+//! headings; no code block swallowed prose or math that should have been rendered; no page loads
+//! anything from the network (no playground either) and the prose links only to the listed
+//! outside pages; every internal link, anchor and image resolves. And on the Markdown: every
+//! chapter is in the summary, and its listings are included from the code (not copied).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
+
+use scraper::{ElementRef, Html, Selector};
 
 /// The pinned versions (.ci/run installs them).
 const MDBOOK: &str = "0.5.3";
@@ -12,186 +18,143 @@ const MDBOOK_KATEX: &str = "0.10.0";
 
 /// The sections every chapter has, in this order (other sections may stand between them).
 const SHAPE: [&str; 8] = [
-    "## Intuition",
-    "## The math",
-    "## The code",
-    "## Its output",
-    "## Exercises",
-    "## Solutions",
-    "## Pitfalls",
-    "## Summary",
+    "Intuition",
+    "The math",
+    "The code",
+    "Its output",
+    "Exercises",
+    "Solutions",
+    "Pitfalls",
+    "Summary",
+];
+
+/// The outside pages the prose links to, each allowed here by name. A link to any other
+/// outside page fails the check, and so does an entry here that no page links to any more.
+const EXTERNAL_LINKS: &[&str] = &[];
+
+/// Code blocks that show markup on purpose, as (page, a string of the block): the LaTeX that
+/// `estimator explain --latex` and `--json` print is program output, not math left unrendered.
+/// (print.html holds every chapter again.) An entry that no block matches fails the check.
+const MARKUP_ON_PURPOSE: &[(&str, &str)] = &[
+    ("cli.html", "$ estimator explain crane --latex"),
+    ("cli.html", "$ estimator explain crane-stationary --json"),
+    ("print.html", "$ estimator explain crane --latex"),
+    ("print.html", "$ estimator explain crane-stationary --json"),
 ];
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Builds the book into a fresh directory and returns it, failing on any error or warning.
-fn build(tag: &str) -> PathBuf {
-    let book = root().join("book");
-    let out = std::env::temp_dir().join(format!("estimator-book-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let run = Command::new("mdbook")
-        .arg("build")
-        .arg(&book)
-        .arg("--dest-dir")
-        .arg(&out)
-        .output();
-    let run = match run {
-        Ok(r) => r,
-        Err(e) => panic!(
-            "mdbook could not be run ({e}): install it with `cargo install mdbook --locked --version {MDBOOK}` and \
-             `cargo install mdbook-katex --locked --version {MDBOOK_KATEX}` (.ci/run does)"
-        ),
-    };
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(run.status.success(), "mdbook build failed:\n{stderr}");
-    // mdbook reports a missing include, a KaTeX parse error or a bad link as ERROR or WARN and
-    // still exits 0: any such line fails the build here.
-    for line in stderr.lines() {
-        assert!(
-            !line.contains("WARN") && !line.contains("ERROR"),
-            "mdbook reported a problem:\n{stderr}"
-        );
-    }
-    out
+/// One page of the built book.
+struct Page {
+    /// Its path relative to the book's root, with `/` separators.
+    name: String,
+    /// Its file.
+    path: PathBuf,
+    /// The parsed document.
+    html: Html,
+    /// Its text.
+    source: String,
 }
 
-/// Every `attr="…"` value in `html`.
-fn attributes<'a>(html: &'a str, attr: &str) -> Vec<&'a str> {
-    let key = format!(" {attr}=\"");
-    let mut found = Vec::new();
-    let mut rest = html;
-    while let Some(i) = rest.find(&key) {
-        rest = &rest[i + key.len()..];
-        if let Some(end) = rest.find('"') {
-            found.push(&rest[..end]);
-            rest = &rest[end..];
+/// The built book: where it is and its pages.
+struct Book {
+    out: PathBuf,
+    pages: Vec<Page>,
+}
+
+// `Html` holds `Cell`s (tendril's reference counts), so a page is not `Sync`; each test parses
+// the pages it needs from the one build instead of sharing parsed documents.
+static BUILT: OnceLock<PathBuf> = OnceLock::new();
+
+/// Builds the book once per test run (into Cargo's temporary directory for this package),
+/// failing on any error or warning, and returns the output directory.
+fn built() -> &'static Path {
+    BUILT.get_or_init(|| {
+        let book = root().join("book");
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("book");
+        let _ = std::fs::remove_dir_all(&out);
+        let run = Command::new("mdbook")
+            .arg("build")
+            .arg(&book)
+            .arg("--dest-dir")
+            .arg(&out)
+            .output();
+        let run = match run {
+            Ok(r) => r,
+            Err(e) => panic!(
+                "mdbook could not be run ({e}): install it with `cargo install mdbook --locked --version {MDBOOK}` and \
+                 `cargo install mdbook-katex --locked --version {MDBOOK_KATEX}` (.ci/run does)"
+            ),
+        };
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(run.status.success(), "mdbook build failed:\n{stderr}");
+        // mdbook reports a missing include, a KaTeX parse error or a bad link as ERROR or WARN
+        // and still exits 0: any such line fails the build here.
+        for line in stderr.lines() {
+            assert!(
+                !line.contains("WARN") && !line.contains("ERROR"),
+                "mdbook reported a problem:\n{stderr}"
+            );
         }
-    }
-    found
+        out
+    })
 }
 
-/// The HTML pages of the built book, as (path, text).
-fn pages(out: &Path) -> Vec<(PathBuf, String)> {
+/// The built book with every HTML page parsed.
+fn book() -> Book {
+    let out = built().to_path_buf();
     let mut pages = Vec::new();
-    let mut dirs = vec![out.to_path_buf()];
+    let mut dirs = vec![out.clone()];
     while let Some(dir) = dirs.pop() {
         for entry in std::fs::read_dir(&dir).expect("the output can be read") {
             let path = entry.expect("an entry").path();
             if path.is_dir() {
                 dirs.push(path);
             } else if path.extension().is_some_and(|e| e == "html") {
-                let text = std::fs::read_to_string(&path).expect("a page can be read");
-                pages.push((path, text));
+                let source = std::fs::read_to_string(&path).expect("a page can be read");
+                let name = path
+                    .strip_prefix(&out)
+                    .unwrap_or(&path)
+                    .to_string_lossy()
+                    .replace('\\', "/");
+                pages.push(Page {
+                    name,
+                    html: Html::parse_document(&source),
+                    path,
+                    source,
+                });
             }
         }
     }
-    pages.sort();
-    pages
-}
-
-fn unescape(url: &str) -> String {
-    url.replace("&amp;", "&").replace("%20", " ")
-}
-
-#[test]
-fn every_link_and_file_of_the_built_book_is_there_and_nothing_loads_from_the_network() {
-    let out = build("links");
-    let pages = pages(&out);
+    pages.sort_by(|a, b| a.name.cmp(&b.name));
     assert!(pages.len() > 3, "the book has pages");
-    let mut broken = Vec::new();
-    for (path, html) in &pages {
-        // 404.html is served from the site root and uses absolute paths.
-        if path.file_name().is_some_and(|n| n == "404.html") {
-            continue;
-        }
-        let page = path
-            .strip_prefix(&out)
-            .unwrap_or(path)
-            .display()
-            .to_string();
-        // Nothing the page itself loads (scripts, stylesheets, images, fonts) comes from the
-        // network: the book works offline.
-        for src in attributes(html, "src") {
-            if src.starts_with("http:") || src.starts_with("https:") || src.starts_with("//") {
-                broken.push(format!("{page}: loads {src} from the network"));
-            }
-        }
-        for tag in html.split("<link ").skip(1) {
-            let tag = &tag[..tag.find('>').unwrap_or(tag.len())];
-            if tag.contains("href=\"http") || tag.contains("href=\"//") {
-                broken.push(format!(
-                    "{page}: loads a stylesheet from the network: <link {tag}>"
-                ));
-            }
-        }
-        for url in attributes(html, "href")
-            .into_iter()
-            .chain(attributes(html, "src"))
-        {
-            let url = unescape(url);
-            if url.contains("://")
-                || url.starts_with("mailto:")
-                || url.starts_with("data:")
-                || url.starts_with("javascript:")
-            {
-                continue;
-            }
-            let (file, fragment) = match url.split_once('#') {
-                Some((f, frag)) => (f, Some(frag)),
-                None => (url.as_str(), None),
-            };
-            let file = file.split('?').next().unwrap_or(file);
-            let target = if file.is_empty() {
-                path.clone()
-            } else {
-                path.parent().unwrap_or(&out).join(file)
-            };
-            let target = if target.is_dir() {
-                target.join("index.html")
-            } else {
-                target
-            };
-            if !target.is_file() {
-                broken.push(format!("{page}: links to {url}, which is not in the book"));
-                continue;
-            }
-            if let Some(fragment) = fragment.filter(|f| !f.is_empty()) {
-                let text = std::fs::read_to_string(&target).unwrap_or_default();
-                if !text.contains(&format!("id=\"{fragment}\"")) {
-                    broken.push(format!(
-                        "{page}: links to {url}, whose anchor #{fragment} is not on that page"
-                    ));
-                }
-            }
-        }
-        // Everything was expanded and rendered: no include left, no math left as source.
-        if html.contains("{{#") {
-            broken.push(format!("{page}: an mdbook include was left unexpanded"));
-        }
-        let main = html.split("<main>").nth(1).unwrap_or("");
-        let text_only: String = main
-            .split("<code")
-            .enumerate()
-            .map(|(i, piece)| {
-                if i == 0 {
-                    piece
-                } else {
-                    piece.split_once("</code>").map_or("", |(_, after)| after)
-                }
-            })
-            .collect();
-        if text_only.contains("$$") {
-            broken.push(format!("{page}: display math was left unrendered ($$)"));
-        }
-    }
-    assert!(
-        broken.is_empty(),
-        "the built book has problems:\n{}",
-        broken.join("\n")
-    );
-    let _ = std::fs::remove_dir_all(&out);
+    Book { out, pages }
+}
+
+fn select(css: &str) -> Selector {
+    Selector::parse(css).unwrap_or_else(|e| panic!("selector {css}: {e:?}"))
+}
+
+/// The text of an element, whitespace collapsed.
+fn text(e: ElementRef) -> String {
+    e.text()
+        .collect::<String>()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// An address that leaves the book: a scheme or a protocol-relative `//host`.
+fn is_external(url: &str) -> bool {
+    url.starts_with("//")
+        || url.split_once(':').is_some_and(|(scheme, _)| {
+            !scheme.is_empty()
+                && scheme
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '+')
+        })
 }
 
 /// The chapters of SUMMARY.md, in order, as paths relative to book/src.
@@ -207,8 +170,284 @@ fn chapters() -> Vec<String> {
         .collect()
 }
 
+/// The built page of a chapter's Markdown file.
+fn page_of(chapter: &str) -> String {
+    chapter.replace(".md", ".html")
+}
+
 #[test]
-fn every_chapter_is_in_the_summary_and_has_the_course_shape() {
+fn every_chapter_page_has_the_course_sections_as_real_headings() {
+    let book = book();
+    let h2 = select("main h2");
+    let mut problems = Vec::new();
+    for chapter in chapters().iter().filter(|c| *c != "introduction.md") {
+        let name = page_of(chapter);
+        let Some(page) = book.pages.iter().find(|p| p.name == name) else {
+            problems.push(format!("{name}: not built"));
+            continue;
+        };
+        let headings: Vec<String> = page.html.select(&h2).map(text).collect();
+        let mut at = 0;
+        for want in SHAPE {
+            match headings[at..].iter().position(|h| h == want) {
+                Some(i) => at += i + 1,
+                None => {
+                    problems.push(format!(
+                        "{name}: no <h2>{want}</h2> after the sections before it (the page's \
+                         sections: {headings:?})"
+                    ));
+                    break;
+                }
+            }
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "chapter pages without their sections:\n{}",
+        problems.join("\n")
+    );
+}
+
+/// What marks a code block that holds what should have been rendered: math source, Markdown
+/// emphasis or headings, rendered KaTeX.
+fn unrendered_markup(code: &str) -> Option<&'static str> {
+    const MARKERS: [(&str, &str); 7] = [
+        ("$$", "display math source ($$)"),
+        ("\\frac", "math source (\\frac)"),
+        ("\\operatorname", "math source (\\operatorname)"),
+        ("\\begin{", "math source (\\begin{…})"),
+        ("class=\"katex", "rendered KaTeX"),
+        ("**", "Markdown emphasis (**)"),
+        ("\n## ", "a Markdown heading"),
+    ];
+    let code = format!("\n{code}");
+    MARKERS
+        .iter()
+        .find(|(m, _)| code.contains(m))
+        .map(|(_, what)| *what)
+}
+
+#[test]
+fn no_code_block_holds_prose_or_math_that_should_have_been_rendered() {
+    let book = book();
+    let blocks = select("main pre");
+    let mut used = BTreeSet::new();
+    let mut problems = Vec::new();
+    for page in &book.pages {
+        for block in page.html.select(&blocks) {
+            // The text as the reader sees it (entities decoded), and the inner HTML, where
+            // rendered KaTeX would show as markup.
+            let seen: String = block.text().collect();
+            let inner = block.inner_html();
+            let Some(what) = unrendered_markup(&seen)
+                .or_else(|| inner.contains("class=\"katex").then_some("rendered KaTeX"))
+            else {
+                continue;
+            };
+            if let Some(allowed) = MARKUP_ON_PURPOSE
+                .iter()
+                .find(|(p, s)| *p == page.name && seen.contains(s))
+            {
+                used.insert(*allowed);
+                continue;
+            }
+            let first = seen.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+            problems.push(format!(
+                "{}: a code block holds {what}; it starts `{}`",
+                page.name,
+                first.trim()
+            ));
+        }
+        // Everything was expanded and rendered: no include left, no math left as source
+        // outside the code.
+        if page.source.contains("{{#") {
+            problems.push(format!(
+                "{}: an mdbook include was left unexpanded",
+                page.name
+            ));
+        }
+        let main = select("main");
+        let mut prose = String::new();
+        for m in page.html.select(&main) {
+            for node in m.descendants() {
+                if let Some(t) = node.value().as_text() {
+                    let in_code = node.ancestors().any(|a| {
+                        a.value()
+                            .as_element()
+                            .is_some_and(|e| e.name() == "code" || e.name() == "pre")
+                    });
+                    if !in_code {
+                        prose.push_str(t);
+                    }
+                }
+            }
+        }
+        if prose.contains("$$") {
+            problems.push(format!(
+                "{}: display math was left unrendered ($$)",
+                page.name
+            ));
+        }
+    }
+    for allowed in MARKUP_ON_PURPOSE {
+        if !used.contains(allowed) {
+            problems.push(format!(
+                "MARKUP_ON_PURPOSE lists {allowed:?}, which no code block shows any more"
+            ));
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+#[test]
+fn nothing_on_any_page_loads_from_the_network_and_the_prose_links_only_to_listed_pages() {
+    let book = book();
+    let sources = select("[src]");
+    let links = select("link[href]");
+    let scripts = select("script");
+    let playground = select(".playground, pre.playground, code.playground");
+    let anchors = select("main a[href]");
+    let mut problems = Vec::new();
+    let mut external = BTreeSet::new();
+    for page in &book.pages {
+        // Nothing the page itself loads (scripts, stylesheets, icons, images, fonts, frames)
+        // comes from the network: the book works offline.
+        for e in page.html.select(&sources) {
+            let src = e.value().attr("src").unwrap_or("");
+            if is_external(src) && !src.starts_with("data:") {
+                problems.push(format!("{}: <{}> loads {src}", page.name, e.value().name()));
+            }
+        }
+        for e in page.html.select(&links) {
+            let href = e.value().attr("href").unwrap_or("");
+            if is_external(href) {
+                problems.push(format!("{}: <link> loads {href}", page.name));
+            }
+        }
+        // Inline scripts fetch nothing from outside.
+        for e in page.html.select(&scripts) {
+            let code: String = e.text().collect();
+            if code.contains("http://") || code.contains("https://") {
+                problems.push(format!(
+                    "{}: an inline script names an outside address: {}",
+                    page.name,
+                    code.trim()
+                ));
+            }
+        }
+        // mdbook's book.js asks the Rust playground for its crate list as soon as a page has
+        // a runnable block: `[output.html.playground] runnable = false` in book.toml leaves
+        // none.
+        if page.html.select(&playground).next().is_some() {
+            problems.push(format!(
+                "{}: a runnable playground block (the page would ask play.rust-lang.org)",
+                page.name
+            ));
+        }
+        for a in page.html.select(&anchors) {
+            let href = a.value().attr("href").unwrap_or("");
+            if is_external(href) && !href.starts_with("mailto:") {
+                external.insert(href.to_string());
+                if !EXTERNAL_LINKS.contains(&href) {
+                    problems.push(format!(
+                        "{}: links to {href}, which EXTERNAL_LINKS does not list",
+                        page.name
+                    ));
+                }
+            }
+        }
+    }
+    for listed in EXTERNAL_LINKS {
+        if !external.contains(*listed) {
+            problems.push(format!(
+                "EXTERNAL_LINKS lists {listed}, which no page links to any more"
+            ));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "the built book reaches outside:\n{}",
+        problems.join("\n")
+    );
+}
+
+#[test]
+fn every_internal_link_anchor_and_image_resolves() {
+    let book = book();
+    let refs = select("[href], [src]");
+    let mut ids: std::collections::HashMap<PathBuf, BTreeSet<String>> = Default::default();
+    let id = select("[id]");
+    for page in &book.pages {
+        ids.insert(
+            page.path.clone(),
+            page.html
+                .select(&id)
+                .filter_map(|e| e.value().attr("id").map(str::to_string))
+                .collect(),
+        );
+    }
+    let mut broken = Vec::new();
+    let mut checked = 0;
+    for page in &book.pages {
+        // 404.html is served from the site root and uses absolute paths.
+        if page.name == "404.html" {
+            continue;
+        }
+        for e in page.html.select(&refs) {
+            for url in ["href", "src"].iter().filter_map(|a| e.value().attr(a)) {
+                if is_external(url) || url.starts_with('#') && url.len() == 1 {
+                    continue;
+                }
+                let url = url.replace("%20", " ");
+                let (file, fragment) = match url.split_once('#') {
+                    Some((f, frag)) => (f, Some(frag)),
+                    None => (url.as_str(), None),
+                };
+                let file = file.split('?').next().unwrap_or(file);
+                let target = if file.is_empty() {
+                    page.path.clone()
+                } else {
+                    page.path.parent().unwrap_or(&book.out).join(file)
+                };
+                let target = if target.is_dir() {
+                    target.join("index.html")
+                } else {
+                    target
+                };
+                checked += 1;
+                if !target.is_file() {
+                    broken.push(format!(
+                        "{}: links to {url}, which is not in the book",
+                        page.name
+                    ));
+                    continue;
+                }
+                if let Some(fragment) = fragment.filter(|f| !f.is_empty()) {
+                    let target = target.canonicalize().unwrap_or(target);
+                    let found = ids
+                        .iter()
+                        .find(|(p, _)| p.canonicalize().ok().as_ref() == Some(&target))
+                        .is_some_and(|(_, ids)| ids.contains(fragment));
+                    if !found {
+                        broken.push(format!(
+                            "{}: links to {url}, whose anchor #{fragment} is not on that page",
+                            page.name
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "only {checked} links and images were found");
+    assert!(
+        broken.is_empty(),
+        "broken links and images:\n{}",
+        broken.join("\n")
+    );
+}
+
+#[test]
+fn every_chapter_is_in_the_summary() {
     let chapters = chapters();
     let listed: BTreeSet<&str> = chapters.iter().map(String::as_str).collect();
     let src = root().join("book/src");
@@ -223,28 +462,12 @@ fn every_chapter_is_in_the_summary_and_has_the_course_shape() {
             problems.push(format!("book/src/{name} is not in SUMMARY.md"));
         }
     }
-    for chapter in chapters.iter().filter(|c| *c != "introduction.md") {
-        let text = std::fs::read_to_string(src.join(chapter)).unwrap_or_default();
-        let headings: Vec<&str> = text.lines().filter(|l| l.starts_with("## ")).collect();
-        let mut at = 0;
-        for want in SHAPE {
-            match headings[at..].iter().position(|h| h.trim_end() == want) {
-                Some(i) => at += i + 1,
-                None => {
-                    problems.push(format!(
-                        "book/src/{chapter}: no `{want}` section after the ones before it"
-                    ));
-                    break;
-                }
-            }
-        }
-    }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
 #[test]
 fn the_crane_and_model_language_chapters_include_the_code() {
-    let out = build("crane");
+    let out = built();
     let page = std::fs::read_to_string(out.join("model-language.html")).expect("the page is built");
     // The crane listing comes from models/src/crane.rs through an anchor.
     assert!(
@@ -285,9 +508,179 @@ fn the_crane_and_model_language_chapters_include_the_code() {
         crane.contains("Steps with every error inside its 3σ bound"),
         "the example's output was not included"
     );
-    assert!(
-        !crane.contains("{{#include"),
-        "an include was left unexpanded"
+}
+
+/// The widths the display math is measured at: a phone's screen (390 px, the iPhone 12 to 15)
+/// and a desktop's window (1280 px: the sidebar and the book's 920 px column side by side).
+const WIDTHS: [u32; 2] = [390, 1280];
+
+/// The page that measures the display math of `pages` in an iframe `width` px wide, one page
+/// after the other, and writes one line per display that is wider than its block, then `DONE`.
+fn probe_page(pages: &[String], widths: &[u32]) -> String {
+    let list = |v: Vec<String>| v.join(",");
+    let pages = list(pages.iter().map(|p| format!("\"{p}\"")).collect());
+    let widths = list(widths.iter().map(u32::to_string).collect());
+    format!(
+        r#"<!doctype html><html><body><iframe id="f" style="height:900px;border:0"></iframe>
+<pre id="out"></pre>
+<script>
+const pages = [{pages}], widths = [{widths}];
+const f = document.getElementById('f'), out = [];
+let i = 0;
+function next() {{
+  if (i >= pages.length * widths.length) {{
+    document.getElementById('out').textContent = out.join('\n') + '\nDONE';
+    return;
+  }}
+  f.style.width = widths[Math.floor(i / pages.length)] + 'px';
+  f.src = pages[i % pages.length];
+}}
+f.addEventListener('load', () => setTimeout(() => {{
+  const d = f.contentDocument, w = widths[Math.floor(i / pages.length)], p = pages[i % pages.length];
+  const all = d.querySelectorAll('.katex-display');
+  out.push(['PAGE', w, p, all.length].join('|'));
+  all.forEach((e, k) => {{
+    const style = getComputedStyle(e);
+    // A matrix is a table between delimiters (bmatrix, pmatrix: KaTeX's \left[ … \right]);
+    // aligned or gathered rows are not.
+    const matrix = Math.max(0, ...Array.from(e.querySelectorAll('.mtable'))
+      .filter(m => {{ const i = m.closest('.minner'); return i && i.querySelector(':scope > .mopen'); }})
+      .map(m => Math.round(m.getBoundingClientRect().width)));
+    const visible = style.overflowX === 'auto' && style.backgroundImage.includes('radial-gradient');
+    if (e.scrollWidth > e.clientWidth + 1 || !visible) {{
+      out.push(['WIDE', w, p, k, e.clientWidth, e.scrollWidth, matrix, visible,
+        e.textContent.replace(/\s+/g, ' ').slice(0, 80)].join('|'));
+    }}
+  }});
+  i += 1;
+  next();
+}}, 100));
+next();
+</script></body></html>"#
+    )
+}
+
+/// Runs headless Chromium on `url` and returns the DOM after its scripts ran, or panics with
+/// how to install Chromium.
+fn chromium_dump(url: &str) -> String {
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "chromium".into());
+    let profile = Path::new(env!("CARGO_TARGET_TMPDIR")).join("chromium-profile");
+    let _ = std::fs::remove_dir_all(&profile);
+    let child = Command::new(&chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--allow-file-access-from-files",
+            "--virtual-time-budget=120000",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(url)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn();
+    let mut child = match child {
+        Ok(c) => c,
+        Err(e) => panic!(
+            "{chromium} could not be run ({e}): the book's layout is measured in headless Chromium; \
+             install it with `apt-get install chromium` (.ci/run does) or name it in $CHROMIUM"
+        ),
+    };
+    // Chromium stops by itself once the page is done; a hung one is stopped after 5 minutes.
+    let start = std::time::Instant::now();
+    while child.try_wait().ok().flatten().is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(300) {
+            let _ = child.kill();
+            panic!("Chromium did not finish measuring the book in 5 minutes");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let output = child.wait_with_output().expect("Chromium's output");
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+#[test]
+fn display_math_fits_a_phone_and_a_desktop_and_wide_matrices_scroll_visibly() {
+    let out = built();
+    let pages: Vec<String> = chapters()
+        .iter()
+        .filter(|c| *c != "introduction.md")
+        .map(|c| page_of(c))
+        .collect();
+    let probe = out.join("layout-probe.html");
+    std::fs::write(&probe, probe_page(&pages, &WIDTHS)).expect("the probe is written");
+    let dom = chromium_dump(&format!("file://{}", probe.display()));
+    let _ = std::fs::remove_file(&probe);
+    let text = dom
+        .split("<pre id=\"out\">")
+        .nth(1)
+        .and_then(|t| t.split("DONE").next())
+        .unwrap_or_else(|| panic!("the probe did not finish; Chromium gave:\n{dom}"));
+    let text = text
+        .replace("&amp;", "&")
+        .replace("&lt;", "<")
+        .replace("&gt;", ">");
+    let mut measured = 0;
+    let mut displays = 0;
+    let mut scrolling = 0;
+    let mut problems = Vec::new();
+    for line in text.lines().filter(|l| !l.is_empty()) {
+        let f: Vec<&str> = line.split('|').collect();
+        match f.as_slice() {
+            ["PAGE", _, _, n] => {
+                measured += 1;
+                displays += n.parse::<usize>().expect("a count");
+            }
+            ["WIDE", w, page, k, client, scroll, matrix, visible, what @ ..] => {
+                let (client, scroll, matrix): (u32, u32, u32) = (
+                    client.parse().expect("px"),
+                    scroll.parse().expect("px"),
+                    matrix.parse().expect("px"),
+                );
+                if *visible != "true" {
+                    problems.push(format!(
+                        "{page} at {w} px: display {k} does not scroll visibly (overflow-x auto \
+                         and its edge shadows)"
+                    ));
+                }
+                if scroll > client + 1 {
+                    // A matrix at least half the column wide may scroll; any other line fits.
+                    if 2 * matrix >= client {
+                        scrolling += 1;
+                    } else {
+                        problems.push(format!(
+                            "{page} at {w} px: display {k} is {scroll} px wide in a {client} px \
+                             column: {}",
+                            what.join("|")
+                        ));
+                    }
+                }
+            }
+            _ => panic!("the probe wrote an unexpected line: {line}"),
+        }
+    }
+    assert_eq!(
+        measured,
+        pages.len() * WIDTHS.len(),
+        "not every page was measured:\n{text}"
     );
-    let _ = std::fs::remove_dir_all(&out);
+    assert!(
+        displays > 200 * WIDTHS.len(),
+        "only {displays} displays were found"
+    );
+    assert!(
+        scrolling > 0,
+        "no wide matrix scrolls at a phone's width: the check measured nothing wide"
+    );
+    assert!(
+        problems.is_empty(),
+        "display math that does not fit (break it into rows) or cannot be scrolled:\n{}",
+        problems.join("\n")
+    );
 }

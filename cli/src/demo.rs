@@ -71,7 +71,7 @@ pub fn demo(args: &DemoArgs) -> Result<(), CliError> {
         wrap(&format!(
             "Plot: {} (top: the paths, north against east; middle: each method's horizontal \
          error; bottom: the fusion's north and east errors with its ±3σ bounds; the tunnel \
-         between the dashed vertical lines).",
+         shaded).",
             args.plot.display()
         ))
     );

@@ -42,8 +42,9 @@ const MARKUP_ON_PURPOSE: &[(&str, &str)] = &[
     ("print.html", "$ estimator explain crane-stationary --json"),
 ];
 
+/// The workspace root (this crate is book/listings).
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// One page of the built book.

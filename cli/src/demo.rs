@@ -394,7 +394,7 @@ fn panels(run: &Run) -> Vec<Panel> {
                 Series::line("fusion", series(&|s| s.fusion.0)),
             ],
         )
-        .shaded("tunnel (no GNSS)", tunnel.clone()),
+        .with_shading("tunnel (no GNSS)", tunnel.clone()),
         Panel::new(
             "Fusion: north and east error with ±3σ",
             "time (s)",
@@ -406,6 +406,6 @@ fn panels(run: &Run) -> Vec<Panel> {
                 Series::plus_minus("±3σ east", series(&|s| 3.0 * s.fusion_ne[3])),
             ],
         )
-        .shaded("tunnel (no GNSS)", tunnel),
+        .with_shading("tunnel (no GNSS)", tunnel),
     ]
 }

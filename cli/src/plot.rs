@@ -6,10 +6,11 @@
 //! estimate of the glyph widths: no font file and no system font is needed.
 //!
 //! The look is made to be read where the figures are shown, the book's 900 px column and a
-//! browser window: text of 17 px and more (the tick labels were 9.7 px before), tick labels without `-0` or floating-point noise, a
-//! ± bound in one colour under one legend entry ([`Series::band`]), spans of time such as GNSS
-//! outages shaded ([`Panel::shaded`]), and no background of its own (the page's shows through,
-//! so the book can give the figures of its dark themes their own treatment).
+//! browser window: text of about 17 px and more (the tick labels were 9.7 px before), tick
+//! labels without `-0` or floating-point noise, a ± bound in one colour under one legend entry
+//! ([`Series::band`]), spans of time such as GNSS outages shaded ([`Panel::with_shading`]), and
+//! no background of its own (the page's shows through, so the book can give the figures of its
+//! dark themes their own treatment).
 
 use std::path::Path;
 
@@ -110,7 +111,7 @@ impl Panel {
     }
 
     /// The same panel with `spans` of the x axis shaded under the legend entry `name`.
-    pub fn shaded(mut self, name: &str, spans: Vec<(f64, f64)>) -> Panel {
+    pub fn with_shading(mut self, name: &str, spans: Vec<(f64, f64)>) -> Panel {
         self.shaded = Shading {
             name: name.to_string(),
             spans,
@@ -555,7 +556,7 @@ mod tests {
             "e (m)",
             vec![Series::line("e", vec![(0.0, 0.0), (100.0, 1.0)])],
         )
-        .shaded(
+        .with_shading(
             "GNSS outage",
             vec![(10.0, 20.0), (50.0, 65.0), (f64::NAN, 3.0), (90.0, 80.0)],
         );
@@ -574,7 +575,7 @@ mod tests {
             "e",
             vec![Series::line("e", vec![(0.0, 0.0), (1.0, 1.0)])],
         )
-        .shaded("", vec![(-5.0, 0.5)]);
+        .with_shading("", vec![(-5.0, 0.5)]);
         let svg = render(&[q]).unwrap();
         assert_eq!(svg.matches(fill).count(), 1);
     }
@@ -598,5 +599,71 @@ mod tests {
             root.present().unwrap();
         }
         assert!(white.contains("width=\"900\" height=\"480\""), "{white}");
+    }
+
+    #[test]
+    fn text_and_series_names_are_in_the_svg() {
+        let svg = render(&[panel("A & <B>", false), panel("Trajectory", true)]).unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        // Escaped for XML.
+        assert!(svg.contains("A &amp; &lt;B&gt;"), "title missing");
+        for text in ["Trajectory", "east (m)", "north (m)", "truth", "±3σ bound"] {
+            assert!(svg.contains(text), "{text} missing");
+        }
+        // The dashed bound is drawn as many short pieces, the truth as one polyline.
+        assert!(svg.matches("<polyline").count() > 10);
+    }
+
+    #[test]
+    fn pieces_split_at_non_finite_points() {
+        let p = pieces(&[
+            (0.0, 0.0),
+            (1.0, 1.0),
+            (f64::NAN, 0.0),
+            (2.0, f64::INFINITY),
+            (3.0, 3.0),
+        ]);
+        assert_eq!(p, vec![vec![(0.0, 0.0), (1.0, 1.0)], vec![(3.0, 3.0)]]);
+    }
+
+    #[test]
+    fn equal_axes_give_the_same_units_per_pixel() {
+        let (x, y) = equalise((0.0, 100.0), (0.0, 10.0), 800.0, 400.0);
+        let sx = (x.1 - x.0) / 800.0;
+        let sy = (y.1 - y.0) / 400.0;
+        assert!((sx - sy).abs() < 1e-12 && (x.1 - x.0 - 100.0).abs() < 1e-9);
+        assert!((0.5 * (y.0 + y.1) - 5.0).abs() < 1e-12 && y.1 - y.0 > 10.0);
+    }
+
+    #[test]
+    fn ranges_cover_the_points_and_survive_degenerate_data() {
+        let empty = Panel {
+            series: vec![],
+            ..panel("empty", true)
+        };
+        assert_eq!(ranges(&empty), ((0.0, 1.0), (0.0, 1.0)));
+        let p = panel("p", false);
+        let ((x0, x1), (y0, y1)) = ranges(&p);
+        assert!(x0 < 0.0 && x1 > 49.0 && y0 < -1.0 && y1 > 4.9);
+        assert!(render(&[empty]).is_ok());
+        assert!(render(&[]).is_err());
+    }
+
+    #[test]
+    fn a_file_is_written_and_an_unwritable_path_is_an_io_error_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("plot.svg");
+        write_svg(&path, &[panel("Written", false)]).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("Written") && text.contains("truth"));
+        let bad = dir.path().join("no such directory").join("plot.svg");
+        match write_svg(&bad, &[panel("x", false)]) {
+            Err(e @ CliError::Io { .. }) => {
+                assert!(e.to_string().contains("no such directory"), "{e}");
+                assert_eq!(e.exit_code(), 1);
+            }
+            other => panic!("expected an I/O error, got {other:?}"),
+        }
+        assert!(!bad.exists());
     }
 }

@@ -37,7 +37,7 @@ pub fn plus_minus(name: &str, points: Vec<(f64, f64)>) -> Series {
 
 /// The spans of x where a flag is set, from `(x, flag)` pairs in order of x: each from the
 /// first x with the flag to the first x after it without (or the last x with it), for
-/// [`Panel::shaded`] (such as the GNSS outages of a run).
+/// [`Panel::with_shading`] (such as the GNSS outages of a run).
 pub fn spans(points: impl IntoIterator<Item = (f64, bool)>) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
     let mut open: Option<(f64, f64)> = None;
@@ -76,4 +76,25 @@ pub fn with_headroom(mut p: Panel, frac: f64) -> Panel {
         p.series.push(dashed("", vec![(x0, hi + frac * (hi - lo))]));
     }
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spans_run_from_the_first_flagged_x_to_the_first_unflagged_one() {
+        let flags = [
+            (0.0, false),
+            (1.0, true),
+            (2.0, true),
+            (3.0, false),
+            (4.0, true),
+            (5.0, true),
+        ];
+        // The second span is still open at the end: it ends at the last flagged x.
+        assert_eq!(spans(flags), vec![(1.0, 3.0), (4.0, 5.0)]);
+        assert!(spans([(0.0, false), (1.0, false)]).is_empty());
+        assert_eq!(spans([(7.0, true)]), vec![(7.0, 7.0)]);
+    }
 }

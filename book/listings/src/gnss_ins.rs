@@ -206,7 +206,7 @@ pub fn tunnel_figure(run: &LooseRun) -> String {
                     plus_minus("±3σ", bound),
                 ],
             )
-            .shaded(
+            .with_shading(
                 "GNSS outage",
                 spans(run.records.iter().map(|r| (r.t, r.outage))),
             ),

@@ -488,7 +488,7 @@ pub fn errors_figure(d: &Drive, r: &Runs) -> String {
             horizontal_error("NHC, RTS smoothed", smoothed, d, 10),
         ],
     )
-    .shaded(
+    .with_shading(
         "GNSS withheld",
         d.outages.iter().map(|o| (o.t_a - T0, o.t_b - T0)).collect(),
     );

@@ -614,7 +614,7 @@ pub fn smoother_figure(s: &Smoothed) -> String {
             pm("smoothed ±3σ", &|i| s.smoothed_sigma[i][0]),
         ],
     )
-    .shaded("outage (no ranges, no compass)", outage.clone());
+    .with_shading("outage (no ranges, no compass)", outage.clone());
     let heading = panel(
         "Heading error: forward filter and RTS smoother",
         "t (s)",
@@ -626,6 +626,6 @@ pub fn smoother_figure(s: &Smoothed) -> String {
             pm("smoothed ±3σ", &|i| s.smoothed_sigma[i][2]),
         ],
     )
-    .shaded("outage (no ranges, no compass)", outage);
+    .with_shading("outage (no ranges, no compass)", outage);
     svg(&[east, heading])
 }

@@ -2,8 +2,11 @@
 //! mdbook-katex without a warning; every chapter page has the course's sections as real
 //! headings; no code block swallowed prose or math that should have been rendered; no page loads
 //! anything from the network (no playground either) and the prose links only to the listed
-//! outside pages; every internal link, anchor and image resolves. And on the Markdown: every
-//! chapter is in the summary, and its listings are included from the code (not copied).
+//! outside pages; every internal link, anchor and image resolves; the listings are included from
+//! the code (not copied). In headless Chromium: every display equation fits a phone's and a
+//! desktop's width but for wide matrices, which scroll visibly, and no page requests anything
+//! from outside the book once its scripts have run. On the Markdown: every chapter is in the
+//! summary.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -376,11 +379,14 @@ fn nothing_on_any_page_loads_from_the_network_and_the_prose_links_only_to_listed
 fn every_internal_link_anchor_and_image_resolves() {
     let book = book();
     let refs = select("[href], [src]");
+    // The ids of each page, by its canonical path (a link's target is canonicalised to match).
     let mut ids: std::collections::HashMap<PathBuf, BTreeSet<String>> = Default::default();
     let id = select("[id]");
     for page in &book.pages {
         ids.insert(
-            page.path.clone(),
+            page.path
+                .canonicalize()
+                .unwrap_or_else(|_| page.path.clone()),
             page.html
                 .select(&id)
                 .filter_map(|e| e.value().attr("id").map(str::to_string))
@@ -425,10 +431,7 @@ fn every_internal_link_anchor_and_image_resolves() {
                 }
                 if let Some(fragment) = fragment.filter(|f| !f.is_empty()) {
                     let target = target.canonicalize().unwrap_or(target);
-                    let found = ids
-                        .iter()
-                        .find(|(p, _)| p.canonicalize().ok().as_ref() == Some(&target))
-                        .is_some_and(|(_, ids)| ids.contains(fragment));
+                    let found = ids.get(&target).is_some_and(|ids| ids.contains(fragment));
                     if !found {
                         broken.push(format!(
                             "{}: links to {url}, whose anchor #{fragment} is not on that page",
@@ -515,8 +518,14 @@ fn the_crane_and_model_language_chapters_include_the_code() {
 /// and a desktop's window (1280 px: the sidebar and the book's 920 px column side by side).
 const WIDTHS: [u32; 2] = [390, 1280];
 
-/// The page that measures the display math of `pages` in an iframe `width` px wide, one page
-/// after the other, and writes one line per display that is wider than its block, then `DONE`.
+/// The line the probe writes when it has measured every page.
+const PROBE_DONE: &str = "PROBE-DONE";
+
+/// The page that loads each of `pages` (addresses relative to the probe) in an iframe, at each
+/// of `widths`, one after the other, and writes a line per page (`PAGE|width|page|displays`),
+/// one per display that is wider than its block or does not scroll visibly (`WIDE|…`), one per
+/// request the page made to an address outside the book (`NET|width|page|url`, from the
+/// page's resource timing, after its scripts ran), then [`PROBE_DONE`].
 fn probe_page(pages: &[String], widths: &[u32]) -> String {
     let list = |v: Vec<String>| v.join(",");
     let pages = list(pages.iter().map(|p| format!("\"{p}\"")).collect());
@@ -530,7 +539,7 @@ const f = document.getElementById('f'), out = [];
 let i = 0;
 function next() {{
   if (i >= pages.length * widths.length) {{
-    document.getElementById('out').textContent = out.join('\n') + '\nDONE';
+    document.getElementById('out').textContent = out.join('\n') + '\n{PROBE_DONE}';
     return;
   }}
   f.style.width = widths[Math.floor(i / pages.length)] + 'px';
@@ -553,6 +562,12 @@ f.addEventListener('load', () => setTimeout(() => {{
         e.textContent.replace(/\s+/g, ' ').slice(0, 80)].join('|'));
     }}
   }});
+  // Requests outside the book (a playground's crate list, a CDN): virtual time waits for a
+  // pending fetch, so a request the page's scripts made on load is listed by now.
+  f.contentWindow.performance.getEntriesByType('resource')
+    .map(r => r.name)
+    .filter(n => !n.startsWith('file:') && !n.startsWith('data:') && !n.startsWith('blob:'))
+    .forEach(n => out.push(['NET', w, p, n].join('|')));
   i += 1;
   next();
 }}, 100));
@@ -561,12 +576,20 @@ next();
     )
 }
 
-/// Runs headless Chromium on `url` and returns the DOM after its scripts ran, or panics with
-/// how to install Chromium.
-fn chromium_dump(url: &str) -> String {
+/// Runs headless Chromium on `url` and returns the DOM after its scripts ran and what Chromium
+/// wrote to stderr, or panics with how to install Chromium.
+fn chromium_dump(url: &str) -> (String, String) {
     let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "chromium".into());
-    let profile = Path::new(env!("CARGO_TARGET_TMPDIR")).join("chromium-profile");
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let profile = tmp.join("chromium-profile");
     let _ = std::fs::remove_dir_all(&profile);
+    // The DOM and the log go to files, not pipes: a pipe nobody reads while Chromium runs
+    // would stall it once full.
+    let (dom, log) = (
+        tmp.join("chromium-dom.html"),
+        tmp.join("chromium-stderr.txt"),
+    );
+    let file = |p: &Path| std::fs::File::create(p).expect("a file for Chromium's output");
     let child = Command::new(&chromium)
         .args([
             "--headless",
@@ -583,8 +606,8 @@ fn chromium_dump(url: &str) -> String {
         ])
         .arg(format!("--user-data-dir={}", profile.display()))
         .arg(url)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
+        .stdout(file(&dom))
+        .stderr(file(&log))
         .spawn();
     let mut child = match child {
         Ok(c) => c,
@@ -602,38 +625,51 @@ fn chromium_dump(url: &str) -> String {
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
-    let output = child.wait_with_output().expect("Chromium's output");
-    String::from_utf8_lossy(&output.stdout).into_owned()
+    let read =
+        |p: &Path| String::from_utf8_lossy(&std::fs::read(p).unwrap_or_default()).into_owned();
+    (read(&dom), read(&log))
 }
 
 #[test]
-fn display_math_fits_a_phone_and_a_desktop_and_wide_matrices_scroll_visibly() {
+fn in_a_browser_the_math_fits_a_phone_and_a_desktop_and_no_page_requests_the_network() {
     let out = built();
-    let pages: Vec<String> = chapters()
-        .iter()
-        .filter(|c| *c != "introduction.md")
-        .map(|c| page_of(c))
-        .collect();
-    let probe = out.join("layout-probe.html");
-    std::fs::write(&probe, probe_page(&pages, &WIDTHS)).expect("the probe is written");
-    let dom = chromium_dump(&format!("file://{}", probe.display()));
-    let _ = std::fs::remove_file(&probe);
+    // Every page a reader opens: the chapters, the introduction (index.html) and print.html.
+    let mut pages: Vec<String> = chapters().iter().map(|c| page_of(c)).collect();
+    pages.extend(["index.html".to_string(), "print.html".to_string()]);
+    // The probe stands beside the book, not in it, so the other tests never see it as a page.
+    let book_dir = out
+        .file_name()
+        .expect("the book's directory")
+        .to_string_lossy();
+    let addresses: Vec<String> = pages.iter().map(|p| format!("{book_dir}/{p}")).collect();
+    let probe = out.with_file_name("layout-probe.html");
+    std::fs::write(&probe, probe_page(&addresses, &WIDTHS)).expect("the probe is written");
+    let (dom, log) = chromium_dump(&format!("file://{}", probe.display()));
     let text = dom
         .split("<pre id=\"out\">")
         .nth(1)
-        .and_then(|t| t.split("DONE").next())
-        .unwrap_or_else(|| panic!("the probe did not finish; Chromium gave:\n{dom}"));
+        .and_then(|t| {
+            t.split(PROBE_DONE)
+                .next()
+                .filter(|_| t.contains(PROBE_DONE))
+        })
+        .unwrap_or_else(|| {
+            panic!("the probe did not finish; Chromium gave:\n{dom}\nand wrote:\n{log}")
+        });
     let text = text
         .replace("&amp;", "&")
         .replace("&lt;", "<")
         .replace("&gt;", ">");
     let mut measured = 0;
     let mut displays = 0;
-    let mut scrolling = 0;
+    let mut phone_scrolling = 0;
     let mut problems = Vec::new();
     for line in text.lines().filter(|l| !l.is_empty()) {
         let f: Vec<&str> = line.split('|').collect();
         match f.as_slice() {
+            ["NET", w, page, url] => problems.push(format!(
+                "{page} at {w} px: requested {url}, outside the book"
+            )),
             ["PAGE", _, _, n] => {
                 measured += 1;
                 displays += n.parse::<usize>().expect("a count");
@@ -653,7 +689,9 @@ fn display_math_fits_a_phone_and_a_desktop_and_wide_matrices_scroll_visibly() {
                 if scroll > client + 1 {
                     // A matrix at least half the column wide may scroll; any other line fits.
                     if 2 * matrix >= client {
-                        scrolling += 1;
+                        if *w == WIDTHS[0].to_string() {
+                            phone_scrolling += 1;
+                        }
                     } else {
                         problems.push(format!(
                             "{page} at {w} px: display {k} is {scroll} px wide in a {client} px \
@@ -676,12 +714,13 @@ fn display_math_fits_a_phone_and_a_desktop_and_wide_matrices_scroll_visibly() {
         "only {displays} displays were found"
     );
     assert!(
-        scrolling > 0,
+        phone_scrolling > 0,
         "no wide matrix scrolls at a phone's width: the check measured nothing wide"
     );
     assert!(
         problems.is_empty(),
-        "display math that does not fit (break it into rows) or cannot be scrolled:\n{}",
+        "display math that does not fit (break it into rows) or cannot be scrolled, or a \
+         request to the network:\n{}",
         problems.join("\n")
     );
 }

@@ -7,12 +7,15 @@
 //! - `estimator simulate MODEL`: truth and noisy sensor data as CSV.
 //! - `estimator run MODEL -i data.csv`: the model's filter over a CSV log.
 //! - `estimator gnss OBS NAV`: single-point positioning and the EKF over RINEX files.
+//! - `estimator gnss-ins --imu IMU.csv --gnss GNSS.pos`: loosely coupled GNSS/INS on a log.
+//! - `estimator simulate-log walk -o DIR`: a simulated log in the formats of real ones.
 //!
 //! Exit codes: 0 success, 1 failure at run time (including bad input data), 2 bad usage.
 
 mod demo;
 mod explain;
 mod gnss;
+mod gnss_ins;
 mod list;
 mod progress;
 mod registry;
@@ -22,6 +25,7 @@ mod registry_lever;
 mod registry_tight;
 mod run;
 mod simulate;
+mod simulate_log;
 mod table;
 mod tuning;
 
@@ -59,6 +63,13 @@ pub enum Command {
     Run(run::RunArgs),
     /// Single-point positioning and the EKF over RINEX observation and navigation files.
     Gnss(gnss::GnssArgs),
+    /// Loosely coupled GNSS/INS over an IMU log and a GNSS solution, configured by a TOML file,
+    /// scored over simulated outages and against a reference, with warnings about the setup.
+    #[command(name = "gnss-ins")]
+    GnssIns(gnss_ins::GnssInsArgs),
+    /// A simulated log in the formats of real ones (IMU CSV, RTKLIB .pos), e.g. a walk.
+    #[command(name = "simulate-log")]
+    SimulateLog(simulate_log::SimulateLogArgs),
 }
 
 // ANCHOR: cli_main
@@ -72,6 +83,8 @@ fn main() -> ExitCode {
         Some(Command::Simulate(a)) => simulate::simulate(&a),
         Some(Command::Run(a)) => run::run(&a),
         Some(Command::Gnss(a)) => gnss::gnss(&a),
+        Some(Command::GnssIns(a)) => gnss_ins::gnss_ins(&a),
+        Some(Command::SimulateLog(a)) => simulate_log::simulate_log(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

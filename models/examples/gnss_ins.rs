@@ -1,16 +1,17 @@
-//! The loosely coupled GNSS/INS on the real drive-0708 data with upstream's 11 simulated
-//! 15 s outages: per-outage end-of-outage errors, their mean, and the 95th percentiles per axis,
-//! for the filter alone, with the RTS smoother, with NHC, with ZUPT, and without outages.
+//! The loosely coupled GNSS/INS on an IMU log and a GNSS solution with the settings of a TOML
+//! file: per-outage end-of-outage errors, their mean, and the 95th percentiles per axis, for
+//! the filter alone, with the RTS smoother, with NHC, with ZUPT, and without outages. (The
+//! command `estimator gnss-ins` runs one configuration; this example compares several.)
 //!
-//! `cargo run --release -p estimator-models --example gnss_ins [DATA_DIR]`
-//! (default: `../shared/data/ins/drive-0708` relative to the workspace root).
+//! `cargo run --release -p estimator-models --example gnss_ins [IMU.csv GNSS.pos SETTINGS.toml]`
+//! (default: drive-0708 from `../shared/data/ins/drive-0708` with `examples/drive-0708.toml`).
 
+use estimator_models::gnss_ins::settings::Settings;
 use estimator_models::gnss_ins::{
-    evaluate, outage_windows, read_imu, read_pos, run, Evaluation, Nhc, RunConfig, Zupt,
-    IMU_TIME_OFFSET,
+    evaluate, read_imu, read_pos, run, Evaluation, Nhc, RunConfig, Zupt,
 };
 
-fn print_eval(name: &str, e: &Evaluation, per_outage: bool) {
+fn print_eval(name: &str, e: &Evaluation, t0: f64, per_outage: bool) {
     println!("== {name}");
     if per_outage {
         println!("  #   t_a-t0  t_b-t0  end-t0     dN      dE      dD   horiz  max-h  max-v");
@@ -19,9 +20,9 @@ fn print_eval(name: &str, e: &Evaluation, per_outage: bool) {
         println!(
             "  {:2} {:7.2} {:7.2} {:7.3} {:7.2} {:7.2} {:7.2} {:7.2} {:6.2} {:6.2}",
             i + 1,
-            o.outage.t_a - T0,
-            o.outage.t_b - T0,
-            o.end_t - T0,
+            o.outage.t_a - t0,
+            o.outage.t_b - t0,
+            o.end_t - t0,
             o.end.x,
             o.end.y,
             o.end.z,
@@ -51,58 +52,47 @@ fn print_eval(name: &str, e: &Evaluation, per_outage: bool) {
     );
 }
 
-const T0: f64 = 1436038458.499;
-
 fn main() {
-    let dir = std::env::args().nth(1).unwrap_or_else(|| {
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../shared/data/ins/drive-0708"
-        )
-        .to_string()
-    });
-    let imu = match read_imu(&format!("{dir}/imu.csv")) {
-        Ok(v) => v,
-        Err(e) => {
-            eprintln!("{e}");
-            std::process::exit(1);
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let (imu_path, pos_path, settings_path) = match args.as_slice() {
+        [] => (
+            format!("{root}/../shared/data/ins/drive-0708/imu.csv"),
+            format!("{root}/../shared/data/ins/drive-0708/gnss.pos"),
+            format!("{root}/examples/drive-0708.toml"),
+        ),
+        [a, b, c] => (a.clone(), b.clone(), c.clone()),
+        _ => {
+            eprintln!("usage: gnss_ins [IMU.csv GNSS.pos SETTINGS.toml]");
+            std::process::exit(2);
         }
     };
-    let gnss = match read_pos(&format!("{dir}/gnss.pos")) {
-        Ok(v) => v,
-        Err(e) => {
-            eprintln!("{e}");
-            std::process::exit(1);
-        }
+    let fail = |e: String| -> ! {
+        eprintln!("{e}");
+        std::process::exit(1);
     };
-    let outages = outage_windows(&imu, &gnss);
+    let imu = read_imu(&imu_path).unwrap_or_else(|e| fail(e.to_string()));
+    let gnss = read_pos(&pos_path).unwrap_or_else(|e| fail(e.to_string()));
+    let text = std::fs::read_to_string(&settings_path)
+        .unwrap_or_else(|e| fail(format!("{settings_path}: {e}")));
+    let resolved = Settings::from_toml(&text, &settings_path)
+        .and_then(|s| s.resolve(&imu, &gnss))
+        .unwrap_or_else(|e| fail(e));
+    let t0 = gnss[0].t;
+    let base = resolved.config;
+    let outages = base.outages.clone();
     println!(
-        "{} IMU samples, {} GNSS epochs, {} outages",
+        "{} IMU samples, {} GNSS epochs, {} outages\nnoise: {:?}\nGNSS velocity lag {:.4} s; IMU time offset {:+.4} s",
         imu.len(),
         gnss.len(),
-        outages.len()
+        outages.len(),
+        base.noise,
+        base.velocity_lag,
+        base.time_offset
     );
-    // From the data alone: the white noise from the IMU's first differences (road and
-    // engine vibration; the pure datasheet white noise makes the gate reject nearly every fix),
-    // the GNSS velocity's latency from the GNSS solution, and upstream's IMU time offset
-    // corrected by aligning the gyro's yaw rate with the GNSS course rate.
-    let from_data = match RunConfig::from_data(&imu, &gnss, 0.01) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("{e}");
-            std::process::exit(1);
-        }
-    };
-    println!(
-        "noise: {:?}\nGNSS velocity lag {:.4} s; IMU time offset {IMU_TIME_OFFSET} {:+.4} s",
-        from_data.noise,
-        from_data.velocity_lag,
-        from_data.time_offset - IMU_TIME_OFFSET
-    );
-    let base = RunConfig {
-        outages: outages.clone(),
-        ..from_data
-    };
+    for w in &resolved.warnings {
+        println!("warning: {w}");
+    }
     let cases: Vec<(&str, RunConfig)> = vec![
         (
             "filter, GNSS pos+vel, no constraints (smoothed too)",
@@ -164,15 +154,16 @@ fn main() {
         println!(
             "\n[{secs:.1} s] counts {:?}, heading aligned at {:?} s after t0, final ba {:.3?} bg {:.4?}",
             r.counts,
-            r.aligned_at.map(|t| t - T0),
+            r.aligned_at.map(|t| t - t0),
             r.last.ba.as_slice(),
             r.last.bg.as_slice()
         );
-        print_eval(name, &e, !cfg.outages.is_empty());
+        print_eval(name, &e, t0, !cfg.outages.is_empty());
         if let Some(s) = &r.smoothed {
             print_eval(
                 &format!("{name}: RTS smoothed"),
                 &evaluate(s, &gnss, &outages),
+                t0,
                 true,
             );
         }

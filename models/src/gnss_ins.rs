@@ -7,15 +7,16 @@
 //!
 //! - readers for both files ([`parse_imu`], [`parse_pos`]) whose errors name the file, the
 //!   line and the column ([`ReadError`]); they never panic on malformed input;
-//! - the setup of the README: the IMU-to-body rotation [`imu_to_body`], the lever arm
-//!   [`LEVER_ARM`], the IMU time offset [`IMU_TIME_OFFSET`], the outage schedule of upstream
-//!   ([`outage_windows`]), and the IMU's noise ([`datasheet_noise`]);
+//! - the run's settings as a user writes them ([`settings`]: a TOML file, every key in the
+//!   template `examples/gnss-ins.toml`; drive-0708's are `examples/drive-0708.toml`): the
+//!   IMU-to-body rotation ([`euler_to_ctm`]), the lever arm, the IMU time offset, outage
+//!   windows ([`outages_from_windows`]) and the IMU's noise ([`datasheet_noise`]);
 //! - what the data tell about themselves, without any truth: the IMU's white noise in motion
 //!   from first differences ([`noise_from_differences`]), the latency of the GNSS velocity
-//!   against the GNSS position ([`velocity_lag`], 0.13 s here) and a correction to the IMU time
-//!   offset from the gyro's yaw rate against the GNSS course rate ([`imu_time_offset`],
-//!   −0.079 s here, within the README's own timing check: the log received the IMU data up to
-//!   0.15 s late);
+//!   against the GNSS position ([`velocity_lag`], 0.13 s here) and the IMU time offset from the
+//!   gyro's yaw rate against the GNSS course rate ([`imu_time_offset`]; with its drift over the
+//!   log, [`imu_time_drift`]: −0.110 s at the first sample and −2.89·10⁻⁴ s/s here, within the
+//!   README's own timing check: the log received the IMU data up to 0.15 s late);
 //! - the vehicle constraints in the model language ([`constraints`]: non-holonomic
 //!   constraints and a zero-rate update over the 15 error states of
 //!   [`strapdown::error_state`](crate::strapdown::error_state));
@@ -72,6 +73,11 @@
 //! ```
 #![allow(non_snake_case)]
 
+#[path = "gnss_ins_settings.rs"]
+pub mod settings;
+#[path = "gnss_ins_sim.rs"]
+pub mod sim;
+
 use std::fmt;
 
 use estimator_core::gating::Gate;
@@ -125,15 +131,9 @@ pub mod constraints {
 }
 // ANCHOR_END: real_gnss_ins_constraints
 
-/// IMU time offset of the README (`imu_t_off`): the IMU's time is `t_gps_s` + this (s).
-pub const IMU_TIME_OFFSET: f64 = -0.125;
-
-/// Lever arm from the IMU to the GNSS antenna in the body frame (forward, right, down; m), as
-/// upstream's code uses it (`imu_offset − gnss_offset`). Its config comments put the antenna
-/// 5 cm to the left instead; the README notes the inconsistency (5 cm, lateral only).
-pub const LEVER_ARM: Vector3<f64> = Vector3::new(0.0, 0.05, 0.0);
-
-/// The README's `Euler_to_CTM(roll, pitch, yaw)` (Groves), angles in rad.
+/// Groves' `Euler_to_CTM(roll, pitch, yaw)`, angles in rad: the rotation matrix C with
+/// v_b = C v_a for a frame b reached from a by yaw about z, then pitch about y, then roll about
+/// x. As an IMU-to-body rotation ([`RunConfig::c_bi`]), f_body = C f_imu.
 pub fn euler_to_ctm(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
     let (sr, cr) = roll.sin_cos();
     let (sp, cp) = pitch.sin_cos();
@@ -148,16 +148,6 @@ pub fn euler_to_ctm(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
         sr * sy + cr * sp * cy,
         -sr * cy + cr * sp * sy,
         cr * cp,
-    )
-}
-
-/// The IMU-to-body rotation of the README: f_body = C f_imu with
-/// C = Euler_to_CTM(180°, −6.79°, 185.35°) (mounting plus measured misalignment).
-pub fn imu_to_body() -> Matrix3<f64> {
-    euler_to_ctm(
-        180f64.to_radians(),
-        (-6.79f64).to_radians(),
-        185.35f64.to_radians(),
     )
 }
 
@@ -452,125 +442,309 @@ pub struct Outage {
     pub withheld: usize,
 }
 
-/// Upstream's outage schedule (`GNSS_IMU.py`: `start_coast` 40 s, `coast_len` 15 s, 30 s of
-/// GNSS between, until `end_coast` 30 s before the last GNSS epoch), resolved to GNSS epochs as
-/// the README describes: IMU samples are flagged by their raw time (`t_gps_s`, before the time
-/// offset) inside [start, start + 15 s); a GNSS epoch is withheld when the first IMU sample
-/// whose shifted time is at or after it is flagged. Returns one [`Outage`] per coast.
-pub fn outage_windows(imu: &[ImuSample], gnss: &[GnssEpoch]) -> Vec<Outage> {
-    let (Some(first), Some(last)) = (gnss.first(), gnss.last()) else {
-        return Vec::new();
+/// Resolves outage windows given in seconds after the first GNSS epoch: the GNSS epochs with
+/// `start` ≤ t − t₀ < `end` of a window are withheld; the outage runs from the last epoch used
+/// before them (`t_a`) to the first used after (`t_b`). With the windows of the drive-0708
+/// README (40–55 s, 85–100 s, …) this gives its eleven outages of 60 epochs each, t_a 15.25 s
+/// before t_b. Fails, naming the window, where a window is not finite or empty (end ≤ start),
+/// holds no GNSS epoch, overlaps the one before it, or has no epoch after it (an outage must
+/// end with GNSS back to be evaluated).
+pub fn outages_from_windows(
+    gnss: &[GnssEpoch],
+    windows: &[(f64, f64)],
+) -> Result<Vec<Outage>, String> {
+    let Some(first) = gnss.first() else {
+        return Err("no GNSS epochs".into());
     };
-    let mut coasts = Vec::new();
-    let mut start = first.t + 40.0;
-    while start + 15.0 <= last.t - 30.0 {
-        coasts.push((start, start + 15.0));
-        start += 45.0;
+    let t0 = first.t;
+    let mut out: Vec<Outage> = Vec::with_capacity(windows.len());
+    for (k, &(a, b)) in windows.iter().enumerate() {
+        let name = format!("outage {} [{a}, {b}) s", k + 1);
+        if !(a.is_finite() && b.is_finite() && b > a) {
+            return Err(format!(
+                "{name}: the end must be finite and after the start"
+            ));
+        }
+        // A millisecond of slack: epoch times are sums of large and small numbers.
+        let inside = |t: f64| a - 1e-6 <= t - t0 && t - t0 < b - 1e-6;
+        let i0 = gnss.partition_point(|g| !inside(g.t) && g.t - t0 < a - 1e-6);
+        let i1 = i0 + gnss[i0..].iter().take_while(|g| inside(g.t)).count();
+        let last = gnss[gnss.len() - 1].t - t0;
+        if i1 == i0 && a > last {
+            return Err(format!(
+                "{name}: starts after the last GNSS epoch ({last:.3} s after the first)"
+            ));
+        }
+        if i1 == i0 {
+            return Err(format!("{name}: holds no GNSS epoch"));
+        }
+        let (Some(before), Some(after)) = (i0.checked_sub(1).map(|i| &gnss[i]), gnss.get(i1))
+        else {
+            return Err(format!(
+                "{name}: needs a GNSS epoch before and after it (the first epoch is t₀ = 0 s, \
+                 the last {last:.3} s)"
+            ));
+        };
+        if let Some(prev) = out.last() {
+            if before.t < prev.t_b {
+                return Err(format!("{name}: overlaps or touches the outage before it"));
+            }
+        }
+        out.push(Outage {
+            t_a: before.t,
+            t_b: after.t,
+            withheld: i1 - i0,
+        });
     }
-    let withheld: Vec<Option<usize>> = gnss
-        .iter()
-        .map(|g| {
-            let k = imu.partition_point(|s| s.t + IMU_TIME_OFFSET < g.t);
-            let raw = imu.get(k)?.t;
-            coasts.iter().position(|&(a, b)| a <= raw && raw < b)
-        })
-        .collect();
-    coasts
-        .iter()
-        .enumerate()
-        .filter_map(|(c, _)| {
-            let idx: Vec<usize> = (0..gnss.len())
-                .filter(|&i| withheld[i] == Some(c))
-                .collect();
-            let (&i0, &i1) = (idx.first()?, idx.last()?);
-            Some(Outage {
-                t_a: gnss[i0.checked_sub(1)?].t,
-                t_b: gnss.get(i1 + 1)?.t,
-                withheld: idx.len(),
-            })
-        })
-        .collect()
+    Ok(out)
+}
+
+/// The median interval between consecutive IMU samples (s); NaN for fewer than two samples.
+pub fn median_interval(imu: &[ImuSample]) -> f64 {
+    let d: Vec<f64> = imu.windows(2).map(|w| w[1].t - w[0].t).collect();
+    percentile(&d, 50.0)
 }
 
 /// A correction to the IMU's time offset from the data: the δ that best aligns the gyro's
 /// yaw rate with the GNSS course rate, the IMU sample at `t_gps_s` being at GPS time
 /// `t_gps_s` + `offset` + δ. The course ψ_k = atan2(ṗ_E, ṗ_N) comes from the central differences
 /// ṗ of the GNSS positions (not from the GNSS velocity, which lags: [`velocity_lag`]), and
-/// its rate (ψ_{k+1} − ψ_{k−1})/(t_{k+1} − t_{k−1}) at every epoch where the speed is above
-/// `min_speed` (a car's course turns with its yaw: no side slip) is compared with the mean
-/// rate of the IMU's body z axis (down, through `c_bi`; the tilt of a road is a few degrees)
-/// over the same interval shifted by δ. Returns the δ on a grid of `step` over
-/// [−`max`, `max`] with the least RMS difference, refined by a parabola; `None` with fewer than
-/// ten such epochs, a grid of fewer than three or more than 2·10⁵ points, or a minimum at the
-/// grid's edge.
+/// its rate (ψ_{k+1} − ψ_{k−1})/(t_{k+1} − t_{k−1}) is compared with the mean rate of the
+/// IMU's body z axis (down, through `c_bi`; the tilt of a road is a few degrees) over the same
+/// interval shifted by δ (a vehicle's or a walker's course turns with its yaw: no side slip).
+/// The course is the antenna's: an antenna a distance d behind the IMU follows its track d/|v|
+/// later, so each course is moved to the IMU through the lever arm `lever` (body frame),
+/// ψ_IMU = ψ_antenna − atan2(r l_x, |v| − r l_y) with r the gyro's yaw rate at the epoch.
+///
+/// Any speed serves: each epoch's course has the σ of its position differences across the
+/// track, σ_ψ = √2 σ_p / (|ṗ| (t_{k+1} − t_{k−1})) (σ_p the horizontal σ of the solution), and
+/// its rate enters a weighted mean square with weight 1/(σ_ψ̇² + σ_m²), where σ_ψ̇ combines the
+/// two courses' σ over the interval and σ_m = 0.01 rad/s stands for what the model leaves out
+/// (side slip, a turning mount); courses with σ_ψ above `max_course_sigma` (rad; they are not
+/// linear in the noise) are left out. Returns the δ on a grid of `step` over [−`max`, `max`]
+/// with the least weighted mean square, refined by a parabola; `None` with fewer than ten
+/// usable epochs, a grid of fewer than three or more than 2·10⁵ points, or a minimum at the
+/// grid's edge (no turn that fixes the offset).
+#[allow(clippy::too_many_arguments)]
 pub fn imu_time_offset(
     imu: &[ImuSample],
     gnss: &[GnssEpoch],
     c_bi: &Matrix3<f64>,
+    lever: &Vector3<f64>,
     offset: f64,
-    min_speed: f64,
+    max_course_sigma: f64,
     max: f64,
     step: f64,
 ) -> Option<f64> {
-    let n = gnss.len();
-    if n < 5 || imu.len() < 2 || !(step > 0.0 && max >= step && max / step <= 1e5) {
-        return None;
+    let rates = CourseRates::new(imu, gnss, c_bi, lever, offset, max_course_sigma)?;
+    rates.offset_on_grid(offset, 0.0, max, step)
+}
+
+/// The IMU's time offset and its drift from the data: [`imu_time_offset`]'s alignment of the
+/// gyro's yaw rate with the GNSS course rate, with the shift growing linearly over the log,
+/// for a clock whose rate is off. The IMU sample at `t_gps_s` is at GPS time `t_gps_s` +
+/// `offset` + δ + ρ (`t_gps_s` − t₀), t₀ the first sample's `t_gps_s`; returns (δ, ρ) (s, s/s).
+///
+/// With `drift` `None` both are fitted: δ starts at [`imu_time_offset`]'s grid minimum (over
+/// ±`max`, grid `step`) and ρ at 0, then Gauss–Newton steps on the same weighted mean square
+/// (each rate's derivative in the shift by a central difference of `step`; a step is halved
+/// until the mean square falls), the shift written about the middle of the log (where δ and ρ
+/// are nearly uncorrelated), until the change of the shift over the log is below 10⁻⁶ s, no
+/// halved step lowers it, or after 20 steps. With `drift` `Some(ρ)`, ρ is held and δ alone is
+/// fitted on the grid.
+///
+/// A clock that maps the IMU's counter to GPS time from two time tags (the first and the last
+/// sample, say) carries those tags' latency into its rate. On drive-0708 the offset alone,
+/// fitted to 100 s pieces of the drive, goes from about −0.14 s (the first 100 s) to −0.24 s
+/// (the last 149 s); the drift fit gives an offset of −0.13 s at the first sample (upstream's
+/// `imu_t_off` is −0.125 s) and ρ ≈ −2.4·10⁻⁴. `None` where the grid fit fails, the normal
+/// equations are singular, or |ρ| > 10⁻³ (a 0.1 % rate error is no time tag's latency).
+#[allow(clippy::too_many_arguments)]
+pub fn imu_time_drift(
+    imu: &[ImuSample],
+    gnss: &[GnssEpoch],
+    c_bi: &Matrix3<f64>,
+    lever: &Vector3<f64>,
+    offset: f64,
+    drift: Option<f64>,
+    max_course_sigma: f64,
+    max: f64,
+    step: f64,
+) -> Option<(f64, f64)> {
+    let rates = CourseRates::new(imu, gnss, c_bi, lever, offset, max_course_sigma)?;
+    if let Some(rho) = drift {
+        return Some((rates.offset_on_grid(offset, rho, max, step)?, rho));
     }
-    let frame = LocalNed::new(&gnss[0].lla);
-    let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
-    let course: Vec<Option<f64>> = (0..n)
-        .map(|k| {
-            let (a, b) = (k.checked_sub(1)?, (k + 1 < n).then_some(k + 1)?);
-            let v = (ned[b] - ned[a]) / (gnss[b].t - gnss[a].t);
-            (v.xy().norm() > min_speed).then(|| v.y.atan2(v.x))
-        })
-        .collect();
-    // (t_{k−1}, t_{k+1}, course rate) for the usable epochs.
-    let rates: Vec<(f64, f64, f64)> = (2..n.saturating_sub(2))
-        .filter_map(|k| {
-            let (a, b) = (course[k - 1]?, course[k + 1]?);
-            let d = crate::ahrs::wrap_angle(b - a);
-            Some((
-                gnss[k - 1].t,
-                gnss[k + 1].t,
-                d / (gnss[k + 1].t - gnss[k - 1].t),
-            ))
-        })
-        .collect();
-    if rates.len() < 10 {
-        return None;
+    let delta0 = rates.offset_on_grid(offset, 0.0, max, step)?;
+    let t_ref = rates.t_raw[0];
+    let span = rates.t_raw[rates.t_raw.len() - 1] - t_ref;
+    let t_mid = t_ref + 0.5 * span;
+    // The shift at raw time t: offset + d + ρ (t − t_mid); each rate is taken at the raw time
+    // of its interval's middle.
+    let raw = |a: f64, b: f64, d: f64| 0.5 * (a + b) - offset - d;
+    let cost =
+        |d: f64, rho: f64| rates.mean_square(&|a, b| offset + d + rho * (raw(a, b, d) - t_mid));
+    let (mut d, mut rho) = (delta0, 0.0);
+    let mut c = cost(d, rho);
+    for _ in 0..20 {
+        let (mut jtj, mut jte) = (Matrix2::<f64>::zeros(), Vector2::<f64>::zeros());
+        for &(a, b, r, w) in &rates.rates {
+            let t = raw(a, b, d) - t_mid;
+            let shift = offset + d + rho * t;
+            let (Some(e), Some(ep), Some(em)) = (
+                rates.imu_rate(a, b, shift),
+                rates.imu_rate(a, b, shift + step),
+                rates.imu_rate(a, b, shift - step),
+            ) else {
+                continue;
+            };
+            let de = (ep - em) / (2.0 * step);
+            let j = Vector2::new(de, de * t);
+            jtj += w * j * j.transpose();
+            jte += w * j * (e - r);
+        }
+        let mut dx = jtj.try_inverse()? * jte;
+        let mut better = None;
+        for _ in 0..10 {
+            let (dn, rn) = (d - dx.x, rho - dx.y);
+            let cn = cost(dn, rn);
+            if cn < c {
+                better = Some((dn, rn, cn));
+                break;
+            }
+            dx *= 0.5;
+        }
+        let Some((dn, rn, cn)) = better else {
+            break;
+        };
+        (d, rho, c) = (dn, rn, cn);
+        if dx.x.abs() + dx.y.abs() * span < 1e-6 {
+            break;
+        }
     }
-    // Prefix integral of the body yaw rate over the raw IMU times (rectangle rule: each
-    // sample held to the next).
-    let t_raw: Vec<f64> = imu.iter().map(|s| s.t).collect();
-    let mut integral = vec![0.0; imu.len()];
-    for k in 1..imu.len() {
-        let wz = (c_bi * imu[k - 1].w).z;
-        integral[k] = integral[k - 1] + wz * (t_raw[k] - t_raw[k - 1]);
-    }
-    let at = |t: f64| -> Option<f64> {
-        let i = t_raw.partition_point(|&x| x <= t);
-        if i == 0 || i >= t_raw.len() {
+    (d.is_finite() && rho.abs() <= 1e-3).then_some((d + rho * (t_ref - t_mid), rho))
+}
+
+/// The GNSS course rates and the IMU's body yaw-rate integral that [`imu_time_offset`] and
+/// [`imu_time_drift`] align.
+struct CourseRates {
+    /// The IMU's raw times (`t_gps_s`).
+    t_raw: Vec<f64>,
+    /// The body yaw rate of each sample and its integral up to each sample (rectangle rule:
+    /// each sample held to the next).
+    wz: Vec<f64>,
+    integral: Vec<f64>,
+    /// (t_{k−1}, t_{k+1}, course rate, weight) for the usable epochs.
+    rates: Vec<(f64, f64, f64, f64)>,
+}
+
+impl CourseRates {
+    fn new(
+        imu: &[ImuSample],
+        gnss: &[GnssEpoch],
+        c_bi: &Matrix3<f64>,
+        lever: &Vector3<f64>,
+        offset: f64,
+        max_course_sigma: f64,
+    ) -> Option<CourseRates> {
+        let n = gnss.len();
+        if n < 5 || imu.len() < 2 {
             return None;
         }
-        let wz = (c_bi * imu[i - 1].w).z;
-        Some(integral[i - 1] + wz * (t - t_raw[i - 1]))
-    };
-    let rms = |delta: f64| {
-        let (mut sum, mut count) = (0.0, 0usize);
-        for &(a, b, r) in &rates {
-            let shift = offset + delta;
-            if let (Some(ia), Some(ib)) = (at(a - shift), at(b - shift)) {
-                let e = (ib - ia) / (b - a) - r;
-                sum += e * e;
-                count += 1;
+        let frame = LocalNed::new(&gnss[0].lla);
+        let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
+        let rate_at = |t: f64| {
+            let i = imu.partition_point(|s| s.t + offset < t).min(imu.len() - 1);
+            (c_bi * imu[i].w).z
+        };
+        // (course, its σ) at every epoch with neighbours on both sides.
+        let course: Vec<Option<(f64, f64)>> = (0..n)
+            .map(|k| {
+                let (a, b) = (k.checked_sub(1)?, (k + 1 < n).then_some(k + 1)?);
+                let dt = gnss[b].t - gnss[a].t;
+                let v = (ned[b] - ned[a]) / dt;
+                let sp = |g: &GnssEpoch| (0.5 * (g.sd.x * g.sd.x + g.sd.y * g.sd.y)).sqrt();
+                let sp = (0.5 * (sp(&gnss[a]).powi(2) + sp(&gnss[b]).powi(2))).sqrt();
+                let sigma = std::f64::consts::SQRT_2 * sp / (v.xy().norm() * dt);
+                let (speed, r) = (v.xy().norm(), rate_at(gnss[k].t));
+                let psi = v.y.atan2(v.x) - (r * lever.x).atan2(speed - r * lever.y);
+                (sigma.is_finite() && sigma <= max_course_sigma).then_some((psi, sigma))
+            })
+            .collect();
+        let rates: Vec<(f64, f64, f64, f64)> = (2..n.saturating_sub(2))
+            .filter_map(|k| {
+                let ((a, sa), (b, sb)) = (course[k - 1]?, course[k + 1]?);
+                let d = crate::ahrs::wrap_angle(b - a);
+                let dt = gnss[k + 1].t - gnss[k - 1].t;
+                let var = (sa * sa + sb * sb) / (dt * dt) + 1e-4;
+                Some((gnss[k - 1].t, gnss[k + 1].t, d / dt, 1.0 / var))
+            })
+            .collect();
+        if rates.len() < 10 {
+            return None;
+        }
+        let t_raw: Vec<f64> = imu.iter().map(|s| s.t).collect();
+        let wz: Vec<f64> = imu.iter().map(|s| (c_bi * s.w).z).collect();
+        let mut integral = vec![0.0; imu.len()];
+        for k in 1..imu.len() {
+            integral[k] = integral[k - 1] + wz[k - 1] * (t_raw[k] - t_raw[k - 1]);
+        }
+        Some(CourseRates {
+            t_raw,
+            wz,
+            integral,
+            rates,
+        })
+    }
+
+    /// The yaw-rate integral at raw time `t`; `None` outside the samples.
+    fn at(&self, t: f64) -> Option<f64> {
+        let i = self.t_raw.partition_point(|&x| x <= t);
+        if i == 0 || i >= self.t_raw.len() {
+            return None;
+        }
+        Some(self.integral[i - 1] + self.wz[i - 1] * (t - self.t_raw[i - 1]))
+    }
+
+    /// The IMU's mean yaw rate over the GPS interval [`a`, `b`], the sample at `t_gps_s` being
+    /// at GPS time `t_gps_s` + `shift`.
+    fn imu_rate(&self, a: f64, b: f64, shift: f64) -> Option<f64> {
+        Some((self.at(b - shift)? - self.at(a - shift)?) / (b - a))
+    }
+
+    /// The weighted mean square of the IMU's against the course's rates, the shift over the
+    /// interval [a, b] being `shift(a, b)`; infinite where no interval has IMU samples.
+    fn mean_square(&self, shift: &dyn Fn(f64, f64) -> f64) -> f64 {
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for &(a, b, r, w) in &self.rates {
+            if let Some(m) = self.imu_rate(a, b, shift(a, b)) {
+                sum += w * (m - r) * (m - r);
+                weight += w;
             }
         }
-        (sum / count.max(1) as f64).sqrt()
-    };
-    let steps = (max / step).floor() as i64;
-    let grid: Vec<f64> = (-steps..=steps).map(|i| rms(i as f64 * step)).collect();
-    parabola_minimum(&grid).map(|x| (x - steps as f64) * step)
+        if weight > 0.0 {
+            sum / weight
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The δ on a grid of `step` over ±`max` with the least mean square, the shift at raw time
+    /// t being `offset` + δ + `drift` (t − the first sample's time), refined by a parabola.
+    fn offset_on_grid(&self, offset: f64, drift: f64, max: f64, step: f64) -> Option<f64> {
+        if !(step > 0.0 && max >= step && max / step <= 1e5) {
+            return None;
+        }
+        let t_ref = self.t_raw[0];
+        let steps = (max / step).floor() as i64;
+        let grid: Vec<f64> = (-steps..=steps)
+            .map(|i| {
+                let d = offset + i as f64 * step;
+                self.mean_square(&|a, b| d + drift * (0.5 * (a + b) - d - t_ref))
+            })
+            .collect();
+        parabola_minimum(&grid).map(|x| (x - steps as f64) * step)
+    }
 }
 
 /// The fractional index of the least value of `grid`, refined by the vertex of the parabola
@@ -591,12 +765,14 @@ fn parabola_minimum(grid: &[f64]) -> Option<f64> {
 }
 
 /// The latency of the GNSS velocity against the GNSS position, from the solution alone: the
-/// lag τ on a grid of `step` over [0, `max`] that minimises the RMS over the epochs of
-/// |v(t_k) − ṗ(t_k − τ)|, where ṗ is the central difference of the positions (NED about the
-/// first epoch) at each epoch, interpolated linearly in time; refined by the vertex of the
-/// parabola through the best grid point and its neighbours. `None` for fewer than five epochs,
-/// a grid of fewer than three or more than 10⁵ points, or a minimum at the grid's edge (no lag
-/// inside it).
+/// lag τ on a grid of `step` over [0, `max`] that minimises the mean over the epochs of
+/// |v(t_k) − ṗ(t_k − τ)|², where ṗ is the central difference of the positions (NED about the
+/// first epoch) at each epoch, interpolated linearly in time, less the part of it that is the
+/// positions' noise (interpolating between two differences averages their noise, which alone
+/// would put the minimum half-way between epochs); refined by the vertex of the parabola
+/// through the best grid point and its neighbours. 0 if the least value is at τ = 0 (no lag);
+/// `None` for fewer than five epochs, a grid of fewer than three or more than 10⁵ points, or a
+/// minimum at `max` (a lag beyond the search).
 ///
 /// On drive-0708 the RMS falls from 0.152 m/s at τ = 0 to 0.053 m/s at τ ≈ 0.13 s: the
 /// velocity lags its time tag by about half the 0.25 s epoch interval.
@@ -613,6 +789,16 @@ pub fn velocity_lag(gnss: &[GnssEpoch], max: f64, step: f64) -> Option<f64> {
             (ned[b] - ned[a]) / (gnss[b].t - gnss[a].t)
         })
         .collect();
+    // The noise variance of each central difference (summed over the axes), from the
+    // solution's σ: interpolating between two of them averages their noise, so the mean
+    // square of a lag that falls between epochs is smaller by noise alone; it is subtracted.
+    let rate_var: Vec<f64> = (0..n)
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+            (gnss[a].sd.norm_squared() + gnss[b].sd.norm_squared())
+                / (gnss[b].t - gnss[a].t).powi(2)
+        })
+        .collect();
     let rms = |tau: f64| {
         let mut sum = 0.0;
         let mut count = 0usize;
@@ -624,14 +810,18 @@ pub fn velocity_lag(gnss: &[GnssEpoch], max: f64, step: f64) -> Option<f64> {
             }
             let s = (t - gnss[j - 1].t) / (gnss[j].t - gnss[j - 1].t);
             let d = rate[j - 1] + (rate[j] - rate[j - 1]) * s;
-            sum += (g.velocity - d).norm_squared();
+            let noise = (1.0 - s).powi(2) * rate_var[j - 1] + s * s * rate_var[j];
+            sum += (g.velocity - d).norm_squared() - noise;
             count += 1;
         }
-        (sum / count.max(1) as f64).sqrt()
+        sum / count.max(1) as f64
     };
     let grid: Vec<f64> = (0..=(max / step).floor() as usize)
         .map(|i| rms(i as f64 * step))
         .collect();
+    if grid.iter().skip(1).all(|&v| v >= grid[0]) {
+        return Some(0.0);
+    }
     parabola_minimum(&grid).map(|x| x * step)
 }
 
@@ -781,13 +971,20 @@ impl Default for Zupt {
 pub struct RunConfig {
     /// The IMU noise.
     pub noise: ImuNoise,
-    /// Lever arm IMU → antenna, body frame (m).
+    /// The IMU-to-body rotation: f_body = C f_imu, ω_body = C ω_imu, the body frame
+    /// forward-right-down ([`euler_to_ctm`] from roll, pitch, yaw).
+    pub c_bi: Matrix3<f64>,
+    /// Lever arm IMU → antenna, body frame (m): r_antenna = r_imu + C_nb · lever.
     pub lever: Vector3<f64>,
     /// Withhold the GNSS epochs of these outages.
     pub outages: Vec<Outage>,
     /// The IMU's time offset (s): the sample at `t_gps_s` is at GPS time `t_gps_s` + this.
-    /// Upstream's [`IMU_TIME_OFFSET`] by default; [`imu_time_offset`] corrects it from the data.
+    /// [`imu_time_offset`] estimates it from the data.
     pub time_offset: f64,
+    /// The drift of the IMU's time offset (s/s): the sample at `t_gps_s` is at GPS time
+    /// `t_gps_s` + [`RunConfig::time_offset`] + this · (`t_gps_s` − the log's first
+    /// `t_gps_s`), for a clock whose rate is off ([`imu_time_drift`] estimates both).
+    pub time_drift: f64,
     /// Fuse the GNSS velocity as well as the position.
     pub velocity: bool,
     /// Latency of the GNSS velocity (s): the velocity tagged t is the velocity at t − lag
@@ -809,10 +1006,19 @@ pub struct RunConfig {
     pub gate_lockout: usize,
     /// Samples at the start, at rest, for coarse levelling and the initial gyro bias.
     pub level_samples: usize,
-    /// Heading from the GNSS velocity at the first fixed epoch faster than this (m/s).
-    pub align_speed: f64,
-    /// Heading σ after the alignment (rad).
+    /// The initial heading (rad) if it is known; `None`: it is kept uncertain until the GNSS
+    /// velocity makes it observable (`align_course_sigma`).
+    pub heading: Option<f64>,
+    /// Heading from the GNSS velocity at the first fixed epoch whose course is known to better
+    /// than this (rad): σ_ψ = σ_v / |v_h|, σ_v from the epoch's velocity σ. Until then the
+    /// heading is unobservable (at rest) and starts at 0 with its initial σ.
+    pub align_course_sigma: f64,
+    /// The least heading σ after the alignment (rad): the side slip of a vehicle, the sway of
+    /// a walker; the course's own σ is used where larger.
     pub align_sigma: f64,
+    /// Window (s) over which the GNSS innovations are checked for consistency (mean NIS
+    /// against its χ² bounds) to warn about a wrong mounting, lever arm or time offset.
+    pub consistency_window: f64,
     /// Initial σ: position (m), velocity (m/s), tilt (rad), heading before alignment (rad),
     /// accelerometer bias (m/s²), gyro bias (rad/s).
     pub initial: [f64; 6],
@@ -825,24 +1031,29 @@ pub struct RunConfig {
 }
 
 impl Default for RunConfig {
-    /// Datasheet noise, the README's lever arm, GNSS position and velocity behind a 99.99 %
-    /// gate, levelling over the first 3 s, heading at 1 m/s with σ 2°, the README's initial
-    /// σ for the biases (0.2 m/s², 0.2 deg/s; the gyro bias from the levelling mean starts at
-    /// 0.02 deg/s), no outages, no constraints, no smoother record.
+    /// Consumer MEMS noise ([`datasheet_noise`]), the IMU axes the body axes, no lever arm,
+    /// no time offset, GNSS position and velocity behind a 99.99 % gate, levelling over the
+    /// first 300 samples, heading once the GNSS course is known to 5° with σ at least 2°,
+    /// initial σ 0.2 m/s² for the accelerometer bias and 0.02 deg/s for the gyro bias (from
+    /// the levelling mean), no outages, no constraints, no smoother record.
     fn default() -> Self {
         RunConfig {
             noise: datasheet_noise(),
-            lever: LEVER_ARM,
+            c_bi: Matrix3::identity(),
+            lever: Vector3::zeros(),
             outages: Vec::new(),
-            time_offset: IMU_TIME_OFFSET,
+            time_offset: 0.0,
+            time_drift: 0.0,
             velocity: true,
             velocity_lag: 0.0,
             gate: Some(0.9999),
             timing_sigma: 0.0,
             gate_lockout: 4,
             level_samples: 300,
-            align_speed: 1.0,
+            heading: None,
+            align_course_sigma: 5f64.to_radians(),
             align_sigma: 2f64.to_radians(),
+            consistency_window: 30.0,
             initial: [
                 0.05,
                 0.05,
@@ -858,35 +1069,6 @@ impl Default for RunConfig {
     }
 }
 
-impl RunConfig {
-    /// The defaults with what the data tell about themselves, without any truth: the white
-    /// noise from the IMU's first differences ([`noise_from_differences`], sampling interval
-    /// `dt`; the biases keep [`datasheet_noise`]'s figures), the GNSS velocity's latency
-    /// ([`velocity_lag`], searched over 0–0.5 s) and the IMU time offset
-    /// [`IMU_TIME_OFFSET`] corrected by [`imu_time_offset`] (±0.4 s, courses above 3 m/s).
-    /// Fails where the data give none of these (too few samples, no lag inside the search,
-    /// no course).
-    pub fn from_data(
-        imu: &[ImuSample],
-        gnss: &[GnssEpoch],
-        dt: f64,
-    ) -> Result<RunConfig, RunError> {
-        // ANCHOR: real_gnss_ins_from_data
-        let noise = noise_from_differences(imu, dt, datasheet_noise())?;
-        let velocity_lag = velocity_lag(gnss, 0.5, 0.01)
-            .ok_or_else(|| RunError::Data("no GNSS velocity latency inside 0–0.5 s".into()))?;
-        let delta = imu_time_offset(imu, gnss, &imu_to_body(), IMU_TIME_OFFSET, 3.0, 0.4, 0.005)
-            .ok_or_else(|| RunError::Data("no IMU time-offset correction inside ±0.4 s".into()))?;
-        Ok(RunConfig {
-            noise,
-            velocity_lag,
-            time_offset: IMU_TIME_OFFSET + delta,
-            ..RunConfig::default()
-        })
-        // ANCHOR_END: real_gnss_ins_from_data
-    }
-}
-
 /// One output epoch: the antenna's position and velocity at an IMU epoch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Output {
@@ -896,6 +1078,15 @@ pub struct Output {
     pub lla: Vector3<f64>,
     /// The antenna's NED velocity (m/s).
     pub velocity: Vector3<f64>,
+    /// The body attitude: roll, pitch, yaw (rad).
+    pub attitude: Vector3<f64>,
+    /// σ of the position error N, E, D (m), from the filter's P (NaN where not computed: the
+    /// smoothed output).
+    pub sigma_position: Vector3<f64>,
+    /// σ of the velocity error N, E, D (m/s).
+    pub sigma_velocity: Vector3<f64>,
+    /// σ of the attitude error about N, E, D (rad); about D it is the heading's.
+    pub sigma_attitude: Vector3<f64>,
 }
 
 /// Counts of the updates of a run.
@@ -932,6 +1123,18 @@ pub struct Run {
     pub aligned_at: Option<f64>,
     /// The final nominal state.
     pub last: Nominal,
+    /// What looked wrong, each with its evidence: a body frame far from level at rest (a
+    /// wrong IMU-to-body rotation), GNSS innovations inconsistent over whole windows (a wrong
+    /// rotation, lever arm or time offset), the heading away from the course in motion, runs of
+    /// rejected fixes, gaps in the IMU's time stamps.
+    pub warnings: Vec<String>,
+    /// The mean NIS of the GNSS position updates per [`RunConfig::consistency_window`] after
+    /// the heading alignment: (window start, mean NIS, fixes), over the fixes fused or gated
+    /// (not the withheld ones).
+    pub nis_windows: Vec<(f64, f64, usize)>,
+    /// The median of yaw − GNSS course (rad) over the epochs after the alignment whose course
+    /// is known to 2°, and their number; NaN without any.
+    pub yaw_minus_course: (f64, usize),
 }
 
 /// Errors of a run: bad data, or a numerical failure of the filter.
@@ -980,6 +1183,17 @@ struct Filter<'a> {
     /// (time, the sum of the INS velocity changes of all predict steps up to it), over the
     /// last [`RunConfig::velocity_lag`] and a little more.
     dv: std::collections::VecDeque<(f64, Vector3<f64>)>,
+    /// (time, NIS) of every GNSS position fused or gated.
+    nis: Vec<(f64, f64)>,
+    /// … and of every GNSS velocity.
+    nis_velocity: Vec<(f64, f64)>,
+    /// Whether the heading is known (given, or aligned).
+    aligned: bool,
+
+    /// The longest run of rejected positions: (length, time of its first), and the current
+    /// run's start.
+    longest_rejected: (usize, f64),
+    run_start: f64,
 }
 
 impl Filter<'_> {
@@ -1060,15 +1274,30 @@ impl Filter<'_> {
         let lever = self.cfg.lever;
         // ANCHOR: real_gnss_ins_gnss
         let st = g.velocity.norm() * self.cfg.timing_sigma;
-        let Rp = g.position_covariance() + Matrix3::identity() * (st * st);
-        let r = self
-            .ins
-            .update_position(&g.lla, &Rp, &lever, self.gate.as_ref())?;
+        let mut Rp = g.position_covariance() + Matrix3::identity() * (st * st);
+        // Before the heading is known the lever arm points anywhere in the horizontal: its
+        // length is added to the σ, and the gate waits for the alignment.
+        let gate = if self.aligned {
+            self.gate.as_ref()
+        } else {
+            let l2 = lever.xy().norm_squared();
+            Rp[(0, 0)] += l2;
+            Rp[(1, 1)] += l2;
+            None
+        };
+        let r = self.ins.update_position(&g.lla, &Rp, &lever, gate)?;
+        self.nis.push((g.t, r.innovation().nis));
         if r.is_accepted() {
             self.counts.position += 1;
         } else {
             self.counts.position_rejected += 1;
+            if self.rejected_in_row == 0 {
+                self.run_start = g.t;
+            }
             self.rejected_in_row += 1;
+            if self.rejected_in_row > self.longest_rejected.0 {
+                self.longest_rejected = (self.rejected_in_row, self.run_start);
+            }
             if self.rejected_in_row > self.cfg.gate_lockout {
                 // The only absolute sensor must not be locked out: fuse it ungated.
                 self.ins.update_position(&g.lla, &Rp, &lever, None)?;
@@ -1081,12 +1310,15 @@ impl Filter<'_> {
         }
         if self.cfg.velocity {
             let z = g.velocity + self.motion_over_lag();
+
             let r = self.ins.update_velocity(
                 &z,
                 &g.velocity_covariance(),
                 &lever,
                 self.gate.as_ref(),
             )?;
+            self.nis_velocity.push((g.t, r.innovation().nis));
+
             if r.is_accepted() {
                 self.counts.velocity += 1;
             } else {
@@ -1118,35 +1350,61 @@ fn corrected(n: &Nominal, e: &SVector<f64, 15>) -> Nominal {
     }
 }
 
-fn output_of(n: &Nominal, w: &Vector3<f64>, lever: &Vector3<f64>, t: f64) -> Output {
+fn output_of(
+    n: &Nominal,
+    w: &Vector3<f64>,
+    lever: &Vector3<f64>,
+    t: f64,
+    P: Option<&SMatrix<f64, 15, 15>>,
+) -> Output {
     let (lla, velocity) = n.antenna(lever, w, Switches::ALL);
-    Output { t, lla, velocity }
+    let (r, p, y) = n.q.euler_angles();
+    let sd = |i: usize| Vector3::from_fn(|k, _| P.map_or(f64::NAN, |P| P[(i + k, i + k)].sqrt()));
+    Output {
+        t,
+        lla,
+        velocity,
+        attitude: Vector3::new(r, p, y),
+        sigma_position: sd(0),
+        sigma_velocity: sd(3),
+        sigma_attitude: sd(6),
+    }
 }
 
-/// Runs the loosely coupled filter over the drive.
+/// Runs the loosely coupled filter over a log.
 ///
-/// - The IMU time is `t_gps_s` + [`RunConfig::time_offset`]; samples are rotated to the body frame by
-///   [`imu_to_body`]; a sample is held over the interval to the next one.
+/// - The IMU time is `t_gps_s` + [`RunConfig::time_offset`]; samples are rotated to the body
+///   frame by [`RunConfig::c_bi`]; a sample is held over the interval to the next one, whatever
+///   its length (irregular sampling); IMU samples before the first GNSS epoch are skipped.
 /// - Alignment: roll and pitch by [`coarse_level`] from the mean of the first
 ///   `level_samples` (at rest), the gyro bias from their mean rate minus the Earth rate, the
-///   position of the last GNSS epoch at or before the first IMU sample; the heading is
-///   unobservable at rest and starts at 0 with a large σ, then is set from the GNSS velocity
-///   ([`heading_from_velocity`]) at the first fixed epoch faster than `align_speed`.
+///   position of the last GNSS epoch at or before the first IMU sample; the heading is the
+///   given one ([`RunConfig::heading`]) or, unobservable at rest, starts at 0 with a large σ
+///   and is set from the GNSS velocity ([`heading_from_velocity`]) at the first fixed epoch
+///   whose course is known to [`RunConfig::align_course_sigma`], the position and velocity
+///   restarted from that fix ([`Ins::reset_to_fix`]).
 /// - GNSS: each epoch is fused at its own time (the IMU step is split there), position then
 ///   velocity, behind the gate; epochs in the outages are withheld.
 /// - Output at every IMU epoch (after the updates at or before it) from the first to the last
 ///   GNSS epoch.
 pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run, RunError> {
     let n_level = cfg.level_samples.max(1);
+    let t_ref = imu.first().map_or(0.0, |s| s.t);
+    let t_imu = |s: &ImuSample| s.t + cfg.time_offset + cfg.time_drift * (s.t - t_ref);
+    let skip = gnss
+        .first()
+        .map_or(0, |g| imu.partition_point(|s| t_imu(s) < g.t));
+    let imu = &imu[skip..];
     if imu.len() < n_level + 2 || gnss.is_empty() {
         return Err(RunError::Data(format!(
-            "{} IMU samples and {} GNSS epochs: too few",
+            "{} IMU samples from the first GNSS epoch on and {} GNSS epochs: too few (levelling \
+             takes {n_level})",
             imu.len(),
             gnss.len()
         )));
     }
-    let C_bi = imu_to_body();
-    let t_imu = |s: &ImuSample| s.t + cfg.time_offset;
+    let mut warnings = Vec::new();
+    let C_bi = cfg.c_bi;
     let body = |s: &ImuSample| (C_bi * s.f, C_bi * s.w);
     let t0 = t_imu(&imu[0]);
     let i_start = gnss.partition_point(|g| g.t <= t0);
@@ -1164,8 +1422,43 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
     }
     f_mean /= n_level as f64;
     w_mean /= n_level as f64;
+    let f_sd = (imu[..n_level]
+        .iter()
+        .map(|s| (body(s).0 - f_mean).norm_squared())
+        .sum::<f64>()
+        / (3 * n_level.max(2) - 3) as f64)
+        .sqrt();
     let (roll, pitch) = coarse_level(&f_mean);
-    let q = UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
+    let level_span = (
+        t_imu(&imu[0]) - gnss[0].t,
+        t_imu(&imu[n_level - 1]) - gnss[0].t,
+    );
+    if roll.abs() > 30f64.to_radians() || pitch.abs() > 30f64.to_radians() {
+        warnings.push(format!(
+            "the IMU-to-body rotation looks wrong: levelling on the samples at {:.2}–{:.2} s \
+             puts the body frame at roll {:.1}°, pitch {:.1}° (mean specific force in body axes \
+             ({:.2}, {:.2}, {:.2}) m/s²; a body frame forward-right-down at rest reads about \
+             (0, 0, −9.8)); check [imu] to_body_euler_deg",
+            level_span.0,
+            level_span.1,
+            roll.to_degrees(),
+            pitch.to_degrees(),
+            f_mean.x,
+            f_mean.y,
+            f_mean.z
+        ));
+    }
+    if f_sd > 0.5 {
+        warnings.push(format!(
+            "not at rest while levelling: the specific force over the samples at {:.2}–{:.2} s \
+             varies by {f_sd:.2} m/s² per axis (RMS; at rest a few 0.1 m/s² of vibration), so \
+             the initial roll, pitch and gyro bias are off; start the log at rest or set \
+             [init] level_samples smaller",
+            level_span.0, level_span.1
+        ));
+    }
+    let yaw0 = cfg.heading.unwrap_or(0.0);
+    let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw0);
     let earth_b = q.inverse() * error_state::earth_rate(g0.lla.x);
     let start = Nominal {
         q,
@@ -1173,6 +1466,11 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
         ..Nominal::at_rest(g0.lla.x, g0.lla.y, g0.lla.z)
     };
     let [sp, sv, st, sh, sa, sg] = cfg.initial;
+    let sh = if cfg.heading.is_some() {
+        st.max(cfg.align_sigma)
+    } else {
+        sh
+    };
     let mut sig = Ins::initial_sigmas(sp, sv, st, sh, sa, sg);
     sig[2] = 2.0 * sp;
     let ins = Ins::new(start, sig, cfg.noise, Switches::ALL)?;
@@ -1186,6 +1484,11 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
         rejected_in_row: 0,
         t: t0,
         dv: std::collections::VecDeque::new(),
+        nis: Vec::new(),
+        nis_velocity: Vec::new(),
+        aligned: cfg.heading.is_some(),
+        longest_rejected: (0, f64::NAN),
+        run_start: f64::NAN,
     };
     if cfg.smooth {
         filt.steps.reserve(imu.len() + gnss.len());
@@ -1196,13 +1499,22 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
     // Per output: (the filter's nominal state, its body rate, the number of predict steps).
     let mut record: Vec<(Nominal, Vector3<f64>, usize)> = Vec::new();
     let mut next_gnss = i_start;
-    let mut aligned_at = None;
+    let lever = cfg.lever;
+    let mut aligned_at = cfg.heading.map(|_| gnss[i_start - 1].t);
     let mut at_rest = 0usize;
+    // (yaw − course) at the epochs after the alignment whose course is known to 2°.
+    let mut yaw_course: Vec<f64> = Vec::new();
     let g_local = error_state::gravity(g0.lla.x, g0.lla.z);
     let emit = |filt: &Filter, t: f64, out: &mut Vec<Output>, rec: &mut Vec<_>| {
         let n = *filt.ins.nominal();
         let w = filt.ins.body_rate();
-        out.push(output_of(&n, &w, &cfg.lever, t));
+        out.push(output_of(
+            &n,
+            &w,
+            &cfg.lever,
+            t,
+            Some(filt.ins.covariance()),
+        ));
         if cfg.smooth {
             rec.push((n, w, filt.steps.len()));
         }
@@ -1224,18 +1536,33 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
                 filt.predict(&f, &w, g.t - tc)?;
                 tc = g.t;
             }
-            if aligned_at.is_none() {
-                let speed = g.velocity.xy().norm();
-                if g.q == 1 && speed > cfg.align_speed {
-                    let psi = heading_from_velocity(&g.velocity);
-                    filt.ins.set_heading(psi, cfg.align_sigma)?;
-                    aligned_at = Some(g.t);
-                }
-            }
+            let sv = (0.5 * (g.sdv.x * g.sdv.x + g.sdv.y * g.sdv.y)).sqrt();
+            let course_sigma = sv.max(1e-3) / g.velocity.xy().norm();
             if withheld(g.t) {
                 filt.counts.withheld += 1;
+            } else if aligned_at.is_none() && g.q == 1 && course_sigma < cfg.align_course_sigma {
+                // The course is observable: the heading from it, and the position and
+                // velocity afresh from this fix (integrated along a wrong heading before).
+                let psi = heading_from_velocity(&g.velocity);
+                filt.ins
+                    .set_heading(psi, cfg.align_sigma.max(course_sigma))?;
+                let fix = crate::strapdown::Fix {
+                    lla: g.lla,
+                    velocity: g.velocity,
+                    position_std: g.sd,
+                    velocity_std: sv,
+                };
+                filt.ins.reset_to_fix(&fix, &lever)?;
+                aligned_at = Some(g.t);
+                filt.aligned = true;
             } else {
                 filt.gnss(g)?;
+                if aligned_at.is_some() && course_sigma < 2f64.to_radians() {
+                    let yaw = filt.ins.nominal().q.euler_angles().2;
+                    yaw_course.push(crate::ahrs::wrap_angle(
+                        yaw - heading_from_velocity(&g.velocity),
+                    ));
+                }
             }
         }
         if tk1 - tc > 1e-9 {
@@ -1295,16 +1622,120 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
         record
             .iter()
             .zip(&out)
-            .map(|((n, w, j), o)| output_of(&corrected(n, &e_at[*j]), w, &cfg.lever, o.t))
+            .map(|((n, w, j), o)| output_of(&corrected(n, &e_at[*j]), w, &cfg.lever, o.t, None))
             .collect()
     });
     // ANCHOR_END: real_gnss_ins_smoother
+    // What looked wrong.
+    let t_first = gnss[0].t;
+    let window = cfg.consistency_window;
+    let windows_of = |log: &[(f64, f64)]| {
+        let mut windows: Vec<(f64, f64, usize)> = Vec::new();
+        let Some(a) = aligned_at.filter(|_| window > 0.0) else {
+            return windows;
+        };
+        let mut w0 = a;
+        let mut acc = (0.0, 0usize);
+        for &(t, nis) in log.iter().filter(|(t, _)| *t > a) {
+            while t >= w0 + window {
+                if acc.1 > 0 {
+                    windows.push((w0, acc.0 / acc.1 as f64, acc.1));
+                }
+                acc = (0.0, 0);
+                w0 += window;
+            }
+            acc.0 += nis;
+            acc.1 += 1;
+        }
+        if acc.1 >= 10 {
+            windows.push((w0, acc.0 / acc.1 as f64, acc.1));
+        }
+        windows
+    };
+    // The mean of n χ²(3) values is χ²(3n)/n: its 99.9 % quantile.
+    let bound =
+        |n: usize| estimator_core::chi2::quantile(3 * n, 0.999).map_or(f64::NAN, |q| q / n as f64);
+    let nis_windows = windows_of(&filt.nis);
+    for (what, windows) in [
+        ("positions", &nis_windows),
+        ("velocities", &windows_of(&filt.nis_velocity)),
+    ] {
+        let outside: Vec<&(f64, f64, usize)> =
+            windows.iter().filter(|(_, m, n)| *m > bound(*n)).collect();
+        let total: usize = windows.iter().map(|w| w.2).sum();
+        let pooled = windows.iter().map(|w| w.1 * w.2 as f64).sum::<f64>() / total.max(1) as f64;
+        if !windows.is_empty() && outside.len() * 4 > windows.len() && pooled > bound(total) {
+            let worst = outside
+                .iter()
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("not empty");
+            warnings.push(format!(
+                "the GNSS {what} do not fit the inertial solution: their mean NIS is {pooled:.2} \
+                 over the {total} after the alignment (99.9 % bound {:.2}, 3 degrees of \
+                 freedom), and above its bound (about {:.2}) in {} of {} windows of {window} s, \
+                 first at {:.1} s, worst {:.1} at {:.1} s; a wrong IMU-to-body rotation, lever \
+                 arm or time offset does this, and so do GNSS σ far too small",
+                bound(total),
+                bound(worst.2),
+                outside.len(),
+                windows.len(),
+                outside[0].0 - t_first,
+                worst.1,
+                worst.0 - t_first
+            ));
+        }
+    }
+    let yaw_minus_course = (percentile(&yaw_course, 50.0), yaw_course.len());
+    if yaw_course.len() >= 20 && yaw_minus_course.0.abs() > 5f64.to_radians() {
+        warnings.push(format!(
+            "the body's forward axis is not along the direction of travel: the median of yaw − \
+             GNSS course is {:+.1}° over {} epochs in motion after the alignment; a wrong yaw in \
+             the IMU-to-body rotation does this (a vehicle or walker moves forward)",
+            yaw_minus_course.0.to_degrees(),
+            yaw_minus_course.1
+        ));
+    }
+    if filt.longest_rejected.0 >= 5 {
+        warnings.push(format!(
+            "{} GNSS positions rejected by the gate ({} fused anyway after {} in a row); the \
+             longest run is {} from {:.2} s",
+            filt.counts.position_rejected,
+            filt.counts.position_forced,
+            cfg.gate_lockout + 1,
+            filt.longest_rejected.0,
+            filt.longest_rejected.1 - t_first
+        ));
+    }
+    if aligned_at.is_none() {
+        warnings.push(format!(
+            "the heading was never aligned: no fixed GNSS epoch had its course known to {:.1}°; \
+             the heading stayed at its initial guess (give [init] heading_deg if it is known)",
+            cfg.align_course_sigma.to_degrees()
+        ));
+    }
+    let dt_med = median_interval(imu);
+    let gaps: Vec<usize> = (1..imu.len())
+        .filter(|&k| imu[k].t - imu[k - 1].t > 5.0 * dt_med)
+        .collect();
+    if let Some(&k) = gaps.first() {
+        warnings.push(format!(
+            "{} gaps in the IMU time stamps longer than 5 × the median interval {:.4} s; the \
+             first {:.3} s long at {:.3} s (the sample before it is held over the gap)",
+            gaps.len(),
+            dt_med,
+            imu[k].t - imu[k - 1].t,
+            t_imu(&imu[k - 1]) - t_first
+        ));
+    }
     Ok(Run {
         output: out,
         smoothed,
         counts: filt.counts,
         aligned_at,
         last: *filt.ins.nominal(),
+        warnings,
+        nis_windows,
+        yaw_minus_course,
     })
 }
 
@@ -1492,8 +1923,13 @@ mod tests {
     use approx::assert_relative_eq;
 
     #[test]
-    fn imu_to_body_is_the_readme_matrix() {
-        let c = imu_to_body();
+    fn euler_to_ctm_gives_the_readme_matrix() {
+        // drive-0708's README: Euler_to_CTM(180°, −6.79°, 185.35°).
+        let c = euler_to_ctm(
+            180f64.to_radians(),
+            (-6.79f64).to_radians(),
+            185.35f64.to_radians(),
+        );
         let readme = Matrix3::new(
             -0.988660, -0.092586, 0.118231, -0.093239, 0.995644, 0.000000, -0.117716, -0.011024,
             -0.992986,
@@ -1504,6 +1940,39 @@ mod tests {
             Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, -1.0)),
             epsilon = 1e-15
         );
+    }
+
+    #[test]
+    fn outage_windows_resolve_to_epochs() {
+        let g = |t: f64| GnssEpoch {
+            t,
+            lla: Vector3::zeros(),
+            q: 1,
+            ns: 10,
+            sd: Vector3::repeat(0.01),
+            velocity: Vector3::zeros(),
+            sdv: Vector3::repeat(0.05),
+        };
+        // 4 Hz from t0 = 1000.499 for 120 s.
+        let gnss: Vec<GnssEpoch> = (0..480).map(|k| g(1000.499 + 0.25 * k as f64)).collect();
+        let o = outages_from_windows(&gnss, &[(40.0, 55.0), (85.0, 100.0)]).unwrap();
+        assert_eq!(o.len(), 2);
+        assert!((o[0].t_a - 1000.499 - 39.75).abs() < 1e-9, "{o:?}");
+        assert!((o[0].t_b - 1000.499 - 55.0).abs() < 1e-9, "{o:?}");
+        assert_eq!((o[0].withheld, o[1].withheld), (60, 60));
+        // A window between epochs, one past the end, an empty one, overlapping ones.
+        assert!(outages_from_windows(&gnss, &[(10.1, 10.2)])
+            .unwrap_err()
+            .contains("holds no GNSS epoch"));
+        assert!(outages_from_windows(&gnss, &[(110.0, 130.0)])
+            .unwrap_err()
+            .contains("before and after"));
+        assert!(outages_from_windows(&gnss, &[(5.0, 5.0)])
+            .unwrap_err()
+            .contains("after the start"));
+        assert!(outages_from_windows(&gnss, &[(10.0, 20.0), (19.0, 30.0)])
+            .unwrap_err()
+            .contains("overlaps"));
     }
 
     #[test]
@@ -1644,8 +2113,17 @@ mod tests {
                 }
             })
             .collect();
-        let d =
-            imu_time_offset(&imu, &gnss, &Matrix3::identity(), offset, 3.0, 0.3, 0.005).unwrap();
+        let d = imu_time_offset(
+            &imu,
+            &gnss,
+            &Matrix3::identity(),
+            &Vector3::zeros(),
+            offset,
+            0.2,
+            0.3,
+            0.005,
+        )
+        .unwrap();
         assert!((d - truth).abs() < 0.005, "{d}");
         // Standing still: no course, no estimate.
         let still: Vec<GnssEpoch> = ned
@@ -1653,9 +2131,80 @@ mod tests {
             .map(|&(t, _)| epoch(&origin, t, Vector3::zeros(), Vector3::zeros()))
             .collect();
         assert_eq!(
-            imu_time_offset(&imu, &still, &Matrix3::identity(), offset, 3.0, 0.3, 0.005),
+            imu_time_offset(
+                &imu,
+                &still,
+                &Matrix3::identity(),
+                &Vector3::zeros(),
+                offset,
+                0.2,
+                0.3,
+                0.005
+            ),
             None
         );
+    }
+
+    #[test]
+    fn imu_time_drift_recovers_an_offset_and_a_drift() {
+        // The weaving car of the test above for 300 s; the IMU's clock runs off by ρ, so its
+        // time stamps read δ + ρ (t − t₀) early against `offset` = −0.1.
+        let origin = Nominal::at_rest(0.7, -1.8, 1600.0);
+        let rate = |t: f64| 0.3 * (0.5 * t).sin() + 0.1 * (0.23 * t).sin();
+        let heading =
+            |t: f64| 0.6 * (1.0 - (0.5 * t).cos()) + 0.1 / 0.23 * (1.0 - (0.23 * t).cos());
+        let mut p = Vector3::zeros();
+        let mut ned = Vec::new();
+        let h = 0.001;
+        for k in 0..=300_000 {
+            let t = k as f64 * h;
+            if k % 250 == 0 {
+                ned.push((t, p));
+            }
+            let psi = heading(t + 0.5 * h);
+            p += Vector3::new(psi.cos(), psi.sin(), 0.0) * (8.0 * h);
+        }
+        let gnss: Vec<GnssEpoch> = ned
+            .iter()
+            .map(|&(t, p)| epoch(&origin, t, p, Vector3::zeros()))
+            .collect();
+        let offset = -0.1;
+        let imu_with = |delta: f64, rho: f64| -> Vec<ImuSample> {
+            let t0 = 0.3;
+            (0..29_800)
+                .map(|k| {
+                    let t = t0 + 0.01 * k as f64;
+                    let t_gps = t + offset + delta + rho * (t - t0);
+                    ImuSample {
+                        t,
+                        f: Vector3::zeros(),
+                        w: Vector3::new(0.0, 0.0, rate(t_gps + 0.005)),
+                    }
+                })
+                .collect()
+        };
+        let (c, l) = (Matrix3::identity(), Vector3::zeros());
+        let fit = |imu: &[ImuSample], gnss: &[GnssEpoch], drift: Option<f64>| {
+            imu_time_drift(imu, gnss, &c, &l, offset, drift, 0.2, 0.3, 0.005)
+        };
+        for (delta, rho) in [(-0.03, -3e-4), (0.02, 2e-4), (-0.05, 0.0)] {
+            let (d, r) = fit(&imu_with(delta, rho), &gnss, None).unwrap();
+            assert!((d - delta).abs() < 0.002, "δ {d} for {delta}");
+            assert!((r - rho).abs() < 1e-5, "ρ {r} for {rho}");
+            // With the drift given, the offset alone is fitted.
+            let (d, r) = fit(&imu_with(delta, rho), &gnss, Some(rho)).unwrap();
+            assert!((d - delta).abs() < 0.003 && r == rho, "δ {d} for {delta}");
+        }
+        // The offset alone lands on the mean shift, away from both ends' shifts.
+        let imu = imu_with(-0.03, -3e-4);
+        let mean = imu_time_offset(&imu, &gnss, &c, &l, offset, 0.2, 0.3, 0.005).unwrap();
+        assert!((mean - (-0.03 - 3e-4 * 149.0)).abs() < 0.01, "{mean}");
+        // Standing still: no course, no estimate.
+        let still: Vec<GnssEpoch> = ned
+            .iter()
+            .map(|&(t, _)| epoch(&origin, t, Vector3::zeros(), Vector3::zeros()))
+            .collect();
+        assert_eq!(fit(&imu, &still, None), None);
     }
 
     #[test]

@@ -5,14 +5,14 @@
 //! end-of-outage horizontal 6.59 m), C (no outages, 95th percentiles 0.087 / 0.095 / 0.022 m)
 //! and A (velocity matching after the fact, 0.211 / 0.375 / 0.111 m).
 
-use estimator_models::gnss_ins::{
-    evaluate, outage_windows, read_imu, read_pos, run, Nhc, RunConfig, IMU_TIME_OFFSET,
-};
+use estimator_models::gnss_ins::settings::Settings;
+use estimator_models::gnss_ins::{evaluate, read_imu, read_pos, run, Nhc, RunConfig};
 
 const DIR: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/../../shared/data/ins/drive-0708"
 );
+const SETTINGS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/drive-0708.toml");
 const T0: f64 = 1436038458.499;
 
 #[test]
@@ -27,8 +27,14 @@ fn drive_0708_outages_and_targets() {
     assert_eq!((imu.len(), gnss.len()), (54858, 2197));
     assert!((gnss[0].t - T0).abs() < 1e-6);
 
-    // The README's 11 windows: t_a = 39.75 + 45 k, t_b = 55 + 45 k, 60 epochs withheld each.
-    let outages = outage_windows(&imu, &gnss);
+    // The settings file's windows resolve to the README's 11 outages: t_a = 39.75 + 45 k,
+    // t_b = 55 + 45 k, 60 epochs withheld each.
+    let text = std::fs::read_to_string(SETTINGS).unwrap();
+    let resolved = Settings::from_toml(&text, SETTINGS)
+        .unwrap()
+        .resolve(&imu, &gnss)
+        .unwrap();
+    let outages = resolved.config.outages.clone();
     assert_eq!(outages.len(), 11);
     for (k, o) in outages.iter().enumerate() {
         let k = k as f64;
@@ -36,24 +42,26 @@ fn drive_0708_outages_and_targets() {
         assert!((o.t_b - T0 - (55.0 + 45.0 * k)).abs() < 1e-6, "{o:?}");
         assert_eq!(o.withheld, 60);
     }
-
-    // From the data alone (no truth): the white noise from the IMU's first differences, the
-    // GNSS velocity's latency from the GNSS positions, and the IMU time offset corrected by
-    // aligning the gyro's yaw rate with the GNSS course rate. Biases from the README.
-    let from_data = RunConfig::from_data(&imu, &gnss, 0.01).unwrap();
-    let (lag, delta) = (
-        from_data.velocity_lag,
-        from_data.time_offset - IMU_TIME_OFFSET,
+    assert!(resolved.warnings.is_empty(), "{:?}", resolved.warnings);
+    // From the data alone (no truth): the sample interval, the GNSS velocity's latency from
+    // the GNSS positions, and the IMU time offset from the gyro's yaw rate against the GNSS
+    // course rate.
+    let (lag, offset, drift) = (
+        resolved.config.velocity_lag,
+        resolved.config.time_offset,
+        resolved.config.time_drift,
     );
-    eprintln!("GNSS velocity lag {lag:.4} s, IMU time offset correction {delta:+.4} s");
+    eprintln!("GNSS velocity lag {lag:.4} s, IMU time offset {offset:+.4} s, drift {drift:.3e}");
+    assert!((resolved.sample_interval - 0.01).abs() < 1e-4);
     // Both lie where the README's own checks put them: the velocity about half the 0.25 s
-    // epoch behind the position; the IMU log received up to 0.15 s late (median 0.069 s).
+    // epoch behind the position; the IMU log received up to 0.15 s late (median 0.069 s)
+    // on top of upstream's −0.125 s, here at the middle of the log; the offset grows later
+    // over the log (−0.139 s fitted on the first 100 s, −0.274 s on the last).
     assert!((0.05..0.2).contains(&lag), "{lag}");
-    assert!((-0.15..0.0).contains(&delta), "{delta}");
-    let base = RunConfig {
-        outages: outages.clone(),
-        ..from_data
-    };
+    let middle = offset + drift * 0.5 * (imu[imu.len() - 1].t - imu[0].t);
+    assert!((-0.125 - 0.15..-0.125).contains(&middle), "{middle}");
+    assert!((-4e-4..-2e-4).contains(&drift), "{drift}");
+    let base = resolved.config;
 
     // Real time with NHC, and the RTS-smoothed trajectory of the same run.
     let cfg = RunConfig {

@@ -14,9 +14,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use estimator_core::nalgebra::Vector3;
+use estimator_models::gnss_ins::settings::{Resolved, Settings};
 use estimator_models::gnss_ins::{
-    datasheet_noise, evaluate, noise_at_rest, outage_windows, read_imu, read_pos, run, Evaluation,
-    GnssEpoch, ImuSample, LocalNed, Nhc, Outage, Run, RunConfig, IMU_TIME_OFFSET,
+    datasheet_noise, evaluate, noise_at_rest, read_imu, read_pos, run, Evaluation, GnssEpoch,
+    ImuSample, LocalNed, Nhc, Outage, Run, RunConfig,
 };
 use estimator_models::strapdown::ImuNoise;
 
@@ -66,6 +67,16 @@ pub fn data_dir() -> Option<PathBuf> {
     crate::generated::shared_data("ins").map(|d| d.join("drive-0708"))
 }
 
+/// Upstream's IMU time offset (`drive_config.py`'s `imu_t_off`, as the README gives it; the
+/// settings estimate the offset around it).
+pub const UPSTREAM_TIME_OFFSET: f64 = -0.125;
+
+/// The drive's settings file, `examples/drive-0708.toml` (what `estimator gnss-ins` reads).
+pub const SETTINGS: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../examples/drive-0708.toml"
+);
+
 /// The drive: the IMU log, the GNSS solution and upstream's outages resolved to GNSS epochs.
 #[derive(Debug, Clone)]
 pub struct Drive {
@@ -75,21 +86,31 @@ pub struct Drive {
     pub gnss: Vec<GnssEpoch>,
     /// The eleven outages.
     pub outages: Vec<Outage>,
+    /// The settings of [`SETTINGS`] resolved on the data (time offset and velocity latency
+    /// estimated, white noise from the data).
+    pub resolved: Resolved,
 }
 
-/// Reads the drive from `dir`; an error names the file, line and column.
+/// Reads the drive from `dir` and its settings; an error names the file, line and column.
 pub fn load(dir: &Path) -> Result<Drive, String> {
     let path = |f: &str| dir.join(f).to_string_lossy().to_string();
     let imu = read_imu(&path("imu.csv")).map_err(|e| e.to_string())?;
     let gnss = read_pos(&path("gnss.pos")).map_err(|e| e.to_string())?;
-    let outages = outage_windows(&imu, &gnss);
-    Ok(Drive { imu, gnss, outages })
+    let text = std::fs::read_to_string(SETTINGS).map_err(|e| format!("{SETTINGS}: {e}"))?;
+    let resolved = Settings::from_toml(&text, SETTINGS)?.resolve(&imu, &gnss)?;
+    let outages = resolved.config.outages.clone();
+    Ok(Drive {
+        imu,
+        gnss,
+        outages,
+        resolved,
+    })
 }
 
 /// The three runs of the chapter and their evaluations.
 #[derive(Debug, Clone)]
 pub struct Runs {
-    /// The settings from the data ([`RunConfig::from_data`]) with the outages.
+    /// The settings of `examples/drive-0708.toml`, resolved on the data.
     pub config: RunConfig,
     /// Real time, GNSS position and velocity, no constraints.
     pub plain: Run,
@@ -109,11 +130,7 @@ impl Runs {
     /// If the data give no settings or a run fails (with its message).
     pub fn new(d: &Drive) -> Result<Runs, String> {
         // ANCHOR: real_gnss_ins_runs
-        let from_data = RunConfig::from_data(&d.imu, &d.gnss, 0.01).map_err(|e| e.to_string())?;
-        let config = RunConfig {
-            outages: d.outages.clone(),
-            ..from_data
-        };
+        let config = d.resolved.config.clone();
         let with_nhc = RunConfig {
             nhc: Some(Nhc::default()),
             smooth: true,
@@ -218,11 +235,13 @@ pub fn settings(d: &Drive, r: &Runs) -> String {
         "GNSS velocity lag (from the GNSS solution alone): {:.4} s",
         r.config.velocity_lag
     );
+    let span = d.imu[d.imu.len() - 1].t - d.imu[0].t;
     let _ = writeln!(
         s,
-        "IMU time offset: upstream {IMU_TIME_OFFSET:+.3} s, corrected from the yaw rate by {:+.4} s to {:+.4} s",
-        r.config.time_offset - IMU_TIME_OFFSET,
-        r.config.time_offset
+        "IMU time offset: upstream {UPSTREAM_TIME_OFFSET:+.3} s; fitted from the yaw rate with its drift {:+.3e} s/s: {:+.4} s at the first sample, {:+.4} s at the last",
+        r.config.time_drift,
+        r.config.time_offset,
+        r.config.time_offset + r.config.time_drift * span
     );
     for (name, run) in [
         ("no constraints", &r.plain),
@@ -547,10 +566,12 @@ pub fn exercises(d: &Drive, r: &Runs) -> String {
     speeds.sort_by(f64::total_cmp);
     let median = estimator_models::gnss_ins::percentile(&speeds, 50.0);
     let p95 = estimator_models::gnss_ins::percentile(&speeds, 95.0);
-    let delta = r.config.time_offset - IMU_TIME_OFFSET;
+    // The correction to upstream's offset at the middle of the log.
+    let span = d.imu[d.imu.len() - 1].t - d.imu[0].t;
+    let delta = r.config.time_offset + r.config.time_drift * 0.5 * span - UPSTREAM_TIME_OFFSET;
     let _ = writeln!(
         s,
-        "speed over ground: median {median:.2} m/s, 95th percentile {p95:.2} m/s; the {:+.4} s time-offset correction is {:.3} m at the median speed",
+        "speed over ground: median {median:.2} m/s, 95th percentile {p95:.2} m/s; the {:+.4} s time-offset correction (at the middle of the log) is {:.3} m at the median speed",
         delta,
         (delta * median).abs()
     );

@@ -10,9 +10,10 @@
 use std::sync::OnceLock;
 
 use estimator_book::generated::check_or_bless;
+use estimator_book::real_gnss_ins::UPSTREAM_TIME_OFFSET;
 use estimator_book::real_gnss_ins::{self, Drive, Runs, B_END_HORIZONTAL, T0};
 use estimator_core::nalgebra::Vector3;
-use estimator_models::gnss_ins::{datasheet_noise, noise_at_rest, IMU_TIME_OFFSET};
+use estimator_models::gnss_ins::{datasheet_noise, noise_at_rest};
 
 /// The drive and its runs, made once; `None` when the data are absent.
 fn shared() -> Option<&'static (Drive, Runs)> {
@@ -72,9 +73,18 @@ fn windows_and_settings_are_the_readmes() {
         assert_eq!(o.withheld, 60);
     }
     let lag = r.config.velocity_lag;
-    let delta = r.config.time_offset - IMU_TIME_OFFSET;
+    // The correction to upstream's offset at the middle of the log (the offset drifts over
+    // it: −0.139 s fitted on the first 100 s, −0.274 s on the last), inside the README's
+    // check of the time tags (the IMU data received up to 0.15 s late).
+    let span = d.imu[d.imu.len() - 1].t - d.imu[0].t;
+    let delta = r.config.time_offset + r.config.time_drift * 0.5 * span - UPSTREAM_TIME_OFFSET;
     assert!((0.05..0.2).contains(&lag), "{lag}");
     assert!((-0.15..0.0).contains(&delta), "{delta}");
+    assert!(
+        (-4e-4..-2e-4).contains(&r.config.time_drift),
+        "{}",
+        r.config.time_drift
+    );
     assert_eq!(r.nhc.counts.withheld, 660);
     assert_eq!(r.no_outage.counts.withheld, 0);
     // The noise the runs use (first differences over the drive) is above the noise of the car
@@ -189,7 +199,7 @@ fn datasheet_noise_makes_the_gate_reject_the_gnss() {
         return;
     };
     let d = real_gnss_ins::load(&dir).expect("the drive reads");
-    let from_data = RunConfig::from_data(&d.imu, &d.gnss, 0.01).expect("settings");
+    let from_data = d.resolved.config.clone();
     for lockout in [4, usize::MAX] {
         let cfg = RunConfig {
             outages: d.outages.clone(),

@@ -1,18 +1,22 @@
 //! `estimator gnss OBS NAV`: SPP and the EKF over RINEX files. (Owned by the demo/gnss/plot work.)
 //!
-//! Everything GNSS is `estimator_models::gnss`: the RINEX readers, single-point positioning
-//! ([`spp`]) and the pv EKF ([`run_ekf`]) with their default options (15° mask, elevation
-//! weights, Klobuchar ionosphere, Saastamoinen troposphere, GDOP limit 30). This file reads the
-//! files, maps their errors to [`CliError`], and prints and writes what they return.
+//! Everything GNSS is `estimator_models::gnss`: the RINEX readers (plain, gzip, Unix compress,
+//! CRINEX; RINEX 2, 3 and 4 navigation), single-point positioning ([`spp`]) and the pv EKF
+//! ([`run_ekf`]) with [`SppOptions`] (15° mask, elevation weights, Klobuchar ionosphere,
+//! Saastamoinen troposphere, GDOP limit 30 by default; the flags change the mask, the two
+//! corrections and the GDOP limit). This file reads the files, maps their errors to
+//! [`CliError`], and prints (as text or one JSON object) and writes what they return.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use clap::Args;
+use clap::{Args, ValueEnum};
+use serde_json::{json, Value};
 use estimator_core::nalgebra::Vector3;
 use estimator_models::gnss::geodesy::ecef_to_enu;
 use estimator_models::gnss::positioning::{
-    enu_statistics, run_ekf, spp, EkfEpoch, EkfOptions, EnuStats, EpochSolution, SppOptions,
+    enu_statistics, run_ekf, spp, EkfEpoch, EkfOptions, EnuStats, EpochSolution, NoSolution,
+    SppOptions,
 };
 use estimator_models::gnss::rinex::{self, NavFile, ObsFile, RinexError};
 
@@ -31,20 +35,96 @@ pub struct GnssArgs {
     /// Output CSV of the epochs' solutions (`-` for standard output): one row per epoch.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Elevation mask (degrees, 0 to 90): satellites lower than this are not used.
+    #[arg(long, value_name = "DEG", default_value_t = 15.0)]
+    pub elevation_mask: f64,
+    /// Ionosphere correction: the broadcast Klobuchar model of the navigation file, or none.
+    #[arg(long, value_enum, default_value_t = Iono::Klobuchar)]
+    pub iono: Iono,
+    /// Troposphere correction: the Saastamoinen model (standard atmosphere, 70 % humidity), or none.
+    #[arg(long, value_enum, default_value_t = Tropo::Saastamoinen)]
+    pub tropo: Tropo,
+    /// Largest GDOP of a single-point fix: epochs with a larger GDOP are not used (and counted).
+    #[arg(long, value_name = "X", default_value_t = 30.0)]
+    pub gdop_max: f64,
+    /// Print one JSON object (statistics, epoch counts, options) instead of the text report.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `--iono`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Iono {
+    /// Klobuchar, with the α and β of the navigation file.
+    Klobuchar,
+    /// No ionosphere correction.
+    None,
+}
+
+/// `--tropo`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Tropo {
+    /// Saastamoinen.
+    Saastamoinen,
+    /// No troposphere correction.
+    None,
+}
+
+impl GnssArgs {
+    /// The solver options of the flags; a value outside its range is a usage error.
+    fn options(&self) -> Result<SppOptions, CliError> {
+        if !(0.0..90.0).contains(&self.elevation_mask) {
+            return Err(CliError::Usage(format!(
+                "--elevation-mask {}: expected degrees in [0, 90)",
+                self.elevation_mask
+            )));
+        }
+        if !(self.gdop_max.is_finite() && self.gdop_max > 0.0) {
+            return Err(CliError::Usage(format!(
+                "--gdop-max {}: expected a positive number",
+                self.gdop_max
+            )));
+        }
+        Ok(SppOptions {
+            elevation_mask: self.elevation_mask.to_radians(),
+            ionosphere: self.iono == Iono::Klobuchar,
+            troposphere: self.tropo == Tropo::Saastamoinen,
+            max_gdop: self.gdop_max,
+            ..SppOptions::default()
+        })
+    }
 }
 
 /// Runs the GNSS solutions.
 pub fn gnss(args: &GnssArgs) -> Result<(), CliError> {
     let reference = args.reference.as_deref().map(parse_reference).transpose()?;
-    let obs = read(&args.obs, rinex::parse_obs)?;
-    let nav = read(&args.nav, rinex::parse_nav)?;
-    let run = solve(&obs, &nav)?;
+    let options = args.options()?;
+    let obs = read(&args.obs, rinex::parse_obs_bytes)?;
+    let nav = read(&args.nav, rinex::parse_nav_bytes)?;
+    let iono_missing = options.ionosphere && nav.klobuchar().is_none();
+    if iono_missing {
+        eprintln!(
+            "warning: {}: no Klobuchar parameters (ION ALPHA/BETA, IONOSPHERIC CORR GPSA/GPSB or \
+             a RINEX 4 ION LNAV record); running without the ionosphere correction",
+            args.nav.display()
+        );
+    }
+    let run = solve(&obs, &nav, &options)?;
+    let summary = Summary::new(&run, reference.as_ref());
 
     let out = std::io::stdout();
     let mut out = out.lock();
     let to_stdout = args.output.as_deref().is_some_and(crate::is_stdout);
-    if !to_stdout {
-        report(&mut out, args, &obs, &nav, &run, reference.as_ref())
+    if to_stdout && args.json {
+        return Err(CliError::Usage(
+            "--json and -o - both write to standard output: give -o a file".into(),
+        ));
+    }
+    if args.json {
+        let value = json_report(args, &obs, &nav, &summary, iono_missing);
+        writeln!(out, "{value:#}").map_err(|e| CliError::io(Path::new("<stdout>"), e))?;
+    } else if !to_stdout {
+        report(&mut out, args, &obs, &nav, &run, &summary, iono_missing)
             .map_err(|e| CliError::io(Path::new("<stdout>"), e))?;
     }
     if let Some(path) = &args.output {
@@ -55,6 +135,11 @@ pub fn gnss(args: &GnssArgs) -> Result<(), CliError> {
                 .map_err(|e| CliError::io(Path::new("<stdout>"), e))?;
         } else {
             std::fs::write(path, text).map_err(|e| CliError::io(path, e))?;
+            let mut out: Box<dyn Write> = if args.json {
+                Box::new(std::io::stderr())
+            } else {
+                Box::new(&mut out)
+            };
             writeln!(
                 out,
                 "wrote {} ({} rows, one per epoch)",
@@ -76,11 +161,182 @@ struct Run {
 }
 
 #[allow(non_snake_case)]
-fn solve(obs: &ObsFile, nav: &NavFile) -> Result<Run, CliError> {
-    let spp = spp(obs, nav, &SppOptions::default());
-    let (ekf, P) = run_ekf(obs, nav, &EkfOptions::default())
+fn solve(obs: &ObsFile, nav: &NavFile, options: &SppOptions) -> Result<Run, CliError> {
+    let spp = spp(obs, nav, options);
+    let ekf_options = EkfOptions {
+        spp: *options,
+        ..EkfOptions::default()
+    };
+    let (ekf, P) = run_ekf(obs, nav, &ekf_options)
         .map_err(|e| CliError::Run(format!("EKF: no epoch gives a first fix (last: {e})")))?;
     Ok(Run { spp, ekf, P })
+}
+
+/// Why SPP epochs have no fix, counted.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+struct Skips {
+    too_few_satellites: usize,
+    gdop: usize,
+    chi2: usize,
+    solver: usize,
+    event: usize,
+}
+
+impl Skips {
+    fn total(&self) -> usize {
+        self.too_few_satellites + self.gdop + self.chi2 + self.solver + self.event
+    }
+
+    fn json(&self) -> Value {
+        json!({
+            "too_few_satellites": self.too_few_satellites,
+            "gdop": self.gdop,
+            "chi2": self.chi2,
+            "solver": self.solver,
+            "event": self.event,
+        })
+    }
+}
+
+/// What the report prints: per solution, its errors' statistics against the reference (or
+/// about the mean position when there is none) and its epoch counts.
+struct Summary {
+    /// The point the errors are taken from.
+    origin: Vector3<f64>,
+    /// `true`: the given reference; `false`: the mean of the SPP fixes.
+    against_reference: bool,
+    spp_errors: Vec<Vector3<f64>>,
+    ekf_errors: Vec<Vector3<f64>>,
+    spp: Option<EnuStats>,
+    ekf: Option<EnuStats>,
+    skips: Skips,
+    /// Mean number of satellites in the SPP fixes.
+    mean_satellites: Option<f64>,
+    spp_total: usize,
+    ekf_predicted_only: usize,
+}
+
+impl Summary {
+    fn new(run: &Run, reference: Option<&Vector3<f64>>) -> Summary {
+        let fixes: Vec<_> = run.spp.iter().filter_map(|s| s.result.as_ref().ok()).collect();
+        let mut skips = Skips::default();
+        for s in &run.spp {
+            match &s.result {
+                Ok(_) => {}
+                Err(NoSolution::TooFewSatellites { .. }) => skips.too_few_satellites += 1,
+                Err(NoSolution::Gdop(_)) => skips.gdop += 1,
+                Err(NoSolution::Chi2 { .. }) => skips.chi2 += 1,
+                Err(NoSolution::Solver(_)) => skips.solver += 1,
+                Err(NoSolution::Event(_)) => skips.event += 1,
+            }
+        }
+        let (origin, against_reference) = match reference {
+            Some(r) => (*r, true),
+            None if !fixes.is_empty() => (
+                fixes.iter().map(|f| f.position).sum::<Vector3<f64>>() / fixes.len() as f64,
+                false,
+            ),
+            None => (Vector3::zeros(), false),
+        };
+        let spp_errors: Vec<_> = if fixes.is_empty() {
+            Vec::new()
+        } else {
+            fixes.iter().map(|f| f.enu_error(&origin)).collect()
+        };
+        let ekf_errors: Vec<_> = if fixes.is_empty() {
+            Vec::new()
+        } else {
+            run.ekf.iter().map(|e| e.enu_error(&origin)).collect()
+        };
+        let mean_satellites = (!fixes.is_empty()).then(|| {
+            fixes.iter().map(|f| f.satellites.len()).sum::<usize>() as f64 / fixes.len() as f64
+        });
+        Summary {
+            origin,
+            against_reference,
+            spp: enu_statistics(&spp_errors),
+            ekf: enu_statistics(&ekf_errors),
+            spp_errors,
+            ekf_errors,
+            skips,
+            mean_satellites,
+            spp_total: run.spp.len(),
+            ekf_predicted_only: run.ekf.iter().filter(|e| e.predicted_only).count(),
+        }
+    }
+}
+
+/// The statistics of one solution as JSON members (null where there are no epochs).
+fn stats_json(s: Option<&EnuStats>, errors: &[Vector3<f64>]) -> serde_json::Map<String, Value> {
+    let v3 = |v: &Vector3<f64>| json!([v.x, v.y, v.z]);
+    let mut m = serde_json::Map::new();
+    match s {
+        Some(s) => {
+            m.insert("mean_enu_m".into(), v3(&s.mean));
+            m.insert("std_enu_m".into(), v3(&s.std));
+            m.insert("rms_enu_m".into(), v3(&s.rms));
+            m.insert("max_abs_enu_m".into(), v3(&max_abs(errors)));
+            m.insert("horizontal_rms_m".into(), json!(s.horizontal_rms));
+            m.insert("rms_3d_m".into(), json!(s.rms_3d));
+        }
+        None => {
+            for k in [
+                "mean_enu_m",
+                "std_enu_m",
+                "rms_enu_m",
+                "max_abs_enu_m",
+                "horizontal_rms_m",
+                "rms_3d_m",
+            ] {
+                m.insert(k.into(), Value::Null);
+            }
+        }
+    }
+    m
+}
+
+/// The `--json` object: the SPP solution's statistics and counts at the top level, the EKF's
+/// in `ekf`, the options and files in `options`, `obs` and `nav`.
+fn json_report(
+    args: &GnssArgs,
+    obs: &ObsFile,
+    nav: &NavFile,
+    s: &Summary,
+    iono_missing: bool,
+) -> Value {
+    let mut top = serde_json::Map::new();
+    top.insert("obs".into(), json!(args.obs.display().to_string()));
+    top.insert("nav".into(), json!(args.nav.display().to_string()));
+    top.insert("obs_epochs".into(), json!(obs.epochs.len()));
+    top.insert("ephemerides".into(), json!(nav.ephemerides.len()));
+    top.insert(
+        "options".into(),
+        json!({
+            "elevation_mask_deg": args.elevation_mask,
+            "iono": match args.iono { Iono::Klobuchar => "klobuchar", Iono::None => "none" },
+            "iono_applied": args.iono == Iono::Klobuchar && !iono_missing,
+            "tropo": match args.tropo { Tropo::Saastamoinen => "saastamoinen", Tropo::None => "none" },
+            "gdop_max": args.gdop_max,
+        }),
+    );
+    top.insert(
+        "errors_relative_to".into(),
+        json!(if s.against_reference { "reference" } else { "mean_position" }),
+    );
+    top.insert("origin_ecef_m".into(), json!([s.origin.x, s.origin.y, s.origin.z]));
+    top.insert("solution".into(), json!("spp"));
+    top.insert("epochs".into(), json!(s.spp_errors.len()));
+    top.insert("epochs_total".into(), json!(s.spp_total));
+    top.insert("epochs_skipped".into(), json!(s.skips.total()));
+    top.insert("skipped".into(), s.skips.json());
+    top.insert("mean_satellites".into(), json!(s.mean_satellites));
+    top.extend(stats_json(s.spp.as_ref(), &s.spp_errors));
+    let mut ekf = serde_json::Map::new();
+    ekf.insert("epochs".into(), json!(s.ekf_errors.len()));
+    ekf.insert("predicted_only".into(), json!(s.ekf_predicted_only));
+    ekf.extend(stats_json(s.ekf.as_ref(), &s.ekf_errors));
+    top.insert("ekf".into(), Value::Object(ekf));
+    Value::Object(top)
 }
 
 /// Parses `X,Y,Z` (m, ECEF); anything else is a usage error.
@@ -114,10 +370,9 @@ fn parse_reference(text: &str) -> Result<Vector3<f64>, CliError> {
 
 /// Reads `path` (an I/O error names it) and parses it with `parse` (an error gives file, line
 /// and column).
-fn read<T>(path: &Path, parse: fn(&str, &str) -> Result<T, RinexError>) -> Result<T, CliError> {
+fn read<T>(path: &Path, parse: fn(&[u8], &str) -> Result<T, RinexError>) -> Result<T, CliError> {
     let bytes = std::fs::read(path).map_err(|e| CliError::io(path, e))?;
-    let text = String::from_utf8_lossy(&bytes);
-    parse(&text, &path.display().to_string()).map_err(|e| CliError::Input {
+    parse(&bytes, &path.display().to_string()).map_err(|e| CliError::Input {
         file: PathBuf::from(e.file),
         line: e.line,
         column: e.column.unwrap_or(0),
@@ -133,19 +388,32 @@ fn max_abs(errors: &[Vector3<f64>]) -> Vector3<f64> {
 fn stats_row(
     out: &mut impl Write,
     name: &str,
+    stats: Option<&EnuStats>,
     errors: &[Vector3<f64>],
-) -> std::io::Result<Option<EnuStats>> {
-    let Some(s) = enu_statistics(errors) else {
-        writeln!(out, "{name:<5} no epochs")?;
-        return Ok(None);
+) -> std::io::Result<()> {
+    let Some(s) = stats else {
+        return writeln!(out, "{name:<5} no epochs");
     };
     let m = max_abs(errors);
     writeln!(
         out,
-        "{name:<5} {:>4}  {:>7.3} {:>7.3} {:>7.3}  {:>6.3} {:>6.3} {:>6.3}  {:>6.3} {:>6.3} {:>6.3}  {:>6.3}",
-        s.n, s.mean.x, s.mean.y, s.mean.z, s.rms.x, s.rms.y, s.rms.z, m.x, m.y, m.z, s.horizontal_rms
-    )?;
-    Ok(Some(s))
+        "{name:<5} {:>4}  {:>7.3} {:>7.3} {:>7.3}  {:>6.3} {:>6.3} {:>6.3}  {:>6.3} {:>6.3} {:>6.3}  {:>6.3} {:>6.3} {:>6.3}  {:>6.3} {:>6.3}",
+        s.n,
+        s.mean.x,
+        s.mean.y,
+        s.mean.z,
+        s.std.x,
+        s.std.y,
+        s.std.z,
+        s.rms.x,
+        s.rms.y,
+        s.rms.z,
+        m.x,
+        m.y,
+        m.z,
+        s.horizontal_rms,
+        s.rms_3d
+    )
 }
 
 fn report(
@@ -154,7 +422,8 @@ fn report(
     obs: &ObsFile,
     nav: &NavFile,
     run: &Run,
-    reference: Option<&Vector3<f64>>,
+    summary: &Summary,
+    iono_missing: bool,
 ) -> std::io::Result<()> {
     let n = obs.epochs.len();
     let span = match (obs.epochs.first(), obs.epochs.last()) {
@@ -172,62 +441,95 @@ fn report(
         args.nav.display(),
         nav.ephemerides.len()
     )?;
+    let iono = match (args.iono, iono_missing) {
+        (Iono::Klobuchar, false) => "broadcast (Klobuchar) ionosphere",
+        (Iono::Klobuchar, true) => "no ionosphere (the navigation file has no Klobuchar parameters)",
+        (Iono::None, _) => "no ionosphere",
+    };
+    let tropo = match args.tropo {
+        Tropo::Saastamoinen => "Saastamoinen troposphere",
+        Tropo::None => "no troposphere",
+    };
     writeln!(
         out,
         "Single-point positioning (least squares on the C1 pseudoranges, each epoch alone) and \
          the pv EKF (position, velocity, clock; constant-velocity model across epochs). Options: \
-         15° mask, elevation weights, broadcast ionosphere, Saastamoinen troposphere, GDOP ≤ 30."
+         {}° mask, elevation weights, {iono}, {tropo}, GDOP ≤ {}.",
+        args.elevation_mask, args.gdop_max
     )?;
-    let solved = run.spp.iter().filter(|s| s.result.is_ok()).count();
+    let solved = summary.spp_errors.len();
     writeln!(out, "SPP: {solved} of {} epochs solved", run.spp.len())?;
+    let k = &summary.skips;
+    writeln!(
+        out,
+        "SPP epochs skipped: {} (too few satellites {}, GDOP above {} {}, χ² test {}, solver {}, events {})",
+        k.total(),
+        k.too_few_satellites,
+        args.gdop_max,
+        k.gdop,
+        k.chi2,
+        k.solver,
+        k.event
+    )?;
+    if let Some(m) = summary.mean_satellites {
+        writeln!(out, "SPP satellites used per epoch: {m:.2} on average")?;
+    }
     for s in run.spp.iter().filter(|s| s.result.is_err()) {
         if let Err(e) = &s.result {
             writeln!(out, "  tow {:.3}: no solution: {e}", s.time.tow)?;
         }
     }
-    let predicted = run.ekf.iter().filter(|e| e.predicted_only).count();
     writeln!(
         out,
         "EKF: {} epochs ({} prediction only)",
         run.ekf.len(),
-        predicted
+        summary.ekf_predicted_only
     )?;
-    if let Some(r) = reference {
-        let spp_errors: Vec<_> = run
-            .spp
-            .iter()
-            .filter_map(|s| s.result.as_ref().ok())
-            .map(|f| f.enu_error(r))
-            .collect();
-        let ekf_errors: Vec<_> = run.ekf.iter().map(|e| e.enu_error(r)).collect();
+    let o = summary.origin;
+    if summary.against_reference {
         writeln!(
             out,
             "\nENU error against the reference ({:.4}, {:.4}, {:.4}) m, in metres:",
-            r.x, r.y, r.z
+            o.x, o.y, o.z
         )?;
+    } else if summary.spp.is_some() {
         writeln!(
             out,
-            "{:<5} {:>4}  {:>7} {:>7} {:>7}  {:>6} {:>6} {:>6}  {:>6} {:>6} {:>6}  {:>6}",
+            "\nNo --reference: the spread around the mean SPP position ({:.4}, {:.4}, {:.4}) m, \
+             in metres (the SPP mean is zero by construction; this is precision, not accuracy):",
+            o.x, o.y, o.z
+        )?;
+    }
+    if summary.spp.is_some() || summary.against_reference {
+        writeln!(
+            out,
+            "{:<5} {:>4}  {:>7} {:>7} {:>7}  {:>6} {:>6} {:>6}  {:>6} {:>6} {:>6}  {:>6} {:>6} {:>6}  {:>6} {:>6}",
             "",
             "n",
             "mean E",
             "mean N",
             "mean U",
+            "std E",
+            "std N",
+            "std U",
             "rms E",
             "rms N",
             "rms U",
             "max E",
             "max N",
             "max U",
-            "hRMS"
+            "hRMS",
+            "3D"
         )?;
-        stats_row(out, "SPP", &spp_errors)?;
-        stats_row(out, "EKF", &ekf_errors)?;
+        stats_row(out, "SPP", summary.spp.as_ref(), &summary.spp_errors)?;
+        stats_row(out, "EKF", summary.ekf.as_ref(), &summary.ekf_errors)?;
         writeln!(
             out,
-            "(max is the largest |error| on the axis; hRMS = √(rms E² + rms N²))"
+            "(std is the population std; max is the largest |error| on the axis; \
+             hRMS = √(rms E² + rms N²); 3D = √(rms E² + rms N² + rms U²))"
         )?;
-    } else {
+    }
+    if !summary.against_reference {
         writeln!(
             out,
             "(give --reference X,Y,Z to compare the solutions with a known position)"

@@ -1,6 +1,7 @@
 //! GNSS pseudorange positioning: RINEX reading, broadcast ephemeris, corrections, single-point
 //! positioning by least squares and the EKF.
 
+pub mod compressed;
 pub mod corrections;
 pub mod ephemeris;
 pub mod geodesy;

@@ -247,7 +247,7 @@ pub struct LineOfSight {
 
 /// The Klobuchar coefficients of a navigation file, if it has both.
 fn iono_params(nav: &NavFile) -> Option<([f64; 4], [f64; 4])> {
-    Some((nav.header.iono_alpha?, nav.header.iono_beta?))
+    nav.klobuchar()
 }
 
 /// Geometry and corrections of `m` seen from `r` at receive time `t` (corrections only when

@@ -75,6 +75,7 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
+use super::compressed;
 use super::ephemeris::GpsEphemeris;
 use super::time::{GpsTime, SECONDS_PER_WEEK};
 
@@ -265,7 +266,8 @@ pub struct ObsFile {
 pub struct NavHeader {
     /// Format version, e.g. 2.10 or 3.04.
     pub version: f64,
-    /// Klobuchar α₀…α₃ (s, s/semicircle, s/semicircle², s/semicircle³), when given.
+    /// Klobuchar α₀…α₃ (s, s/semicircle, s/semicircle², s/semicircle³), when given (RINEX 4:
+    /// from the first `> ION Gnn LNAV` record).
     pub iono_alpha: Option<[f64; 4]>,
     /// Klobuchar β₀…β₃ (s, s/semicircle, s/semicircle², s/semicircle³), when given.
     pub iono_beta: Option<[f64; 4]>,
@@ -280,6 +282,14 @@ pub struct NavFile {
     pub header: NavHeader,
     /// Every GPS record of the file, in file order (other systems are skipped).
     pub ephemerides: Vec<GpsEphemeris>,
+}
+
+impl NavFile {
+    /// The Klobuchar (α, β) of the file, when it gives both. A solver asked for the
+    /// ionosphere correction runs without it when this is `None`: the caller should say so.
+    pub fn klobuchar(&self) -> Option<([f64; 4], [f64; 4])> {
+        Some((self.header.iono_alpha?, self.header.iono_beta?))
+    }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -510,13 +520,6 @@ fn version_line(src: &Source) -> Result<VersionLine> {
         .first()
         .copied()
         .ok_or_else(|| src.err(0, None, "empty file"))?;
-    if first.contains("COMPACT RINEX FORMAT") || label(first).starts_with("CRINEX VERS") {
-        return Err(src.err(
-            0,
-            None,
-            "Hatanaka-compressed (CRINEX) file: decompress it with crx2rnx first",
-        ));
-    }
     if label(first) != "RINEX VERSION / TYPE" {
         return Err(src.err(
             0,
@@ -528,11 +531,11 @@ fn version_line(src: &Source) -> Result<VersionLine> {
     let major = version.floor();
     let file_type = col(first, 20, 21).chars().next().unwrap_or(' ');
     let system = col(first, 40, 41).chars().next().unwrap_or(' ');
-    if !(2.0..4.0).contains(&major) {
+    if !(2.0..5.0).contains(&major) {
         return Err(src.err(
             0,
             Some(0),
-            format!("unsupported RINEX version {version} (2.xx and 3.xx are read)"),
+            format!("unsupported RINEX version {version} (2.xx, 3.xx and 4.xx are read)"),
         ));
     }
     Ok(VersionLine {
@@ -746,10 +749,23 @@ impl ObsState {
     }
 }
 
-/// Parses a RINEX 2.xx or 3.xx observation file from its text; `file` names it in errors.
+/// Parses a RINEX 2.xx, 3.xx or 4.xx observation file from its text (plain or CRINEX);
+/// `file` names it in errors.
 ///
 /// See the [module documentation](self) for what is read and how errors are reported.
 pub fn parse_obs(text: &str, file: &str) -> std::result::Result<ObsFile, RinexError> {
+    parse_obs_bytes(text.as_bytes(), file)
+}
+
+/// Parses an observation file from its bytes as they are on disk: plain, gzip, Unix
+/// compress or CRINEX, in any nesting ([`compressed::decode`]); `file` names it in errors,
+/// which point into the file as it is (see [`compressed`] for CRINEX lines).
+pub fn parse_obs_bytes(bytes: &[u8], file: &str) -> std::result::Result<ObsFile, RinexError> {
+    let decoded = compressed::decode(bytes, file)?;
+    parse_obs_text(&decoded.text, file).map_err(|e| decoded.locate(e))
+}
+
+fn parse_obs_text(text: &str, file: &str) -> std::result::Result<ObsFile, RinexError> {
     let src = Source::new(text, file);
     let v = version_line(&src)?;
     if v.file_type != 'O' {
@@ -877,8 +893,8 @@ pub fn parse_obs(text: &str, file: &str) -> std::result::Result<ObsFile, RinexEr
 /// assert!(read_obs(Path::new("no/such/file.05o")).is_err());
 /// ```
 pub fn read_obs(path: &Path) -> std::result::Result<ObsFile, RinexError> {
-    let (text, name) = read_text(path)?;
-    parse_obs(&text, &name)
+    let (bytes, name) = read_bytes(path)?;
+    parse_obs_bytes(&bytes, &name)
 }
 
 /// The fields of an epoch line.
@@ -1084,8 +1100,8 @@ fn sat_records_v3(
     Ok((observations, i + count + 1))
 }
 
-/// Reads a file as text (invalid UTF-8 replaced) and its display name.
-fn read_text(path: &Path) -> std::result::Result<(String, String), RinexError> {
+/// Reads a file's bytes and its display name.
+fn read_bytes(path: &Path) -> std::result::Result<(Vec<u8>, String), RinexError> {
     let name = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| RinexError {
         file: name.clone(),
@@ -1093,7 +1109,7 @@ fn read_text(path: &Path) -> std::result::Result<(String, String), RinexError> {
         column: None,
         message: format!("cannot read the file: {e}"),
     })?;
-    Ok((String::from_utf8_lossy(&bytes).into_owned(), name))
+    Ok((bytes, name))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1107,11 +1123,22 @@ fn read_text(path: &Path) -> std::result::Result<(String, String), RinexError> {
 /// and is then placed within half a week of `toc` (a record written at a week boundary
 /// can carry the other week).
 pub fn parse_nav(text: &str, file: &str) -> std::result::Result<NavFile, RinexError> {
+    parse_nav_bytes(text.as_bytes(), file)
+}
+
+/// Parses a navigation file from its bytes as they are on disk: plain, gzip or Unix
+/// compress, in any nesting ([`compressed::decode`]); `file` names it in errors.
+pub fn parse_nav_bytes(bytes: &[u8], file: &str) -> std::result::Result<NavFile, RinexError> {
+    let decoded = compressed::decode(bytes, file)?;
+    parse_nav_text(&decoded.text, file).map_err(|e| decoded.locate(e))
+}
+
+fn parse_nav_text(text: &str, file: &str) -> std::result::Result<NavFile, RinexError> {
     let src = Source::new(text, file);
     let v = version_line(&src)?;
     let gps_file = match (v.major, v.file_type) {
         (2, 'N') => true,
-        (3, 'N') => false,
+        (3, 'N') | (4, 'N') => false,
         (2, 'G') | (2, 'H') => {
             return Err(src.err(
                 0,
@@ -1166,6 +1193,13 @@ pub fn parse_nav(text: &str, file: &str) -> std::result::Result<NavFile, RinexEr
     }
 
     let mut ephemerides = Vec::new();
+    if v.major == 4 {
+        nav_records_v4(&src, i + 1, &mut header, &mut ephemerides)?;
+        return Ok(NavFile {
+            header,
+            ephemerides,
+        });
+    }
     let mut i = i + 1;
     while i < src.lines.len() {
         let line = src.lines[i];
@@ -1237,8 +1271,108 @@ pub fn parse_nav(text: &str, file: &str) -> std::result::Result<NavFile, RinexEr
 /// approx::assert_relative_eq!(first.sqrt_a, 5.153636478420e+03);
 /// ```
 pub fn read_nav(path: &Path) -> std::result::Result<NavFile, RinexError> {
-    let (text, name) = read_text(path)?;
-    parse_nav(&text, &name)
+    let (bytes, name) = read_bytes(path)?;
+    parse_nav_bytes(&bytes, &name)
+}
+
+/// The records of a RINEX 4 navigation file from line index `i` on: each starts with a
+/// `> TYPE SAT MSG` line and runs to the next `>` line. GPS `LNAV` ephemerides (8 lines, as in
+/// RINEX 3) become [`GpsEphemeris`] values; the first GPS `LNAV` ionosphere record (Klobuchar
+/// α and β, 3 lines) fills the header's `iono_alpha` and `iono_beta` when the header has none;
+/// every other `EPH`, `STO`, `EOP` and `ION` record is skipped.
+fn nav_records_v4(
+    src: &Source,
+    mut i: usize,
+    header: &mut NavHeader,
+    ephemerides: &mut Vec<GpsEphemeris>,
+) -> Result<()> {
+    while i < src.lines.len() {
+        let line = src.lines[i];
+        if line.trim().is_empty() {
+            i += 1;
+            continue;
+        }
+        if !line.starts_with("> ") {
+            return Err(src.err(
+                i,
+                Some(0),
+                "expected a RINEX 4 record line '> TYPE SAT MSG' (e.g. '> EPH G01 LNAV')",
+            ));
+        }
+        let kind = col(line, 2, 5);
+        let sat_text = col(line, 6, 9);
+        let message = col(line, 10, 14).trim();
+        if !matches!(kind, "EPH" | "STO" | "EOP" | "ION") {
+            return Err(src.err(
+                i,
+                Some(2),
+                format!("unknown record type {kind:?} (EPH, STO, EOP and ION are defined)"),
+            ));
+        }
+        let sat = sat_at(src, i, line, 6)?;
+        let end = (i + 1..src.lines.len())
+            .find(|&k| src.lines[k].starts_with('>'))
+            .unwrap_or(src.lines.len());
+        let record: Vec<&str> = src.lines[i + 1..end].to_vec();
+        let expect = |n: usize| -> Result<()> {
+            if record.len() == n {
+                Ok(())
+            } else {
+                Err(src.err(
+                    i,
+                    Some(0),
+                    format!(
+                        "the {kind} {sat_text} {message} record has {} lines after this one, {n} expected",
+                        record.len()
+                    ),
+                ))
+            }
+        };
+        match (kind, sat.system, message) {
+            ("EPH", System::Gps, "LNAV") => {
+                expect(8)?;
+                if col(record[0], 0, 3) != sat_text {
+                    return Err(src.err(
+                        i + 1,
+                        Some(0),
+                        format!("the record line names {sat_text} but its data line {:?}", col(record[0], 0, 3)),
+                    ));
+                }
+                ephemerides.push(gps_record(src, i + 1, &record, false)?);
+            }
+            ("ION", System::Gps, "LNAV") => {
+                expect(3)?;
+                let (a, b) = (i + 1, i + 2);
+                // The transmission time (4X, I4, 5(1X, I2.2)) is checked, not kept.
+                let first = record[0];
+                let year = int_in(src, a, first, 4, 4, "year", 1980, 9999)?;
+                let month = int_in(src, a, first, 8, 3, "month", 1, 12)?;
+                let day = int_in(src, a, first, 11, 3, "day", 1, 31)?;
+                let hour = int_in(src, a, first, 14, 3, "hour", 0, 23)?;
+                let minute = int_in(src, a, first, 17, 3, "minute", 0, 59)?;
+                let second = int_in(src, a, first, 20, 3, "second", 0, 60)?;
+                calendar(src, a, 4, year, month, day, hour, minute, second as f64)?;
+                let at = |k: usize| 4 + 19 * k;
+                let mut alpha = [0.0; 4];
+                let mut beta = [0.0; 4];
+                for k in 0..3 {
+                    alpha[k] = float_req(src, a, record[0], 23 + 19 * k, 19, "Klobuchar alpha")?;
+                }
+                alpha[3] = float_req(src, b, record[1], at(0), 19, "Klobuchar alpha3")?;
+                for k in 0..3 {
+                    beta[k] = float_req(src, b, record[1], at(k + 1), 19, "Klobuchar beta")?;
+                }
+                beta[3] = float_req(src, i + 3, record[2], at(0), 19, "Klobuchar beta3")?;
+                if header.iono_alpha.is_none() && header.iono_beta.is_none() {
+                    header.iono_alpha = Some(alpha);
+                    header.iono_beta = Some(beta);
+                }
+            }
+            _ => {}
+        }
+        i = end;
+    }
+    Ok(())
 }
 
 /// Four D12.4 values from byte `start` on (ionosphere header records).

@@ -11,7 +11,6 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use serde_json::{json, Value};
 use estimator_core::nalgebra::Vector3;
 use estimator_models::gnss::geodesy::ecef_to_enu;
 use estimator_models::gnss::positioning::{
@@ -19,6 +18,7 @@ use estimator_models::gnss::positioning::{
     SppOptions,
 };
 use estimator_models::gnss::rinex::{self, NavFile, ObsFile, RinexError};
+use serde_json::{json, Value};
 
 use crate::CliError;
 
@@ -36,7 +36,12 @@ pub struct GnssArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Elevation mask (degrees, 0 to 90): satellites lower than this are not used.
-    #[arg(long, value_name = "DEG", default_value_t = 15.0)]
+    #[arg(
+        long,
+        value_name = "DEG",
+        default_value_t = 15.0,
+        allow_negative_numbers = true
+    )]
     pub elevation_mask: f64,
     /// Ionosphere correction: the broadcast Klobuchar model of the navigation file, or none.
     #[arg(long, value_enum, default_value_t = Iono::Klobuchar)]
@@ -45,7 +50,12 @@ pub struct GnssArgs {
     #[arg(long, value_enum, default_value_t = Tropo::Saastamoinen)]
     pub tropo: Tropo,
     /// Largest GDOP of a single-point fix: epochs with a larger GDOP are not used (and counted).
-    #[arg(long, value_name = "X", default_value_t = 30.0)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 30.0,
+        allow_negative_numbers = true
+    )]
     pub gdop_max: f64,
     /// Print one JSON object (statistics, epoch counts, options) instead of the text report.
     #[arg(long)]
@@ -109,7 +119,7 @@ pub fn gnss(args: &GnssArgs) -> Result<(), CliError> {
             args.nav.display()
         );
     }
-    let run = solve(&obs, &nav, &options)?;
+    let run = solve(&obs, &nav, &options);
     let summary = Summary::new(&run, reference.as_ref());
 
     let out = std::io::stdout();
@@ -158,18 +168,31 @@ struct Run {
     spp: Vec<EpochSolution>,
     ekf: Vec<EkfEpoch>,
     P: Vec<estimator_core::nalgebra::SMatrix<f64, 8, 8>>,
+    /// Why the EKF did not start (no epoch gives a first fix); its epochs are then empty.
+    ekf_not_started: Option<NoSolution>,
 }
 
 #[allow(non_snake_case)]
-fn solve(obs: &ObsFile, nav: &NavFile, options: &SppOptions) -> Result<Run, CliError> {
+fn solve(obs: &ObsFile, nav: &NavFile, options: &SppOptions) -> Run {
     let spp = spp(obs, nav, options);
     let ekf_options = EkfOptions {
         spp: *options,
         ..EkfOptions::default()
     };
-    let (ekf, P) = run_ekf(obs, nav, &ekf_options)
-        .map_err(|e| CliError::Run(format!("EKF: no epoch gives a first fix (last: {e})")))?;
-    Ok(Run { spp, ekf, P })
+    match run_ekf(obs, nav, &ekf_options) {
+        Ok((ekf, P)) => Run {
+            spp,
+            ekf,
+            P,
+            ekf_not_started: None,
+        },
+        Err(e) => Run {
+            spp,
+            ekf: Vec::new(),
+            P: Vec::new(),
+            ekf_not_started: Some(e),
+        },
+    }
 }
 
 /// Why SPP epochs have no fix, counted.
@@ -214,11 +237,16 @@ struct Summary {
     mean_satellites: Option<f64>,
     spp_total: usize,
     ekf_predicted_only: usize,
+    ekf_not_started: Option<NoSolution>,
 }
 
 impl Summary {
     fn new(run: &Run, reference: Option<&Vector3<f64>>) -> Summary {
-        let fixes: Vec<_> = run.spp.iter().filter_map(|s| s.result.as_ref().ok()).collect();
+        let fixes: Vec<_> = run
+            .spp
+            .iter()
+            .filter_map(|s| s.result.as_ref().ok())
+            .collect();
         let mut skips = Skips::default();
         for s in &run.spp {
             match &s.result {
@@ -262,6 +290,7 @@ impl Summary {
             mean_satellites,
             spp_total: run.spp.len(),
             ekf_predicted_only: run.ekf.iter().filter(|e| e.predicted_only).count(),
+            ekf_not_started: run.ekf_not_started.clone(),
         }
     }
 }
@@ -321,9 +350,16 @@ fn json_report(
     );
     top.insert(
         "errors_relative_to".into(),
-        json!(if s.against_reference { "reference" } else { "mean_position" }),
+        json!(if s.against_reference {
+            "reference"
+        } else {
+            "mean_position"
+        }),
     );
-    top.insert("origin_ecef_m".into(), json!([s.origin.x, s.origin.y, s.origin.z]));
+    top.insert(
+        "origin_ecef_m".into(),
+        json!([s.origin.x, s.origin.y, s.origin.z]),
+    );
     top.insert("solution".into(), json!("spp"));
     top.insert("epochs".into(), json!(s.spp_errors.len()));
     top.insert("epochs_total".into(), json!(s.spp_total));
@@ -334,6 +370,13 @@ fn json_report(
     let mut ekf = serde_json::Map::new();
     ekf.insert("epochs".into(), json!(s.ekf_errors.len()));
     ekf.insert("predicted_only".into(), json!(s.ekf_predicted_only));
+    ekf.insert(
+        "not_started".into(),
+        json!(s
+            .ekf_not_started
+            .as_ref()
+            .map(|e| format!("no epoch gives a first fix (the last: {e})"))),
+    );
     ekf.extend(stats_json(s.ekf.as_ref(), &s.ekf_errors));
     top.insert("ekf".into(), Value::Object(ekf));
     Value::Object(top)
@@ -443,7 +486,9 @@ fn report(
     )?;
     let iono = match (args.iono, iono_missing) {
         (Iono::Klobuchar, false) => "broadcast (Klobuchar) ionosphere",
-        (Iono::Klobuchar, true) => "no ionosphere (the navigation file has no Klobuchar parameters)",
+        (Iono::Klobuchar, true) => {
+            "no ionosphere (the navigation file has no Klobuchar parameters)"
+        }
         (Iono::None, _) => "no ionosphere",
     };
     let tropo = match args.tropo {
@@ -462,7 +507,7 @@ fn report(
     let k = &summary.skips;
     writeln!(
         out,
-        "SPP epochs skipped: {} (too few satellites {}, GDOP above {} {}, χ² test {}, solver {}, events {})",
+        "SPP epochs skipped: {} (too few satellites: {}, GDOP > {}: {}, χ² test: {}, solver: {}, events: {})",
         k.total(),
         k.too_few_satellites,
         args.gdop_max,
@@ -479,12 +524,18 @@ fn report(
             writeln!(out, "  tow {:.3}: no solution: {e}", s.time.tow)?;
         }
     }
-    writeln!(
-        out,
-        "EKF: {} epochs ({} prediction only)",
-        run.ekf.len(),
-        summary.ekf_predicted_only
-    )?;
+    match &run.ekf_not_started {
+        None => writeln!(
+            out,
+            "EKF: {} epochs ({} prediction only)",
+            run.ekf.len(),
+            summary.ekf_predicted_only
+        )?,
+        Some(e) => writeln!(
+            out,
+            "EKF: not started: no epoch gives a first fix (the last: {e})"
+        )?,
+    }
     let o = summary.origin;
     if summary.against_reference {
         writeln!(

@@ -734,7 +734,11 @@ fn errors_for_wrong_files_and_versions() {
     let e = obs_err(
         "1.0                 COMPACT RINEX FORMAT                    CRINEX VERS   / TYPE\n",
     );
-    assert!(e.message.contains("CRINEX file ends inside the RINEX header"), "{e}");
+    assert!(
+        e.message
+            .contains("CRINEX file ends inside the RINEX header"),
+        "{e}"
+    );
     assert_eq!(e.line, 1);
     // Missing files.
     let e = read_nav(std::path::Path::new("/no/such/file.05n")).unwrap_err();
@@ -1022,7 +1026,8 @@ fn crinex_1_decodes_to_the_text_crx2rnx_gives() {
     let d = decode(&bytes("07590920.05d"), "07590920.05d").unwrap();
     assert_eq!(d.layers, vec![Layer::Crinex(1)]);
     let plain = obs_text();
-    let (ours, theirs): (Vec<&str>, Vec<&str>) = (d.text.lines().collect(), plain.lines().collect());
+    let (ours, theirs): (Vec<&str>, Vec<&str>) =
+        (d.text.lines().collect(), plain.lines().collect());
     assert_eq!(ours.len(), theirs.len());
     for (k, (a, b)) in ours.iter().zip(&theirs).enumerate() {
         assert_eq!(a, b, "line {}", k + 1);
@@ -1052,7 +1057,10 @@ fn crinex_3_of_the_rinex_3_rendering_gives_the_same_observations() {
     };
     let mut values = 0;
     for (a, b) in v2.epochs.iter().zip(&v3.epochs) {
-        assert_eq!((a.time, a.flag, a.receiver_clock_offset), (b.time, b.flag, b.receiver_clock_offset));
+        assert_eq!(
+            (a.time, a.flag, a.receiver_clock_offset),
+            (b.time, b.flag, b.receiver_clock_offset)
+        );
         assert_eq!(a.observations.len(), b.observations.len());
         for (sa, sb) in a.observations.iter().zip(&b.observations) {
             assert_eq!(sa.sat, sb.sat);
@@ -1150,7 +1158,11 @@ fn corrupt_crinex_names_the_line_of_the_compressed_file() {
     // Line 20 is the first epoch line, 21 its (empty) clock line, 22 and 23 the data of G 3
     // and G 7. A bad digit in G 7's second field is reported there, at the field's column.
     assert!(lines[19].starts_with("&05  4  2"), "{}", lines[19]);
-    assert!(lines[22].starts_with("3&-691177898 3&24361933475"), "{}", lines[22]);
+    assert!(
+        lines[22].starts_with("3&-691177898 3&24361933475"),
+        "{}",
+        lines[22]
+    );
     let bad = lines[22].replacen("3&24361933475", "3&2436x933475", 1);
     let e = parse_obs_bytes(with(23, &bad).as_bytes(), "bad.05d").unwrap_err();
     assert_eq!((e.line, e.column), (23, Some(14)), "{e}");
@@ -1165,9 +1177,15 @@ fn corrupt_crinex_names_the_line_of_the_compressed_file() {
     let bad = lines[19].replacen("&05  4", "&05 13", 1);
     let e = parse_obs_bytes(with(20, &bad).as_bytes(), "bad.05d").unwrap_err();
     assert_eq!((e.line, e.column), (20, None), "{e}");
-    assert!(e.message.contains("decompressed RINEX line 18, column 4"), "{e}");
+    assert!(
+        e.message.contains("decompressed RINEX line 18, column 4"),
+        "{e}"
+    );
     // A header line is a copy: its line and column are the CRINEX file's.
-    let k = lines.iter().position(|l| l.contains("APPROX POSITION XYZ")).unwrap();
+    let k = lines
+        .iter()
+        .position(|l| l.contains("APPROX POSITION XYZ"))
+        .unwrap();
     let bad = lines[k].replacen("-3976219.5082", "-39762x9.5082", 1);
     let e = parse_obs_bytes(with(k + 1, &bad).as_bytes(), "bad.05d").unwrap_err();
     assert_eq!((e.line, e.column), (k + 1, Some(1)), "{e}");
@@ -1223,7 +1241,10 @@ R05 2005 04 02 02 00 00 1.0D-04 1.0D-12 0.0D+00
 ";
     let text = format!("{head}{others}{body}");
     let nav = parse_nav(&text, "mixed.rnx").unwrap();
-    assert_eq!(nav.ephemerides, read_nav(&data("07590920.05n")).unwrap().ephemerides);
+    assert_eq!(
+        nav.ephemerides,
+        read_nav(&data("07590920.05n")).unwrap().ephemerides
+    );
     // Without the ION record there is no Klobuchar model (the CLI warns).
     let no_ion: String = {
         let at = head.find("> ION").unwrap();
@@ -1233,19 +1254,21 @@ R05 2005 04 02 02 00 00 1.0D-04 1.0D-12 0.0D+00
     assert_eq!((nav.header.iono_alpha, nav.header.iono_beta), (None, None));
     // A GPS LNAV record one line short, an unknown record type, a bad number.
     let before = head.lines().count() + others.lines().count();
-    let short = text.replacen(
-        "     5.195760000000D+05\n> EPH G",
-        "> EPH G",
-        1,
-    );
+    let short = text.replacen("     5.195760000000D+05\n> EPH G", "> EPH G", 1);
     assert_ne!(short, text);
     let e = parse_nav(&short, "short.rnx").unwrap_err();
-    assert!(e.message.contains("7 lines after this one, 8 expected"), "{e}");
+    assert!(
+        e.message.contains("7 lines after this one, 8 expected"),
+        "{e}"
+    );
     assert_eq!(e.line, before + 1, "{e}");
     let e = parse_nav(&text.replacen("> STO", "> XYZ", 1), "x.rnx").unwrap_err();
     assert_eq!(e.column, Some(3), "{e}");
     assert!(e.message.contains("unknown record type"), "{e}");
-    let e = parse_nav(&text.replacen("1.118000000000D-08", "1.118000000x00D-08", 1), "x.rnx")
-        .unwrap_err();
+    let e = parse_nav(
+        &text.replacen("1.118000000000D-08", "1.118000000x00D-08", 1),
+        "x.rnx",
+    )
+    .unwrap_err();
     assert_eq!((e.line, e.column), (6, Some(24)), "{e}");
 }

@@ -156,7 +156,9 @@ pub fn decode(bytes: &[u8], file: &str) -> Result<Decoded, RinexError> {
     }
     let text = String::from_utf8_lossy(&data).into_owned();
     let first = text.lines().next().unwrap_or("");
-    if first.contains("COMPACT RINEX FORMAT") || first.get(60..).unwrap_or("").trim() == "CRINEX VERS   / TYPE" {
+    if first.contains("COMPACT RINEX FORMAT")
+        || first.get(60..).unwrap_or("").trim() == "CRINEX VERS   / TYPE"
+    {
         let (text, origins, version) = crinex(&text, file)?;
         layers.push(Layer::Crinex(version));
         return Ok(Decoded {
@@ -331,9 +333,7 @@ impl Series {
                 .ok()
                 .filter(|k| (0..=5).contains(k))
                 .ok_or_else(|| format!("arc order {k:?} is not 0..=5"))?;
-            let v: i64 = v
-                .parse()
-                .map_err(|_| format!("{v:?} is not an integer"))?;
+            let v: i64 = v.parse().map_err(|_| format!("{v:?} is not an integer"))?;
             let mut u = [0; 6];
             u[0] = v;
             return Ok(Series {
@@ -345,9 +345,9 @@ impl Series {
         let d: i64 = field
             .parse()
             .map_err(|_| format!("{field:?} is not an integer or an arc start k&value"))?;
-        let mut s = prev
-            .cloned()
-            .ok_or_else(|| format!("difference {field:?} without the start of its arc (k&value)"))?;
+        let mut s = prev.cloned().ok_or_else(|| {
+            format!("difference {field:?} without the start of its arc (k&value)")
+        })?;
         if s.order < s.arc_order {
             s.order += 1;
         }
@@ -579,13 +579,21 @@ fn crinex(text: &str, file: &str) -> Result<(String, Vec<Origin>, u8), RinexErro
         i += 1;
         if (2..=5).contains(&flag) {
             // An event: the epoch line and `count` header records, as they are.
-            push(&mut out, epoch.get(..sats_at).unwrap_or(&epoch), epoch_i, false);
+            push(
+                &mut out,
+                epoch.get(..sats_at).unwrap_or(&epoch),
+                epoch_i,
+                false,
+            );
             for k in 0..count {
                 let record = lines.get(i + k).ok_or_else(|| {
                     err(
                         lines.len() - 1,
                         None,
-                        format!("file ends inside the header records of the event at line {}", epoch_i + 1),
+                        format!(
+                            "file ends inside the header records of the event at line {}",
+                            epoch_i + 1
+                        ),
                     )
                 })?;
                 types.apply(record);
@@ -615,16 +623,20 @@ fn crinex(text: &str, file: &str) -> Result<(String, Vec<Origin>, u8), RinexErro
             err(
                 lines.len() - 1,
                 None,
-                format!("file ends inside the epoch at line {} (no clock line)", epoch_i + 1),
+                format!(
+                    "file ends inside the epoch at line {} (no clock line)",
+                    epoch_i + 1
+                ),
             )
         })?;
         let clock_text = clock_line.trim();
         clock = if clock_text.is_empty() {
             None
         } else {
-            Some(Series::step(clock.as_ref(), clock_text).map_err(|m| {
-                err(i, Some(0), format!("receiver clock: {m}"))
-            })?)
+            Some(
+                Series::step(clock.as_ref(), clock_text)
+                    .map_err(|m| err(i, Some(0), format!("receiver clock: {m}")))?,
+            )
         };
         i += 1;
         // The epoch line of the RINEX text.
@@ -675,7 +687,10 @@ fn crinex(text: &str, file: &str) -> Result<(String, Vec<Origin>, u8), RinexErro
                 err(
                     lines.len() - 1,
                     None,
-                    format!("file ends inside the epoch at line {} (no data line for {sat})", epoch_i + 1),
+                    format!(
+                        "file ends inside the epoch at line {} (no data line for {sat})",
+                        epoch_i + 1
+                    ),
                 )
             })?;
             let prev = states.get(sat);

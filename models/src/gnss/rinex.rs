@@ -1,4 +1,5 @@
-//! RINEX 2.x and 3.x observation and GPS navigation files, with errors that name the file, line and column.
+//! RINEX 2.x, 3.x and 4.x observation and GPS navigation files, plain or compressed, with errors
+//! that name the file, line and column.
 //!
 //! # What is read
 //!
@@ -7,7 +8,8 @@
 //!   (continuation lines of the satellite list), more than 5 observation types (several data
 //!   lines per satellite) and more than 9 in the header (`# / TYPES OF OBSERV` continuation),
 //!   2-digit years (80–99 → 19xx, 00–79 → 20xx). RINEX 3: `>` epoch lines and per-system
-//!   observation types (`SYS / # / OBS TYPES`, with continuation lines).
+//!   observation types (`SYS / # / OBS TYPES`, with continuation lines). RINEX 4.xx
+//!   observation files, whose records are those of 3.05, are read as 3.xx.
 //! - **Epoch flags**: 0 (OK) and 1 (power failure since the previous epoch) are observation
 //!   epochs and are kept, with their flag. 2–5 (antenna moving, new site, header information,
 //!   external event) are followed by as many header records as the satellite-count field
@@ -26,10 +28,15 @@
 //!   and every GPS record as a [`GpsEphemeris`]. RINEX 3 records of other systems are skipped by
 //!   their record length (GLONASS and SBAS 4 lines, Galileo, BeiDou, QZSS and IRNSS 8), and
 //!   checked to be that long. Fortran `D` exponents are read.
+//! - **RINEX 4 navigation files**: `> EPH G.. LNAV` records as [`GpsEphemeris`] values and the
+//!   first `> ION G.. LNAV` record as the Klobuchar coefficients; other `EPH` (CNAV, other
+//!   systems), `STO`, `EOP` and `ION` records are skipped.
+//! - **Compressed files**: gzip, Unix compress (`.Z`) and Hatanaka CRINEX 1.0/3.0, in any
+//!   nesting, detected from the content whatever the file name ([`compressed`]); errors point
+//!   into the compressed file.
 //!
-//! Not read: Hatanaka-compressed (CRINEX) or gzipped files (decompress them first; CRINEX is
-//! detected and refused with a message), RINEX 4 (its navigation records differ), GLONASS
-//! and SBAS navigation files of RINEX 2, and navigation records other than GPS LNAV.
+//! Not read: GLONASS and SBAS navigation files of RINEX 2, and navigation records other than
+//! GPS LNAV.
 //!
 //! # Errors
 //!
@@ -42,13 +49,16 @@
 //!
 //! # Why not a crate
 //!
-//! The maintained georust/nav-solutions `rinex` crate (0.2x) was considered. It requires
-//! `hifitime` 4, `gnss-rs`, `regex`, `itertools`, `strum` and `num-derive` (proc macros over
-//! `syn`), `thiserror` and a build script with `serde_json`, and its optional `nalgebra`
-//! is 0.33 where this workspace uses 0.35: a dependency tree several times the size of this
-//! module for a 2-core CI that builds everything cold. It is also MPL-2.0 and reports errors
-//! without line and column. The fixed-column formats are small enough to read directly, and
-//! this reader is tested on inline texts, on the RTKLIB 0759 files and on their truncations.
+//! The maintained georust/nav-solutions `rinex` crate was considered and not used. Measured
+//! on 0.24.0 with its default features (`flate2`, `serde`), by `cargo tree -e normal,build`
+//! in an empty crate: 88 crates, 38 of them not already in this workspace's `Cargo.lock`
+//! (among them `hifitime` 4, `gnss-rs`, `geo`, `ublox` and `num-derive`), and a build script
+//! built with `serde_json`, on a 2-core CI that builds everything cold. Its optional `nalgebra`
+//! is pinned to `=0.34.0` where this workspace uses 0.35. It is MPL-2.0, reports errors
+//! without a line and column, and documents gzip (feature `flate2`) and CRINEX as the
+//! encodings it undoes, not Unix compress. The fixed-column formats are small enough to read
+//! directly, and this reader is tested on inline texts, on the RTKLIB 0759 files and their
+//! compressed renderings, and on their truncations.
 //!
 //! # Example
 //!
@@ -609,7 +619,7 @@ impl ObsState {
                 }
             }
             "# / TYPES OF OBSERV" if self.major == 2 => self.v2_types_line(src, i, line)?,
-            "SYS / # / OBS TYPES" if self.major == 3 => self.v3_types_line(src, i, line)?,
+            "SYS / # / OBS TYPES" if self.major >= 3 => self.v3_types_line(src, i, line)?,
             _ => {}
         }
         Ok(())
@@ -1335,7 +1345,10 @@ fn nav_records_v4(
                     return Err(src.err(
                         i + 1,
                         Some(0),
-                        format!("the record line names {sat_text} but its data line {:?}", col(record[0], 0, 3)),
+                        format!(
+                            "the record line names {sat_text} but its data line {:?}",
+                            col(record[0], 0, 3)
+                        ),
                     ));
                 }
                 ephemerides.push(gps_record(src, i + 1, &record, false)?);
@@ -1355,12 +1368,12 @@ fn nav_records_v4(
                 let at = |k: usize| 4 + 19 * k;
                 let mut alpha = [0.0; 4];
                 let mut beta = [0.0; 4];
-                for k in 0..3 {
-                    alpha[k] = float_req(src, a, record[0], 23 + 19 * k, 19, "Klobuchar alpha")?;
+                for (k, slot) in alpha.iter_mut().take(3).enumerate() {
+                    *slot = float_req(src, a, record[0], 23 + 19 * k, 19, "Klobuchar alpha")?;
                 }
                 alpha[3] = float_req(src, b, record[1], at(0), 19, "Klobuchar alpha3")?;
-                for k in 0..3 {
-                    beta[k] = float_req(src, b, record[1], at(k + 1), 19, "Klobuchar beta")?;
+                for (k, slot) in beta.iter_mut().take(3).enumerate() {
+                    *slot = float_req(src, b, record[1], at(k + 1), 19, "Klobuchar beta")?;
                 }
                 beta[3] = float_req(src, i + 3, record[2], at(0), 19, "Klobuchar beta3")?;
                 if header.iono_alpha.is_none() && header.iono_beta.is_none() {
@@ -1578,5 +1591,25 @@ mod tests {
         assert!(float(&src, 0, "inf", 0, 3, "f").is_err());
         assert_eq!(full_year(79), 2079);
         assert_eq!(full_year(80), 1980);
+    }
+
+    #[test]
+    fn rinex_4_observations_read_as_rinex_3() {
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/gnss/rtklib-0759");
+        let crx = std::fs::read(dir.join("07590920.05o.crx")).unwrap();
+        let v3 = compressed::decode(&crx, "a.crx").unwrap().text;
+        let v4 = v3.replacen(
+            "     3.04           OBSERVATION",
+            "     4.00           OBSERVATION",
+            1,
+        );
+        assert_ne!(v3, v4);
+        let a = parse_obs(&v3, "a.rnx").unwrap();
+        let b = parse_obs(&v4, "b.rnx").unwrap();
+        assert_eq!(b.header.version, 4.0);
+        assert_eq!(a.header.obs_types, b.header.obs_types);
+        assert_eq!(a.epochs, b.epochs);
+        assert_eq!(b.epochs.len(), 120);
     }
 }

@@ -101,11 +101,7 @@ fn ned_json(v: &Vector3<f64>) -> Value {
 
 /// The evaluation as JSON, times in seconds after `t0`.
 fn evaluation_json(e: &Evaluation, t0: f64) -> Value {
-    let max = e
-        .outages
-        .iter()
-        .map(|o| o.end_horizontal)
-        .fold(f64::NAN, f64::max);
+    let max = e.max_end_horizontal();
     json!({
         "end_of_outage_horizontal_mean_m": e.mean_end_horizontal,
         "end_of_outage_horizontal_max_m": max,
@@ -451,10 +447,7 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
                 s,
                 "  end-of-outage horizontal mean {:.3} m, max {:.3} m; vertical mean {:.3} m",
                 e.mean_end_horizontal,
-                e.outages
-                    .iter()
-                    .map(|o| o.end_horizontal)
-                    .fold(f64::NAN, f64::max),
+                e.max_end_horizontal(),
                 e.mean_end_vertical
             );
         }

@@ -116,9 +116,9 @@ fn drive_0708_against_the_outside_filter() {
     );
 
     // With the car's constraints. The target is the 1.66 m this log gave before the
-    // command (a constant time offset of -0.204 s); with the drifting offset that meets the
-    // no-constraint targets above the NHC run gives 1.92 m: NOT met (see the closing
-    // note). What is held here: the constraints cut the error to under a third.
+    // command (a constant time offset, the velocity fused); these settings give 1.673 m, NOT
+    // below it (the figure moves by some 0.05 m between equally justified settings; see the
+    // issue's closing note). What is held here: the constraints cut the error to under a third.
     let v = run_json(
         &imu,
         &pos,
@@ -139,37 +139,60 @@ fn a_wrong_setup_is_warned_about_with_its_evidence() {
     let cases = [
         // The IMU's yaw in the car off by 90°.
         (
-            "185.35]",
-            "275.35]",
+            &[("185.35]", "275.35]")][..],
             "the body's forward axis is not along the direction of travel",
         ),
         // The IMU taken as upright when it is mounted upside down.
         (
-            "[180.0, -6.79",
-            "[0.0, -6.79",
+            &[("[180.0, -6.79", "[0.0, -6.79")],
             "the IMU-to-body rotation looks wrong",
+        ),
+        // The antenna taken as 1 m ahead of the IMU when it is beside it, with the velocity
+        // fused: the velocity at the antenna, v + C (ω × l), does not fit in the turns. (With
+        // the positions alone, as these settings fuse them, the 4 Hz RTK fixes let the filter
+        // follow the antenna and the error is NOT detected; nor is a lateral error of 1 m with
+        // the velocity: see the closing note.)
+        (
+            &[
+                (
+                    "lever_arm_m = [0.0, 0.05, 0.0]",
+                    "lever_arm_m = [1.0, 0.05, 0.0]",
+                ),
+                ("velocity = false", "velocity = true"),
+            ],
+            "the GNSS velocities do not fit the inertial solution",
+        ),
+        // The solution's velocity, its positions' difference, fused as a measurement.
+        (
+            &[("velocity = false", "velocity = true")],
+            "the GNSS velocity looks derived from the positions",
         ),
         // A time offset 0.3 s off.
         (
-            "time_offset_s = \"estimate\"",
-            "time_offset_s = 0.1",
+            &[("time_offset_s = \"estimate\"", "time_offset_s = 0.1")],
             "do not fit the inertial solution",
         ),
     ];
-    for (from, to, expect) in cases {
-        assert!(good.contains(from), "{from}");
-        let path = dir.path().join("bad.toml");
+    for (edits, expect) in cases {
+        let mut text = good.clone();
+        for (from, to) in edits {
+            assert!(text.contains(from), "{from}");
+            text = text.replace(from, to);
+        }
         // The drift is fitted with the offset: held at 0 where the offset is given.
-        let text = good.replace(from, to).replace(
-            "time_drift_s_per_s = \"estimate\"",
-            "time_drift_s_per_s = 0.0",
-        );
+        if !text.contains("time_offset_s = \"estimate\"") {
+            text = text.replace(
+                "time_drift_s_per_s = \"estimate\"",
+                "time_drift_s_per_s = 0.0",
+            );
+        }
+        let path = dir.path().join("bad.toml");
         std::fs::write(&path, text).unwrap();
         let v = run_json(&imu, &pos, &path, &[]);
         let w = warnings(&v);
         assert!(
             w.iter().any(|w| w.contains(expect)),
-            "{to}: expected a warning {expect:?}, got {w:?}"
+            "{edits:?}: expected a warning {expect:?}, got {w:?}"
         );
     }
 }

@@ -34,10 +34,7 @@ fn print_eval(name: &str, e: &Evaluation, t0: f64, per_outage: bool) {
     println!(
         "  end-of-outage horizontal mean {:.3} m (max {:.3}), vertical mean {:.3} m",
         e.mean_end_horizontal,
-        e.outages
-            .iter()
-            .map(|o| o.end_horizontal)
-            .fold(f64::NAN, f64::max),
+        e.max_end_horizontal(),
         e.mean_end_vertical
     );
     let p = |v: &estimator_core::nalgebra::Vector3<f64>| {

@@ -764,6 +764,72 @@ fn parabola_minimum(grid: &[f64]) -> Option<f64> {
     Some(best as f64 + offset)
 }
 
+/// How a GNSS solution's velocity relates to its positions ([`velocity_origin`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VelocityOrigin {
+    /// RMS of |v_k − (p_k − p_{k−1})/(t_k − t_{k−1})|, horizontal (m/s).
+    pub rms_backward: f64,
+    /// RMS of |v_k − (p_{k+1} − p_{k−1})/(t_{k+1} − t_{k−1})|, horizontal (m/s).
+    pub rms_central: f64,
+    /// The RMS the backward difference would have against a velocity whose noise is
+    /// independent of the positions' at their stated σ: √(mean of σ_v² + (σ_{p,k}² +
+    /// σ_{p,k−1}²)/Δt²), horizontal (m/s); the motion over the interval only adds to it.
+    pub rms_independent: f64,
+    /// Epochs compared.
+    pub epochs: usize,
+}
+
+impl VelocityOrigin {
+    /// Whether the velocity looks derived from the positions: it follows their backward
+    /// difference more closely than the central one (a velocity measured at the epoch, from
+    /// Doppler, follows the central difference), and closer than half of what independent
+    /// noise of the stated σ allows.
+    pub fn derived_from_positions(&self) -> bool {
+        self.epochs >= 20
+            && self.rms_backward < self.rms_central
+            && self.rms_backward < 0.5 * self.rms_independent
+    }
+}
+
+/// Compares the GNSS velocity with the backward and central differences of the positions (NED
+/// about the first epoch) at every epoch whose neighbours are both within twice the median
+/// epoch interval; `None` for fewer than five epochs. A receiver's or a post-processor's
+/// velocity that is the difference of its own positions carries no information the positions
+/// do not: fusing both counts the positions twice. On drive-0708 the velocity follows the
+/// backward difference to 0.045 m/s RMS (the central one to 0.141 m/s), against 0.102 m/s for
+/// independent noise of the stated σ, and lags the positions by half an epoch
+/// ([`velocity_lag`]): it is the positions' difference.
+pub fn velocity_origin(gnss: &[GnssEpoch]) -> Option<VelocityOrigin> {
+    let n = gnss.len();
+    if n < 5 {
+        return None;
+    }
+    let frame = LocalNed::new(&gnss[0].lla);
+    let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
+    let intervals: Vec<f64> = gnss.windows(2).map(|w| w[1].t - w[0].t).collect();
+    let max_gap = 2.0 * percentile(&intervals, 50.0);
+    let (mut back, mut central, mut indep, mut count) = (0.0, 0.0, 0.0, 0usize);
+    for k in 1..n - 1 {
+        let (da, db) = (gnss[k].t - gnss[k - 1].t, gnss[k + 1].t - gnss[k].t);
+        if !(da > 0.0 && db > 0.0 && da <= max_gap && db <= max_gap) {
+            continue;
+        }
+        let v = gnss[k].velocity.xy();
+        back += (v - (ned[k] - ned[k - 1]).xy() / da).norm_squared();
+        central += (v - (ned[k + 1] - ned[k - 1]).xy() / (da + db)).norm_squared();
+        let sp = |g: &GnssEpoch| g.sd.x * g.sd.x + g.sd.y * g.sd.y;
+        indep += gnss[k].sdv.xy().norm_squared() + (sp(&gnss[k]) + sp(&gnss[k - 1])) / (da * da);
+        count += 1;
+    }
+    let rms = |s: f64| (s / count.max(1) as f64).sqrt();
+    Some(VelocityOrigin {
+        rms_backward: rms(back),
+        rms_central: rms(central),
+        rms_independent: rms(indep),
+        epochs: count,
+    })
+}
+
 /// The latency of the GNSS velocity against the GNSS position, from the solution alone: the
 /// lag τ on a grid of `step` over [0, `max`] that minimises the mean over the epochs of
 /// |v(t_k) − ṗ(t_k − τ)|², where ṗ is the central difference of the positions (NED about the
@@ -1701,7 +1767,7 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
              longest run is {} from {:.2} s",
             filt.counts.position_rejected,
             filt.counts.position_forced,
-            cfg.gate_lockout + 1,
+            cfg.gate_lockout.saturating_add(1),
             filt.longest_rejected.0,
             filt.longest_rejected.1 - t_first
         ));
@@ -1834,6 +1900,16 @@ pub struct Evaluation {
     pub p95_rest: Vector3<f64>,
     /// The number of evaluated epochs.
     pub epochs: usize,
+}
+
+impl Evaluation {
+    /// The largest end-of-outage horizontal error (m); NaN without outages.
+    pub fn max_end_horizontal(&self) -> f64 {
+        self.outages
+            .iter()
+            .map(|o| o.end_horizontal)
+            .fold(f64::NAN, f64::max)
+    }
 }
 
 /// Evaluates `output` as the README does: truth is the GNSS solution (all epochs, also the
@@ -2080,17 +2156,72 @@ mod tests {
     }
 
     #[test]
-    fn imu_time_offset_recovers_a_shift() {
-        // A car weaving (yaw rate 0.3 sin(0.5 t) rad/s) at 8 m/s; the IMU's body z is down
-        // (c_bi = I) and its time stamps read 0.06 s early against `offset` = −0.1.
+    fn velocity_origin_tells_a_differenced_velocity_from_a_measured_one() {
+        use rand::{Rng, SeedableRng};
+        use rand_distr::StandardNormal;
+        // 4 Hz epochs with 1 cm position noise on a speed-varying circle; the velocity either
+        // the backward difference of the noisy positions, or the true velocity at the epoch
+        // with its own 0.05 m/s noise (a Doppler velocity).
         let origin = Nominal::at_rest(0.7, -1.8, 1600.0);
-        let rate = |t: f64| 0.3 * (0.5 * t).sin();
-        let heading = |t: f64| 0.6 * (1.0 - (0.5 * t).cos());
-        // Position: integrate the velocity 8 (cos ψ, sin ψ) finely.
+        let path = |t: f64| circle(t + 0.3 * (0.4 * t).sin(), 30.0, 8.0);
+        let speed = |t: f64| 1.0 + 0.12 * (0.4 * t).cos();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut noise = |s: f64| {
+            Vector3::from_fn(|i, _| {
+                if i < 2 {
+                    s * rng.sample::<f64, _>(StandardNormal)
+                } else {
+                    0.0
+                }
+            })
+        };
+        let truth: Vec<(f64, Vector3<f64>, Vector3<f64>)> = (0..400)
+            .map(|k| {
+                let t = 0.25 * k as f64;
+                let (p, v) = path(t);
+                (t, p + noise(0.01), v * speed(t) + noise(0.05))
+            })
+            .collect();
+        let differenced: Vec<GnssEpoch> = (0..truth.len())
+            .map(|k| {
+                let (t, p, _) = truth[k];
+                let v = if k == 0 {
+                    Vector3::zeros()
+                } else {
+                    (p - truth[k - 1].1) / 0.25
+                };
+                epoch(&origin, t, p, v)
+            })
+            .collect();
+        let measured: Vec<GnssEpoch> = truth
+            .iter()
+            .map(|&(t, p, v)| epoch(&origin, t, p, v))
+            .collect();
+        let d = velocity_origin(&differenced).unwrap();
+        let m = velocity_origin(&measured).unwrap();
+        assert!(d.rms_backward < 1e-3 && d.derived_from_positions(), "{d:?}");
+        assert!(!m.derived_from_positions(), "{m:?}");
+        // A measured velocity follows the central difference, to about its own noise and the
+        // positions'.
+        assert!(
+            m.rms_central < m.rms_backward && m.rms_central < 0.1,
+            "{m:?}"
+        );
+        assert!((d.rms_independent - m.rms_independent).abs() < 1e-12);
+        assert_eq!(velocity_origin(&measured[..4]), None);
+    }
+
+    /// GNSS epochs every 0.25 s for `seconds` of a car at 8 m/s whose heading is `heading(t)`
+    /// (its position integrated finely), about `origin`.
+    fn weaving_car(
+        origin: &Nominal,
+        seconds: usize,
+        heading: impl Fn(f64) -> f64,
+    ) -> (Vec<GnssEpoch>, Vec<(f64, Vector3<f64>)>) {
         let mut p = Vector3::zeros();
         let mut ned = Vec::new();
         let h = 0.001;
-        for k in 0..=60_000 {
+        for k in 0..=seconds * 1000 {
             let t = k as f64 * h;
             if k % 250 == 0 {
                 ned.push((t, p));
@@ -2098,10 +2229,21 @@ mod tests {
             let psi = heading(t + 0.5 * h);
             p += Vector3::new(psi.cos(), psi.sin(), 0.0) * (8.0 * h);
         }
-        let gnss: Vec<GnssEpoch> = ned
+        let gnss = ned
             .iter()
-            .map(|&(t, p)| epoch(&origin, t, p, Vector3::zeros()))
+            .map(|&(t, p)| epoch(origin, t, p, Vector3::zeros()))
             .collect();
+        (gnss, ned)
+    }
+
+    #[test]
+    fn imu_time_offset_recovers_a_shift() {
+        // A car weaving (yaw rate 0.3 sin(0.5 t) rad/s) at 8 m/s; the IMU's body z is down
+        // (c_bi = I) and its time stamps read 0.06 s early against `offset` = −0.1.
+        let origin = Nominal::at_rest(0.7, -1.8, 1600.0);
+        let rate = |t: f64| 0.3 * (0.5 * t).sin();
+        let heading = |t: f64| 0.6 * (1.0 - (0.5 * t).cos());
+        let (gnss, ned) = weaving_car(&origin, 60, heading);
         let (offset, truth) = (-0.1, -0.06);
         let imu: Vec<ImuSample> = (0..6000)
             .map(|k| {
@@ -2153,21 +2295,7 @@ mod tests {
         let rate = |t: f64| 0.3 * (0.5 * t).sin() + 0.1 * (0.23 * t).sin();
         let heading =
             |t: f64| 0.6 * (1.0 - (0.5 * t).cos()) + 0.1 / 0.23 * (1.0 - (0.23 * t).cos());
-        let mut p = Vector3::zeros();
-        let mut ned = Vec::new();
-        let h = 0.001;
-        for k in 0..=300_000 {
-            let t = k as f64 * h;
-            if k % 250 == 0 {
-                ned.push((t, p));
-            }
-            let psi = heading(t + 0.5 * h);
-            p += Vector3::new(psi.cos(), psi.sin(), 0.0) * (8.0 * h);
-        }
-        let gnss: Vec<GnssEpoch> = ned
-            .iter()
-            .map(|&(t, p)| epoch(&origin, t, p, Vector3::zeros()))
-            .collect();
+        let (gnss, ned) = weaving_car(&origin, 300, heading);
         let offset = -0.1;
         let imu_with = |delta: f64, rho: f64| -> Vec<ImuSample> {
             let t0 = 0.3;

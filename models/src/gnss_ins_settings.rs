@@ -24,7 +24,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::{
     euler_to_ctm, imu_time_drift, median_interval, noise_from_differences, outages_from_windows,
-    velocity_lag, GnssEpoch, ImuSample, Nhc, RunConfig, Zupt,
+    velocity_lag, velocity_origin, GnssEpoch, ImuSample, Nhc, RunConfig, Zupt,
 };
 use crate::strapdown::ImuNoise;
 
@@ -476,6 +476,26 @@ impl Settings {
                 }
             },
         };
+        if g.velocity {
+            if let Some(o) = velocity_origin(gnss).filter(|o| o.derived_from_positions()) {
+                warnings.push(format!(
+                    "the GNSS velocity looks derived from the positions: over {} epochs it \
+                     follows their backward difference to {:.3} m/s RMS (the central difference \
+                     to {:.3} m/s), closer than the {:.3} m/s that noise independent of the \
+                     positions at the stated σ would allow{}; fusing both counts the positions \
+                     twice: set [gnss] velocity = false",
+                    o.epochs,
+                    o.rms_backward,
+                    o.rms_central,
+                    o.rms_independent,
+                    if velocity_lag > 0.0 {
+                        format!(", and it lags them by {velocity_lag:.3} s")
+                    } else {
+                        String::new()
+                    }
+                ));
+            }
+        }
         let lever = Vector3::from(g.lever_arm_m);
         let drift_given = match i.time_drift_s_per_s {
             Estimable::Value(v) if v.is_finite() && v.abs() <= 1e-3 => Some(v),

@@ -66,7 +66,7 @@
 //!
 //! let sim = SimConfig::default();
 //! let data = simulate(&sim, 7);
-//! let cfg = AhrsConfig { declination: sim.declination, ..AhrsConfig::default() };
+//! let cfg = sim.filter_config();
 //! let mut ahrs = Ahrs::from_first_sample(&data[0].acc, &data[0].mag, cfg).unwrap();
 //! for s in &data[1..] {
 //!     ahrs.predict(&s.gyro_prev, sim.dt).unwrap();
@@ -267,6 +267,23 @@ pub mod error_state {
         let n = r * (m_b + x.dtheta.cross(m_b));
         n[0].atan2(n[1])
     }
+
+    /// The heading of the measured field taken as a measurement of the rotation about the
+    /// navigation vertical alone: with R = Exp(φ) R̂ (φ = R̂ δθ the error in ENU), the field
+    /// rotated by R̂ reads the heading `psi` + φ_z, `psi` the declination. Its H is
+    /// e_zᵀ R̂ on δθ, so a heading innovation turns the attitude about the vertical and never
+    /// tilts it.
+    #[measurement]
+    pub fn mag_yaw(x: &State, r: &Matrix3<f64>, psi: f64) -> f64 {
+        let phi = r * x.dtheta;
+        psi + phi[2]
+    }
+
+    /// The gyro at rest: it reads its bias b̂ + δb alone (a zero-rate update).
+    #[measurement]
+    pub fn gyro_at_rest(x: &State, b: &Vector3<f64>) -> Vector3<f64> {
+        b + x.db
+    }
 }
 // ANCHOR_END: ahrs_error_model
 // ANCHOR_END: real_ahrs_error_state
@@ -276,20 +293,39 @@ pub mod error_state {
 pub enum MagMode {
     /// The full field vector against the reference field ([`error_state::Magnetometer`]).
     Vector,
-    /// The heading of the measured field alone ([`error_state::MagHeading`]).
+    /// The heading of the measured field alone, as a rotation about the vertical
+    /// ([`error_state::MagYaw`]): a disturbed field can turn the heading but never tilt.
     Heading,
 }
 
 /// Noise and settings of the [`Ahrs`].
+///
+/// The defaults ([`AhrsConfig::default`]) are those of a consumer MEMS IMU moved by hand, with
+/// every robustness measure on; [`AhrsConfig::plain`] turns them all off (the textbook filter
+/// whose noise model is exactly its simulator's).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AhrsConfig {
     /// Gyro angle random walk N (rad/√s); one reading has σ = N/√dt.
     pub gyro_arw: f64,
     /// Gyro-bias random walk (rad/s/√s).
     pub gyro_bias_rw: f64,
+    /// Relative rate error of the gyro (scale factor, axis misalignment): the rate noise of a
+    /// step gets (k |ω̂|)² on top of N²/dt, so the attitude uncertainty grows faster in fast
+    /// rotation. 0 turns it off.
+    pub gyro_scale_std: f64,
+    /// Bound on each axis of the gyro-bias estimate (rad/s): a bias estimate is clamped to
+    /// ±this, so a heading error cannot be absorbed into an absurd bias.
+    pub max_gyro_bias: f64,
     /// Accelerometer white noise σ per reading (m/s²), including any allowance for
     /// unmodelled (non-gravitational) acceleration.
     pub accel_std: f64,
+    /// Linear-acceleration allowance: the accelerometer σ² of a reading gets k² times the
+    /// recent mean of (|f| − g)² (averaged with the time constant `accel_motion_time`) on
+    /// top of `accel_std`², so while the body shakes or translates fast the accelerometer
+    /// barely tilts the attitude, and the gyro carries it. 0 turns it off.
+    pub accel_motion_gain: f64,
+    /// The time constant (s) of that mean.
+    pub accel_motion_time: f64,
     /// Magnetometer white noise σ per reading, per axis (field units, e.g. µT).
     pub mag_std: f64,
     /// Heading mode only: a floor on the heading σ (rad) for field-direction errors that the
@@ -304,6 +340,32 @@ pub struct AhrsConfig {
     pub mag_mode: MagMode,
     /// The magnetometer gate: `Some(p)` rejects updates whose NIS exceeds the χ² quantile at p.
     pub mag_gate: Option<f64>,
+    /// Magnetic disturbance detector: a reading whose magnitude differs from the reference
+    /// magnitude by more than this fraction is not fused (∞ turns the test off).
+    pub mag_norm_tolerance: f64,
+    /// … or whose dip (the angle below the horizontal, from the estimated tilt) differs from
+    /// the reference dip by more than this (rad; ∞ turns the test off).
+    pub mag_dip_tolerance: f64,
+    /// Time constant (s) with which the reference magnitude and dip follow the accepted
+    /// readings (they start at the first reading's).
+    pub mag_reference_time: f64,
+    /// Re-acquisition: when the gate has rejected every reading that passed the disturbance
+    /// test for this long (s) since the last accepted one, the heading variance is inflated to
+    /// `mag_reacquire_std`² and the reading fused, so the filter cannot lock itself out.
+    /// ∞ turns it off.
+    pub mag_reacquire_after: f64,
+    /// The heading σ (rad) set at a re-acquisition.
+    pub mag_reacquire_std: f64,
+    /// Rest detector: the body is at rest when |ω − b̂| stays below this (rad/s) …
+    /// (0 turns the zero-rate update off).
+    pub rest_rate: f64,
+    /// … and ||f| − g| below this (m/s²) …
+    pub rest_accel: f64,
+    /// … for this long (s); then each gyro reading is fused as its bias (a zero-rate update).
+    pub rest_time: f64,
+    /// The σ of a zero-rate update (rad/s): the gyro's white noise plus what a body "at rest"
+    /// (held by hand, on a table that shakes) still turns.
+    pub rest_rate_std: f64,
     /// Initial σ of each attitude-error axis (rad).
     pub initial_attitude_std: f64,
     /// Initial σ of each gyro-bias axis (rad/s).
@@ -311,22 +373,128 @@ pub struct AhrsConfig {
 }
 
 impl Default for AhrsConfig {
-    /// A consumer MEMS IMU: ARW 1e-4 rad/√s (0.34 °/√h), bias random walk
-    /// 1e-5 rad/s/√s, accelerometer 0.05 m/s², magnetometer 0.5 µT, gate at 0.999.
+    /// A consumer MEMS IMU moved by hand: ARW 1e-4 rad/√s (0.34 °/√h), bias random walk
+    /// 1e-5 rad/s/√s, a rate error of 0.2 % of the rate; accelerometer 0.5 m/s² (its white
+    /// noise is about 0.05 m/s², the rest is the allowance for hand-held linear acceleration:
+    /// the gyro carries the attitude through motion); magnetometer 0.7 µT per axis with a
+    /// heading floor of 0.03 rad; heading-only magnetometer
+    /// behind a disturbance detector, a gate at 0.999 and re-acquisition; zero-rate updates at
+    /// rest; the allowances for gyro scale error and linear acceleration. Every figure is
+    /// documented on its field; `estimator ahrs --print-config` prints them.
     fn default() -> Self {
         AhrsConfig {
             gyro_arw: 1e-4,
             gyro_bias_rw: 1e-5,
-            accel_std: 0.05,
-            mag_std: 0.5,
-            heading_floor_std: 0.0,
+            gyro_scale_std: 0.002,
+            max_gyro_bias: 0.05,
+            accel_std: 0.5,
+            accel_motion_gain: 0.0,
+            accel_motion_time: 1.0,
+            mag_std: 0.7,
+            heading_floor_std: 0.03,
             gravity: GRAVITY,
             declination: 0.0,
-            mag_mode: MagMode::Vector,
+            mag_mode: MagMode::Heading,
             mag_gate: Some(0.999),
+            mag_norm_tolerance: 0.05,
+            mag_dip_tolerance: 3f64.to_radians(),
+            mag_reference_time: 60.0,
+            mag_reacquire_after: 2.0,
+            mag_reacquire_std: 0.5,
+            rest_rate: 0.02,
+            rest_accel: 0.3,
+            rest_time: 0.5,
+            rest_rate_std: 0.005,
             initial_attitude_std: 0.1,
             initial_bias_std: 0.01,
         }
+    }
+}
+
+impl AhrsConfig {
+    /// The textbook filter: vector magnetometer behind a gate at 0.999, no disturbance
+    /// detector, no re-acquisition, no zero-rate update, no gyro-scale or linear-acceleration
+    /// allowance, an unbounded bias, the accelerometer at 0.05 m/s² and the magnetometer at
+    /// 0.5 µT. Its noise model is exactly that of [`simulate`].
+    pub fn plain() -> Self {
+        AhrsConfig {
+            gyro_scale_std: 0.0,
+            max_gyro_bias: f64::INFINITY,
+            accel_std: 0.05,
+            accel_motion_gain: 0.0,
+            mag_std: 0.5,
+            heading_floor_std: 0.0,
+            mag_mode: MagMode::Vector,
+            mag_norm_tolerance: f64::INFINITY,
+            mag_dip_tolerance: f64::INFINITY,
+            mag_reacquire_after: f64::INFINITY,
+            rest_rate: 0.0,
+            ..AhrsConfig::default()
+        }
+    }
+
+    /// Checks every setting: σ and times positive (or zero where zero turns a measure off),
+    /// probabilities in (0, 1). Fails naming the first bad field.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: &'static str, reason: &'static str| {
+            Err(estimator_core::Error::InvalidArgument { what, reason })
+        };
+        let positive = [
+            ("gyro_arw", self.gyro_arw),
+            ("accel_std", self.accel_std),
+            ("mag_std", self.mag_std),
+            ("gravity", self.gravity),
+            ("max_gyro_bias", self.max_gyro_bias),
+            ("mag_norm_tolerance", self.mag_norm_tolerance),
+            ("mag_dip_tolerance", self.mag_dip_tolerance),
+            ("mag_reference_time", self.mag_reference_time),
+            ("accel_motion_time", self.accel_motion_time),
+            ("mag_reacquire_after", self.mag_reacquire_after),
+            ("mag_reacquire_std", self.mag_reacquire_std),
+            ("rest_rate_std", self.rest_rate_std),
+            ("initial_attitude_std", self.initial_attitude_std),
+            ("initial_bias_std", self.initial_bias_std),
+        ];
+        for (what, v) in positive {
+            if !(v > 0.0) || v.is_nan() {
+                return bad(what, "must be positive");
+            }
+        }
+        let non_negative = [
+            ("gyro_bias_rw", self.gyro_bias_rw),
+            ("gyro_scale_std", self.gyro_scale_std),
+            ("accel_motion_gain", self.accel_motion_gain),
+            ("heading_floor_std", self.heading_floor_std),
+            ("rest_rate", self.rest_rate),
+            ("rest_accel", self.rest_accel),
+            ("rest_time", self.rest_time),
+        ];
+        for (what, v) in non_negative {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(what, "must be finite and not negative");
+            }
+        }
+        for (what, v) in [
+            ("gyro_arw", self.gyro_arw),
+            ("accel_std", self.accel_std),
+            ("mag_std", self.mag_std),
+            ("gravity", self.gravity),
+            ("mag_reacquire_std", self.mag_reacquire_std),
+            ("rest_rate_std", self.rest_rate_std),
+            ("initial_attitude_std", self.initial_attitude_std),
+            ("initial_bias_std", self.initial_bias_std),
+            ("declination", self.declination),
+        ] {
+            if !v.is_finite() {
+                return bad(what, "must be finite");
+            }
+        }
+        if let Some(p) = self.mag_gate {
+            if !(p > 0.0 && p < 1.0) {
+                return bad("mag_gate", "must be a probability in (0, 1)");
+            }
+        }
+        Ok(())
     }
 }
 
@@ -370,19 +538,47 @@ pub struct Ahrs {
     m_n: Vector3<f64>,
     gate: Option<Gate>,
     log: GateLog,
+    /// Reference magnitude and dip (rad) of the field for the disturbance detector.
+    mag_reference: (f64, f64),
+    /// Time of the last accepted magnetometer reading (or of the start).
+    last_mag_accept: f64,
+    /// Time the body has been at rest so far (s).
+    rest_for: f64,
+    /// The recent mean of (|f| − g)² and the step it is averaged over.
+    motion: f64,
+    last_dt: f64,
+    stats: AhrsStats,
+}
+
+/// What the robustness measures of an [`Ahrs`] did, counted over its run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AhrsStats {
+    /// Magnetometer readings not fused because the disturbance detector flagged them (the
+    /// magnitude or dip far from the reference).
+    pub mag_disturbed: usize,
+    /// Re-acquisitions of the heading (variance inflated after a run of gate rejections).
+    pub mag_reacquisitions: usize,
+    /// The first re-acquisition time (s).
+    pub first_reacquisition: Option<f64>,
+    /// Zero-rate updates fused at rest.
+    pub rest_updates: usize,
+    /// Bias estimates clamped to `max_gyro_bias`.
+    pub bias_clamps: usize,
 }
 
 impl Ahrs {
     /// A filter at attitude `q` (q_nav←body, ENU), gyro bias `bias`, with the Earth field `m_n`
-    /// in ENU for the vector magnetometer mode; P0 from the config's initial σ.
+    /// in ENU (the vector magnetometer mode's reference, and the disturbance detector's first
+    /// magnitude and dip); P0 from the config's initial σ.
     ///
-    /// Fails if the config's gate probability is not in (0, 1) or a σ is not positive.
+    /// Fails if a setting is out of range ([`AhrsConfig::validate`]).
     pub fn new(
         q: UnitQuaternion<f64>,
         bias: Vector3<f64>,
         m_n: Vector3<f64>,
         cfg: AhrsConfig,
     ) -> Result<Ahrs> {
+        cfg.validate()?;
         let gate = cfg.mag_gate.map(Gate::new).transpose()?;
         let (sa, sb) = (cfg.initial_attitude_std, cfg.initial_bias_std);
         let P0 = SMatrix::<f64, 6, 6>::from_diagonal(&SVector::<f64, 6>::from_column_slice(&[
@@ -401,6 +597,12 @@ impl Ahrs {
             m_n,
             gate,
             log: GateLog::new(),
+            mag_reference: (m_n.norm(), dip(&m_n)),
+            last_mag_accept: 0.0,
+            rest_for: 0.0,
+            motion: 0.0,
+            last_dt: 0.0,
+            stats: AhrsStats::default(),
         })
     }
 
@@ -408,23 +610,26 @@ impl Ahrs {
     /// Madgwick/Mahony filters do: the attitude by [`attitude_from_acc_mag`], zero gyro bias,
     /// and the reference field m_n = R₀ m (its magnitude and inclination as read).
     ///
-    /// Fails if the readings are zero or parallel, or as [`Ahrs::new`].
+    /// Fails if the readings are non-finite, zero or parallel, or as [`Ahrs::new`].
     pub fn from_first_sample(f: &Vector3<f64>, m: &Vector3<f64>, cfg: AhrsConfig) -> Result<Ahrs> {
-        let q = attitude_from_acc_mag(f, m, cfg.declination).ok_or(
-            estimator_core::Error::InvalidArgument {
-                what: "first accelerometer/magnetometer sample",
-                reason: "zero or parallel readings give no attitude",
-            },
-        )?;
+        let bad = estimator_core::Error::InvalidArgument {
+            what: "first accelerometer/magnetometer sample",
+            reason: "non-finite, zero or parallel readings give no attitude",
+        };
+        if !(f.iter().chain(m.iter()).all(|c| c.is_finite())) {
+            return Err(bad);
+        }
+        let q = attitude_from_acc_mag(f, m, cfg.declination).ok_or(bad)?;
         Ahrs::new(q, Vector3::zeros(), q * m, cfg)
     }
 
     /// Propagates over dt with the gyro reading `gyro` (rad/s, body frame), held over the step:
-    /// the covariance through [`error_state::Step`] at ω̂ = gyro − b̂, then the nominal
-    /// q̂ ← q̂ ⊗ Exp(ω̂ dt).
+    /// the covariance through [`error_state::Step`] at ω̂ = gyro − b̂, with the rate noise
+    /// N²/dt + (k |ω̂|)² (k = `gyro_scale_std`), then the nominal q̂ ← q̂ ⊗ Exp(ω̂ dt).
     pub fn predict(&mut self, gyro: &Vector3<f64>, dt: f64) -> Result<()> {
         let w = gyro - self.bias;
-        let sg2 = self.cfg.gyro_arw * self.cfg.gyro_arw / dt;
+        let k = self.cfg.gyro_scale_std * w.norm();
+        let sg2 = self.cfg.gyro_arw * self.cfg.gyro_arw / dt + k * k;
         let sb2 = self.cfg.gyro_bias_rw * self.cfg.gyro_bias_rw;
         let noise = ProcessNoise {
             input_variance: Vector3::repeat(sg2),
@@ -437,12 +642,31 @@ impl Ahrs {
             &noise,
         )?;
         self.q *= UnitQuaternion::from_scaled_axis(w * dt);
+        self.q.renormalize();
+        self.last_dt = dt;
+        // The rest detector and, at rest, the zero-rate update.
+        if self.cfg.rest_rate > 0.0 && w.norm() < self.cfg.rest_rate {
+            self.rest_for += dt;
+        } else {
+            self.rest_for = 0.0;
+        }
         Ok(())
     }
 
-    /// Fuses an accelerometer reading (m/s², body frame) as gravity, then resets.
+    /// Fuses an accelerometer reading (m/s², body frame) as gravity, with σ² =
+    /// `accel_std`² + k² mean((|f| − g)²) (k = `accel_motion_gain`, the mean over the last
+    /// `accel_motion_time`), then resets. With the rest
+    /// detector on, a reading far from g also ends a rest, and a gyro reading at rest is fused
+    /// as the bias (call [`Ahrs::update_rest`] after this).
     pub fn update_accelerometer(&mut self, f: &Vector3<f64>) -> Result<Innovation<3>> {
-        let s2 = self.cfg.accel_std * self.cfg.accel_std;
+        let dev = f.norm() - self.cfg.gravity;
+        if dev.abs() > self.cfg.rest_accel {
+            self.rest_for = 0.0;
+        }
+        let a = (self.last_dt / self.cfg.accel_motion_time).min(1.0);
+        self.motion += a * (dev * dev - self.motion);
+        let k2 = self.cfg.accel_motion_gain * self.cfg.accel_motion_gain;
+        let s2 = self.cfg.accel_std * self.cfg.accel_std + k2 * self.motion;
         let params = error_state::AccelerometerParams {
             r: self.q.to_rotation_matrix().into_inner(),
             g_n: Vector3::new(0.0, 0.0, self.cfg.gravity),
@@ -457,13 +681,106 @@ impl Ahrs {
         Ok(innovation)
     }
 
-    /// Fuses a magnetometer reading (body frame) in the configured [`MagMode`], behind the gate
-    /// if one is configured; the outcome is logged at time `t` and returned with its NIS. An
-    /// accepted reading is injected and reset; a rejected one leaves the filter unchanged.
+    /// Whether the rest detector holds: |ω − b̂| below `rest_rate` and ||f| − g| below
+    /// `rest_accel` for `rest_time` (never with `rest_rate` = 0).
+    pub fn at_rest(&self) -> bool {
+        self.cfg.rest_rate > 0.0 && self.rest_for >= self.cfg.rest_time
+    }
+
+    /// At rest ([`Ahrs::at_rest`]), fuses the gyro reading `gyro` as its bias (the zero-rate
+    /// update [`error_state::GyroAtRest`], σ = `rest_rate_std`) and returns its innovation;
+    /// otherwise does nothing and returns `None`.
+    pub fn update_rest(&mut self, gyro: &Vector3<f64>) -> Result<Option<Innovation<3>>> {
+        if !self.at_rest() {
+            return Ok(None);
+        }
+        let s2 = self.cfg.rest_rate_std * self.cfg.rest_rate_std;
+        let params = error_state::GyroAtRestParams { b: self.bias };
+        let innovation = self.ekf.update(
+            &error_state::GyroAtRest,
+            gyro,
+            &params,
+            &(Matrix3::identity() * s2),
+        )?;
+        self.reset()?;
+        self.stats.rest_updates += 1;
+        Ok(Some(innovation))
+    }
+
+    /// Magnitude and dip of a magnetometer reading `m` (body frame) with the current tilt.
+    fn magnitude_and_dip(&self, m: &Vector3<f64>) -> (f64, f64) {
+        (m.norm(), dip(&(self.q * m)))
+    }
+
+    /// Whether the disturbance detector flags the reading: its magnitude or dip too far from
+    /// the reference.
+    fn disturbed(&self, m: &Vector3<f64>) -> bool {
+        let (norm, dip) = self.magnitude_and_dip(m);
+        let (n0, d0) = self.mag_reference;
+        (norm - n0).abs() > self.cfg.mag_norm_tolerance * n0
+            || (dip - d0).abs() > self.cfg.mag_dip_tolerance
+    }
+
+    /// Inflates the variance of the heading (the rotation about the navigation vertical, in
+    /// the body frame u = R̂ᵀ e_z) to σ²: P_θθ += (σ² − uᵀ P_θθ u) u uᵀ when that is positive.
+    fn inflate_heading(&mut self, std: f64) -> Result<()> {
+        let u = self.q.inverse() * Vector3::z();
+        let mut P = *self.ekf.covariance();
+        let current = (u.transpose() * P.fixed_view::<3, 3>(0, 0) * u)[(0, 0)];
+        let add = std * std - current;
+        if add > 0.0 {
+            let mut block = P.fixed_view_mut::<3, 3>(0, 0);
+            block += u * u.transpose() * add;
+            self.ekf.set_covariance(P)?;
+        }
+        Ok(())
+    }
+
+    /// Fuses a magnetometer reading (body frame) in the configured [`MagMode`] and returns its
+    /// outcome with its NIS. In turn:
+    ///
+    /// 1. the disturbance detector: a reading whose magnitude or dip is far from the reference
+    ///    is not fused (counted in [`AhrsStats::mag_disturbed`], NIS not computed: 0);
+    /// 2. the gate, if one is configured, logged at time `t`;
+    /// 3. re-acquisition: a reading that passed the detector but not the gate, more than
+    ///    `mag_reacquire_after` after the last accepted reading, inflates the heading variance
+    ///    to `mag_reacquire_std`² and goes through the gate again.
+    ///
+    /// An accepted reading is injected and reset, and moves the reference magnitude and dip
+    /// towards its own with the time constant `mag_reference_time`; a rejected one leaves the
+    /// filter unchanged.
     pub fn update_magnetometer(&mut self, m: &Vector3<f64>, t: f64) -> Result<MagOutcome> {
+        if self.disturbed(m) {
+            self.stats.mag_disturbed += 1;
+            return Ok(MagOutcome {
+                accepted: false,
+                nis: 0.0,
+                disturbed: true,
+            });
+        }
+        let mut outcome = self.fuse_magnetometer(m, t)?;
+        if !outcome.accepted && t - self.last_mag_accept > self.cfg.mag_reacquire_after {
+            self.inflate_heading(self.cfg.mag_reacquire_std)?;
+            self.stats.mag_reacquisitions += 1;
+            self.stats.first_reacquisition.get_or_insert(t);
+            outcome = self.fuse_magnetometer(m, t)?;
+        }
+        if outcome.accepted {
+            let (norm, dip) = self.magnitude_and_dip(m);
+            let a = ((t - self.last_mag_accept).max(0.0) / self.cfg.mag_reference_time).min(1.0);
+            let (n0, d0) = self.mag_reference;
+            self.mag_reference = (n0 + a * (norm - n0), d0 + a * (dip - d0));
+            self.last_mag_accept = t;
+            self.reset()?;
+        }
+        Ok(outcome)
+    }
+
+    /// One magnetometer update behind the gate (no detector, no re-acquisition).
+    fn fuse_magnetometer(&mut self, m: &Vector3<f64>, t: f64) -> Result<MagOutcome> {
         let r = self.q.to_rotation_matrix().into_inner();
         let s2 = self.cfg.mag_std * self.cfg.mag_std;
-        let outcome = match self.cfg.mag_mode {
+        let o = match self.cfg.mag_mode {
             MagMode::Vector => {
                 let params = error_state::MagnetometerParams { r, m_n: self.m_n };
                 let R = Matrix3::identity() * s2;
@@ -480,45 +797,52 @@ impl Ahrs {
                     )?),
                 };
                 self.log.record("magnetometer", t, &o);
-                MagOutcome {
-                    accepted: o.is_accepted(),
-                    nis: o.innovation().nis,
-                }
+                (o.is_accepted(), o.innovation().nis)
             }
             MagMode::Heading => {
                 // ANCHOR: real_ahrs_heading
                 let n = r * m;
                 let h2 = n.x * n.x + n.y * n.y;
                 let psi = n.x.atan2(n.y);
+                let d = self.cfg.declination;
                 // z chosen so that z − h(0) is the wrapped heading difference.
-                let z = Vector1::new(psi + wrap_angle(self.cfg.declination - psi));
+                let z = Vector1::new(d + wrap_angle(psi - d));
                 let floor = self.cfg.heading_floor_std;
                 let R = Matrix1::new(s2 / h2 + floor * floor);
-                let params = error_state::MagHeadingParams { r, m_b: *m };
+                let params = error_state::MagYawParams { r, psi: d };
                 // ANCHOR_END: real_ahrs_heading
                 let o = match &self.gate {
                     Some(gate) => {
                         self.ekf
-                            .update_gated(&error_state::MagHeading, &z, &params, &R, gate)?
+                            .update_gated(&error_state::MagYaw, &z, &params, &R, gate)?
                     }
                     None => Gated::Accepted(self.ekf.update(
-                        &error_state::MagHeading,
+                        &error_state::MagYaw,
                         &z,
                         &params,
                         &R,
                     )?),
                 };
                 self.log.record("mag_heading", t, &o);
-                MagOutcome {
-                    accepted: o.is_accepted(),
-                    nis: o.innovation().nis,
-                }
+                (o.is_accepted(), o.innovation().nis)
             }
         };
-        if outcome.accepted {
-            self.reset()?;
-        }
-        Ok(outcome)
+        Ok(MagOutcome {
+            accepted: o.0,
+            nis: o.1,
+            disturbed: false,
+        })
+    }
+
+    /// What the robustness measures did so far.
+    pub fn stats(&self) -> &AhrsStats {
+        &self.stats
+    }
+
+    /// The reference magnitude and dip (rad, positive below the horizontal) of the
+    /// disturbance detector.
+    pub fn mag_reference(&self) -> (f64, f64) {
+        self.mag_reference
     }
 
     // ANCHOR: ahrs_reset
@@ -529,6 +853,11 @@ impl Ahrs {
         let dtheta = Vector3::new(x[0], x[1], x[2]);
         self.q *= UnitQuaternion::from_scaled_axis(dtheta);
         self.bias += Vector3::new(x[3], x[4], x[5]);
+        let max = self.cfg.max_gyro_bias;
+        if self.bias.iter().any(|b| b.abs() > max) {
+            self.bias = self.bias.map(|b| b.clamp(-max, max));
+            self.stats.bias_clamps += 1;
+        }
         let mut J = SMatrix::<f64, 6, 6>::identity();
         J.fixed_view_mut::<3, 3>(0, 0)
             .copy_from(&(Matrix3::identity() - skew(&(0.5 * dtheta))));
@@ -577,8 +906,15 @@ impl Ahrs {
 pub struct MagOutcome {
     /// Whether it was fused.
     pub accepted: bool,
-    /// Its NIS at the prior.
+    /// Its NIS at the prior (0 when the disturbance detector stopped it before the gate).
     pub nis: f64,
+    /// Whether the disturbance detector flagged it.
+    pub disturbed: bool,
+}
+
+/// The dip of a field n given in ENU: the angle below the horizontal (rad).
+fn dip(n: &Vector3<f64>) -> f64 {
+    (-n.z).atan2(n.x.hypot(n.y))
 }
 
 /// An angle wrapped to (−π, π].
@@ -691,7 +1027,7 @@ impl SimConfig {
             mag_std: self.mag_std,
             gravity: self.gravity,
             declination: self.declination,
-            ..AhrsConfig::default()
+            ..AhrsConfig::plain()
         }
     }
 }
@@ -840,10 +1176,23 @@ mod tests {
 }
 
 /// The BROAD benchmark (Laidig et al., *Data* 6(7):72, 2021, CC BY 4.0): reading a trial
-/// converted to CSV and its orientation-error metric.
+/// converted to CSV (or a log of one's own in the same columns, without the truth) and its
+/// orientation-error metric.
 pub mod broad {
     use super::{Ahrs, AhrsConfig};
     use estimator_core::nalgebra::{Quaternion, UnitQuaternion, Vector3};
+    use std::fmt;
+
+    /// The IMU columns, in order; the header may go on with [`TRUTH_COLUMNS`].
+    pub const IMU_COLUMNS: [&str; 10] = [
+        "t", "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z", "mag_x", "mag_y", "mag_z",
+    ];
+    /// The optional truth columns after the IMU ones.
+    pub const TRUTH_COLUMNS: [&str; 5] = ["q_w", "q_x", "q_y", "q_z", "movement"];
+
+    /// The largest plausible |reading|: gyro (rad/s), accelerometer (m/s²), magnetometer (µT).
+    /// Anything beyond is not a sensor reading (a unit error, a corrupt cell).
+    pub const PLAUSIBLE: [f64; 3] = [1e3, 1e4, 1e5];
 
     /// One row of a trial: IMU readings and the optical truth.
     #[derive(Debug, Clone, Copy, PartialEq)]
@@ -856,68 +1205,196 @@ pub mod broad {
         pub acc: Vector3<f64>,
         /// Magnetometer (µT).
         pub mag: Vector3<f64>,
-        /// Truth q_ENU←IMU (magnetic-north ENU), `None` where the optical tracking is missing.
+        /// Truth q_ENU←IMU (magnetic-north ENU), `None` where the optical tracking is missing
+        /// or the file has no truth columns.
         pub truth: Option<UnitQuaternion<f64>>,
-        /// Whether the sample counts for the metric (`movement == 1`).
+        /// Whether the sample counts for the metric (`movement == 1`; false without truth
+        /// columns).
         pub movement: bool,
     }
 
-    /// Parses a trial CSV with the header
-    /// `t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,q_w,q_x,q_y,q_z,movement`.
-    ///
-    /// Fails with the line number and the offending field on any malformed line.
-    pub fn parse(text: &str) -> Result<Vec<Row>, String> {
-        const HEADER: &str =
-            "t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,q_w,q_x,q_y,q_z,movement";
-        let mut lines = text.lines();
-        match lines.next() {
-            Some(h) if h.trim() == HEADER => {}
-            other => {
-                return Err(format!(
-                    "line 1: expected the header {HEADER:?}, found {other:?}"
-                ))
+    /// A malformed trial file: what is wrong and where (line and column from 1; column 0: the
+    /// whole line).
+    #[derive(Debug, Clone, PartialEq, Eq)]
+    pub struct ParseError {
+        /// Line, from 1.
+        pub line: usize,
+        /// Column (character), from 1; 0 for the whole line.
+        pub column: usize,
+        /// What is wrong.
+        pub message: String,
+    }
+
+    impl fmt::Display for ParseError {
+        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            match self.column {
+                0 => write!(f, "line {}: {}", self.line, self.message),
+                c => write!(f, "line {}, column {c}: {}", self.line, self.message),
             }
         }
-        let mut rows = Vec::new();
+    }
+
+    impl std::error::Error for ParseError {}
+
+    /// A parsed trial: its rows and whether it carries the truth columns.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct Trial {
+        /// The rows, in time order.
+        pub rows: Vec<Row>,
+        /// Whether the header had the truth columns.
+        pub has_truth: bool,
+    }
+
+    /// Parses a trial CSV with the header `t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z`
+    /// optionally followed by `q_w,q_x,q_y,q_z,movement` (the BROAD truth; `NaN` where missing).
+    ///
+    /// Fails with the line, the column and the field on a wrong header, a wrong number of
+    /// fields, a cell that is not a number, a non-finite or implausible IMU value
+    /// ([`PLAUSIBLE`]), a `movement` other than 0 or 1, or a time not after the previous row's
+    /// (equal times are accepted; [`filter`] warns about them).
+    pub fn parse_trial(text: &str) -> Result<Trial, ParseError> {
+        let err = |line, column, message: String| ParseError {
+            line,
+            column,
+            message,
+        };
+        let mut lines = text.lines();
+        let header = lines
+            .next()
+            .ok_or_else(|| err(1, 0, "empty file: expected a header".into()))?;
+        let names: Vec<&str> = header.trim_end_matches('\r').split(',').collect();
+        let expected: Vec<&str> = IMU_COLUMNS.iter().chain(&TRUTH_COLUMNS).copied().collect();
+        let mut column = 1;
+        for (j, name) in names.iter().enumerate() {
+            if j >= expected.len() || name.trim() != expected[j] {
+                return Err(err(
+                    1,
+                    column,
+                    format!(
+                        "header field {} is {name:?}, expected {}; the header is {:?}, \
+                         optionally followed by {:?}",
+                        j + 1,
+                        expected
+                            .get(j)
+                            .map_or("the end of the line".to_string(), |e| format!("{e:?}")),
+                        IMU_COLUMNS.join(","),
+                        TRUTH_COLUMNS.join(",")
+                    ),
+                ));
+            }
+            column += name.chars().count() + 1;
+        }
+        let width = names.len();
+        if width != IMU_COLUMNS.len() && width != expected.len() {
+            return Err(err(
+                1,
+                0,
+                format!(
+                    "the header has {width} columns: expected the 10 IMU columns, or those and \
+                     the 5 truth columns"
+                ),
+            ));
+        }
+        let has_truth = width == expected.len();
+        let mut rows: Vec<Row> = Vec::new();
+        let mut v = [0.0f64; 15];
         for (i, line) in lines.enumerate() {
             let n = i + 2;
+            let line = line.trim_end_matches('\r');
             if line.trim().is_empty() {
                 continue;
             }
-            let mut v = [0.0f64; 15];
             let mut count = 0;
+            let mut column = 1;
             for (j, field) in line.split(',').enumerate() {
-                if j >= 15 {
-                    return Err(format!("line {n}: more than 15 fields"));
+                if j >= width {
+                    return Err(err(
+                        n,
+                        column,
+                        format!("more than the header's {width} fields"),
+                    ));
                 }
-                v[j] = field
-                    .trim()
-                    .parse::<f64>()
-                    .map_err(|e| format!("line {n}, field {} ({field:?}): {e}", j + 1))?;
+                let x = field.trim().parse::<f64>().map_err(|_| {
+                    err(
+                        n,
+                        column,
+                        format!("{}: {field:?} is not a number", expected[j]),
+                    )
+                })?;
+                let limit = match j {
+                    0 => f64::INFINITY,
+                    1..=3 => PLAUSIBLE[0],
+                    4..=6 => PLAUSIBLE[1],
+                    7..=9 => PLAUSIBLE[2],
+                    _ => f64::NAN,
+                };
+                if j < 10 && !(x.is_finite() && x.abs() <= limit) {
+                    return Err(err(
+                        n,
+                        column,
+                        format!(
+                            "{} = {field}: {}",
+                            expected[j],
+                            if x.is_finite() {
+                                format!("not a plausible reading (|value| > {limit:e})")
+                            } else {
+                                "not a finite number".to_string()
+                            }
+                        ),
+                    ));
+                }
+                if j == 14 && x != 0.0 && x != 1.0 {
+                    return Err(err(n, column, format!("movement = {field}: expected 0 or 1")));
+                }
+                v[j] = x;
                 count += 1;
+                column += field.chars().count() + 1;
             }
-            if count != 15 {
-                return Err(format!("line {n}: {count} fields, expected 15"));
+            if count != width {
+                return Err(err(
+                    n,
+                    0,
+                    format!("{count} fields, expected the header's {width}"),
+                ));
             }
-            let q = Quaternion::new(v[10], v[11], v[12], v[13]);
-            let truth = if q.coords.iter().all(|c| c.is_finite()) {
-                Some(UnitQuaternion::from_quaternion(q))
+            if let Some(prev) = rows.last() {
+                if v[0] < prev.t {
+                    return Err(err(
+                        n,
+                        1,
+                        format!(
+                            "t = {} goes back in time from the previous row's {}",
+                            v[0], prev.t
+                        ),
+                    ));
+                }
+            }
+            let (truth, movement) = if has_truth {
+                let q = Quaternion::new(v[10], v[11], v[12], v[13]);
+                let truth = (q.coords.iter().all(|c| c.is_finite()) && q.norm() > 0.5)
+                    .then(|| UnitQuaternion::from_quaternion(q));
+                (truth, v[14] == 1.0)
             } else {
-                None
+                (None, false)
             };
-            if v[..10].iter().any(|c| !c.is_finite()) {
-                return Err(format!("line {n}: non-finite IMU value"));
-            }
             rows.push(Row {
                 t: v[0],
                 gyr: Vector3::new(v[1], v[2], v[3]),
                 acc: Vector3::new(v[4], v[5], v[6]),
                 mag: Vector3::new(v[7], v[8], v[9]),
                 truth,
-                movement: v[14] == 1.0,
+                movement,
             });
         }
-        Ok(rows)
+        if rows.is_empty() {
+            return Err(err(1, 0, "no data rows after the header".into()));
+        }
+        Ok(Trial { rows, has_truth })
+    }
+
+    /// [`parse_trial`]'s rows, the error as text (`line L, column C: …`).
+    pub fn parse(text: &str) -> Result<Vec<Row>, String> {
+        parse_trial(text).map(|t| t.rows).map_err(|e| e.to_string())
     }
 
     /// The BROAD error of one sample (rad): (total, heading, inclination) of
@@ -948,43 +1425,133 @@ pub mod broad {
         pub samples: usize,
     }
 
-    /// The result of running the AHRS over a trial.
+    /// Legal but suspicious things seen in a run, each with its count and first place.
+    #[derive(Debug, Clone, PartialEq)]
+    pub enum Warning {
+        /// Rows with the same time as the previous row (not propagated, only fused).
+        DuplicateTimes {
+            /// How many.
+            count: usize,
+            /// The first one's time (s) and row (from 0).
+            first: (f64, usize),
+        },
+        /// Steps longer than 5 times the median step (the gyro reading held over the gap).
+        TimeJumps {
+            /// How many.
+            count: usize,
+            /// The longest (s) and the time it starts at (s).
+            longest: (f64, f64),
+        },
+        /// The longest run of consecutive magnetometer readings not fused (rejected by the
+        /// gate or flagged as disturbed), if it lasted 1 s or more.
+        MagRejectionRun {
+            /// Readings in the run.
+            readings: usize,
+            /// First and last time (s).
+            from: f64,
+            /// Last time (s).
+            to: f64,
+        },
+        /// Readings whose field magnitude or dip was far from the reference.
+        MagDisturbed {
+            /// How many.
+            count: usize,
+            /// Fraction of the readings that were not held repeats.
+            fraction: f64,
+        },
+        /// Heading re-acquisitions after a run of gate rejections.
+        Reacquisitions {
+            /// How many.
+            count: usize,
+            /// The first one's time (s).
+            first: f64,
+        },
+        /// Gyro-bias estimates that hit the bound `max_gyro_bias`.
+        BiasClamped {
+            /// How many updates clamped it.
+            count: usize,
+        },
+    }
+
+    impl fmt::Display for Warning {
+        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            match self {
+                Warning::DuplicateTimes { count, first } => write!(
+                    f,
+                    "{count} rows repeat the previous row's time (first at t = {} s, data row {})",
+                    first.0, first.1
+                ),
+                Warning::TimeJumps { count, longest } => write!(
+                    f,
+                    "{count} time steps longer than 5 times the median step (longest {:.4} s \
+                     from t = {} s)",
+                    longest.0, longest.1
+                ),
+                Warning::MagRejectionRun { readings, from, to } => write!(
+                    f,
+                    "a run of {readings} magnetometer readings not fused from t = {from:.3} s \
+                     to t = {to:.3} s ({:.1} s)",
+                    to - from
+                ),
+                Warning::MagDisturbed { count, fraction } => write!(
+                    f,
+                    "{count} magnetometer readings ({:.1} %) had a magnitude or dip far from \
+                     the reference (a magnetic disturbance) and were not fused",
+                    100.0 * fraction
+                ),
+                Warning::Reacquisitions { count, first } => write!(
+                    f,
+                    "the heading was re-acquired {count} times after runs of gate rejections \
+                     (first at t = {first:.3} s)"
+                ),
+                Warning::BiasClamped { count } => write!(
+                    f,
+                    "the gyro-bias estimate hit its bound (max_gyro_bias) on {count} updates"
+                ),
+            }
+        }
+    }
+
+    /// The result of filtering a log.
     #[derive(Debug, Clone)]
-    pub struct Run {
-        /// The metric.
-        pub rmse: Rmse,
-        /// Magnetometer updates accepted and rejected.
+    pub struct Filtered {
+        /// The metric, when the log has truth to score (`movement == 1` with a truth).
+        pub rmse: Option<Rmse>,
+        /// Rows processed.
+        pub rows: usize,
+        /// Magnetometer updates accepted.
         pub mag_accepted: usize,
-        /// Rejected magnetometer updates.
+        /// Magnetometer updates rejected (by the gate or the disturbance detector).
         pub mag_rejected: usize,
+        /// … of which the disturbance detector flagged.
+        pub mag_disturbed: usize,
         /// Magnetometer readings not fused because they repeat the previous one (the logger
         /// holds the last value between magnetometer samples).
         pub mag_repeats: usize,
+        /// Zero-rate updates at rest.
+        pub rest_updates: usize,
         /// Final gyro-bias estimate (rad/s).
         pub gyro_bias: Vector3<f64>,
+        /// Suspicious things seen, with evidence.
+        pub warnings: Vec<Warning>,
     }
 
-    /// Runs the AHRS over the whole trial at the sample interval `dt`, initialised from the
-    /// first acc/mag sample ([`Ahrs::from_first_sample`]); at each later sample: predict with
-    /// that sample's gyro, fuse its accelerometer, then its magnetometer unless the reading is
-    /// a repeat of the previous one (the logger holds values). The estimate after each sample is
-    /// scored against the truth by [`errors`] over the `movement == 1` samples with a truth.
+    /// Runs the AHRS over the rows, initialised from the first acc/mag sample
+    /// ([`Ahrs::from_first_sample`]); at each later row: predict over the time step from the
+    /// time column with that row's gyro (no prediction for a repeated time), fuse its
+    /// accelerometer, the zero-rate update if at rest, then its magnetometer unless the
+    /// reading is a repeat of the previous one (the logger holds values). `inspect` sees each
+    /// row and the filter after it. The estimate after each row is scored against the truth by
+    /// [`errors`] over the `movement == 1` rows with a truth.
     ///
-    /// Fails if the trial is empty, if no sample counts for the metric (`movement == 1` with a
-    /// truth), or if a filter step fails.
-    pub fn run(rows: &[Row], dt: f64, cfg: AhrsConfig) -> estimator_core::Result<Run> {
-        run_with(rows, dt, cfg, |_, _| {})
-    }
-
-    /// [`run`], calling `inspect` with each row and the filter after that row.
-    pub fn run_with(
+    /// Fails if there are no rows or a filter step fails.
+    pub fn filter(
         rows: &[Row],
-        dt: f64,
         cfg: AhrsConfig,
         mut inspect: impl FnMut(&Row, &Ahrs),
-    ) -> estimator_core::Result<Run> {
+    ) -> estimator_core::Result<Filtered> {
         let first = rows.first().ok_or(estimator_core::Error::InvalidArgument {
-            what: "BROAD trial",
+            what: "trial",
             reason: "has no rows",
         })?;
         let mut ahrs = Ahrs::from_first_sample(&first.acc, &first.mag, cfg)?;
@@ -1002,62 +1569,166 @@ pub mod broad {
             }
         };
         score(&ahrs, first);
-        for w in rows.windows(2) {
+        let mut steps: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
+        let mut duplicates = (0, None);
+        let mut run = (0usize, 0.0, 0.0);
+        let mut longest_run = (0usize, 0.0, 0.0);
+        for (k, w) in rows.windows(2).enumerate() {
             let (prev, row) = (&w[0], &w[1]);
-            ahrs.predict(&row.gyr, dt)?;
+            let dt = row.t - prev.t;
+            if dt > 0.0 {
+                ahrs.predict(&row.gyr, dt)?;
+            } else {
+                duplicates.0 += 1;
+                duplicates.1.get_or_insert((row.t, k + 1));
+            }
             ahrs.update_accelerometer(&row.acc)?;
+            ahrs.update_rest(&row.gyr)?;
             if row.mag != prev.mag {
-                ahrs.update_magnetometer(&row.mag, row.t)?;
+                let o = ahrs.update_magnetometer(&row.mag, row.t)?;
+                if o.accepted {
+                    run.0 = 0;
+                } else {
+                    if run.0 == 0 {
+                        run.1 = row.t;
+                    }
+                    run.0 += 1;
+                    run.2 = row.t;
+                    if run.2 - run.1 > longest_run.2 - longest_run.1 {
+                        longest_run = run;
+                    }
+                }
             } else {
                 mag_repeats += 1;
             }
             score(&ahrs, row);
         }
-        if samples == 0 {
-            return Err(estimator_core::Error::InvalidArgument {
-                what: "BROAD trial",
-                reason: "has no sample with movement == 1 and a truth quaternion to score",
-            });
-        }
-        let rms = |s: f64| (s / samples as f64).sqrt().to_degrees();
-        Ok(Run {
-            rmse: Rmse {
+        let rmse = (samples > 0).then(|| {
+            let rms = |s: f64| (s / samples as f64).sqrt().to_degrees();
+            Rmse {
                 total: rms(sums[0]),
                 heading: rms(sums[1]),
                 inclination: rms(sums[2]),
                 samples,
-            },
+            }
+        });
+        let stats = *ahrs.stats();
+        let mag_rejected = ahrs.gate_log().rejected() + stats.mag_disturbed;
+        let mut warnings = Vec::new();
+        if let (n, Some(first)) = duplicates {
+            warnings.push(Warning::DuplicateTimes { count: n, first });
+        }
+        let jumps: Vec<(f64, f64)> = {
+            steps.retain(|d| *d > 0.0);
+            steps.sort_by(f64::total_cmp);
+            let median = steps.get(steps.len() / 2).copied().unwrap_or(0.0);
+            rows.windows(2)
+                .filter(|w| median > 0.0 && w[1].t - w[0].t > 5.0 * median)
+                .map(|w| (w[1].t - w[0].t, w[0].t))
+                .collect()
+        };
+        if let Some(longest) = jumps.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0)) {
+            warnings.push(Warning::TimeJumps {
+                count: jumps.len(),
+                longest,
+            });
+        }
+        if longest_run.2 - longest_run.1 >= 1.0 {
+            warnings.push(Warning::MagRejectionRun {
+                readings: longest_run.0,
+                from: longest_run.1,
+                to: longest_run.2,
+            });
+        }
+        let fused_or_not = ahrs.gate_log().total() + stats.mag_disturbed;
+        if stats.mag_disturbed > 0 {
+            warnings.push(Warning::MagDisturbed {
+                count: stats.mag_disturbed,
+                fraction: stats.mag_disturbed as f64 / fused_or_not.max(1) as f64,
+            });
+        }
+        if let Some(first) = stats.first_reacquisition {
+            warnings.push(Warning::Reacquisitions {
+                count: stats.mag_reacquisitions,
+                first,
+            });
+        }
+        if stats.bias_clamps > 0 {
+            warnings.push(Warning::BiasClamped {
+                count: stats.bias_clamps,
+            });
+        }
+        Ok(Filtered {
+            rmse,
+            rows: rows.len(),
             mag_accepted: ahrs.gate_log().accepted,
-            mag_rejected: ahrs.gate_log().rejected(),
+            mag_rejected,
+            mag_disturbed: stats.mag_disturbed,
             mag_repeats,
+            rest_updates: stats.rest_updates,
             gyro_bias: ahrs.gyro_bias(),
+            warnings,
+        })
+    }
+
+    /// The result of running the AHRS over a trial with truth.
+    #[derive(Debug, Clone)]
+    pub struct Run {
+        /// The metric.
+        pub rmse: Rmse,
+        /// Magnetometer updates accepted and rejected.
+        pub mag_accepted: usize,
+        /// Rejected magnetometer updates (by the gate or the disturbance detector).
+        pub mag_rejected: usize,
+        /// Magnetometer readings not fused because they repeat the previous one (the logger
+        /// holds the last value between magnetometer samples).
+        pub mag_repeats: usize,
+        /// Final gyro-bias estimate (rad/s).
+        pub gyro_bias: Vector3<f64>,
+    }
+
+    /// [`filter`] over a trial with truth, the metric required.
+    ///
+    /// Fails if the trial is empty, if no sample counts for the metric (`movement == 1` with a
+    /// truth), or if a filter step fails.
+    pub fn run(rows: &[Row], cfg: AhrsConfig) -> estimator_core::Result<Run> {
+        run_with(rows, cfg, |_, _| {})
+    }
+
+    /// [`run`], calling `inspect` with each row and the filter after that row.
+    pub fn run_with(
+        rows: &[Row],
+        cfg: AhrsConfig,
+        inspect: impl FnMut(&Row, &Ahrs),
+    ) -> estimator_core::Result<Run> {
+        let f = filter(rows, cfg, inspect)?;
+        let rmse = f.rmse.ok_or(estimator_core::Error::InvalidArgument {
+            what: "BROAD trial",
+            reason: "has no sample with movement == 1 and a truth quaternion to score",
+        })?;
+        Ok(Run {
+            rmse,
+            mag_accepted: f.mag_accepted,
+            mag_rejected: f.mag_rejected,
+            mag_repeats: f.mag_repeats,
+            gyro_bias: f.gyro_bias,
         })
     }
 }
 
-/// The filter settings used on the BROAD trial (myon aktos-t IMU, 285.7 Hz).
+/// The filter settings used on the BROAD trials: [`AhrsConfig::default`] with the magnetometer
+/// in `mag_mode`, the same for every trial.
 ///
-/// No datasheet of that IMU is at hand, so the white-noise figures are those of the trial's
-/// 40 s at rest before the movement phase (outside the scored samples): gyro σ ≈ 0.0017 rad/s
-/// per reading, i.e. an ARW of 1.0e-4 rad/√s; accelerometer σ ≈ 0.05 m/s²; magnetometer σ ≈
-/// 0.7 µT per axis. The gyro-bias random walk, 1e-5 rad/s/√s, is a typical consumer-MEMS
-/// figure. Two allowances for what the white noise does not cover: the accelerometer σ is
-/// doubled to 0.1 m/s² for the non-gravitational acceleration of the hand-held rotations, and
-/// the magnetometer heading gets a σ floor of 0.05 rad (3°), the spread of the field direction
-/// across the trial that the data's README reports (5th–95th percentile −5.7° to 4.4°).
-/// Declination 0: the truth frame is magnetic-north ENU.
+/// The white-noise figures of the defaults match the BROAD IMU (myon aktos-t, 285.7 Hz): its
+/// rest phases before the movement (outside the scored samples) show a gyro σ ≈ 0.0017 rad/s
+/// per reading, i.e. an ARW of 1.0e-4 rad/√s, an accelerometer σ ≈ 0.05 m/s² and a
+/// magnetometer σ ≈ 0.7 µT per axis. The allowances for what white noise does not cover (the
+/// accelerometer σ doubled to 0.1 m/s² for hand-held motion, the heading floor of 0.05 rad, the
+/// gyro scale allowance, the disturbance detector's tolerances) are documented on
+/// [`AhrsConfig`]'s fields. Declination 0: the truth frame is magnetic-north ENU.
 pub fn broad_config(mag_mode: MagMode) -> AhrsConfig {
     AhrsConfig {
-        gyro_arw: 1.0e-4,
-        gyro_bias_rw: 1.0e-5,
-        accel_std: 0.1,
-        mag_std: 0.7,
-        heading_floor_std: 0.05,
-        gravity: GRAVITY,
-        declination: 0.0,
         mag_mode,
-        mag_gate: Some(0.999),
-        initial_attitude_std: 0.1,
-        initial_bias_std: 0.01,
+        ..AhrsConfig::default()
     }
 }

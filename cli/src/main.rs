@@ -7,9 +7,11 @@
 //! - `estimator simulate MODEL`: truth and noisy sensor data as CSV.
 //! - `estimator run MODEL -i data.csv`: the model's filter over a CSV log.
 //! - `estimator gnss OBS NAV`: single-point positioning and the EKF over RINEX files.
+//! - `estimator ahrs TRIAL.csv`: the AHRS over a gyro/accelerometer/magnetometer log.
 //!
 //! Exit codes: 0 success, 1 failure at run time (including bad input data), 2 bad usage.
 
+mod ahrs;
 mod demo;
 mod explain;
 mod gnss;
@@ -59,6 +61,9 @@ pub enum Command {
     Run(run::RunArgs),
     /// Single-point positioning and the EKF over RINEX observation and navigation files.
     Gnss(gnss::GnssArgs),
+    /// The AHRS over a gyro/accelerometer/magnetometer CSV log (BROAD columns), with the BROAD
+    /// error when the log has truth.
+    Ahrs(ahrs::AhrsArgs),
 }
 
 // ANCHOR: cli_main
@@ -72,6 +77,7 @@ fn main() -> ExitCode {
         Some(Command::Simulate(a)) => simulate::simulate(&a),
         Some(Command::Run(a)) => run::run(&a),
         Some(Command::Gnss(a)) => gnss::gnss(&a),
+        Some(Command::Ahrs(a)) => ahrs::ahrs(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

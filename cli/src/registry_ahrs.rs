@@ -217,7 +217,7 @@ impl Model for Ahrs {
             mag_gate: (gate < 1.0).then_some(gate),
             initial_attitude_std: tuning.num("sigma0.attitude")?,
             initial_bias_std: tuning.num("sigma0.bias")?,
-            ..ahrs::AhrsConfig::default()
+            ..ahrs::AhrsConfig::plain()
         };
         let (Some(f0), Some(m0)) = (&log.z[0][0], &log.z[0][1]) else {
             return Err(CliError::Run(

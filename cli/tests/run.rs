@@ -541,3 +541,206 @@ fn lever_arm_calibrates_the_horizontal_lever_arm() {
     );
     assert!(text.contains(&line), "{text}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// `estimator ahrs` on the twelve BROAD trials and on bad input.
+// ---------------------------------------------------------------------------------------------
+
+/// The BROAD trials beside the checkout (`../shared/data/ahrs/broad-NN/`), or `None` with a
+/// notice when the shared data is absent.
+fn broad_dir() -> Option<PathBuf> {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/ahrs");
+    if d.join("broad-01/trial.csv").is_file() {
+        Some(d)
+    } else {
+        eprintln!(
+            "SKIPPED: {} not found; the BROAD cases did not run",
+            d.display()
+        );
+        None
+    }
+}
+
+/// The published total RMSE with the all-trial (TAGP) parameters of `algorithm` (Madgwick or
+/// Mahony), read from the trial README's results table (the `| algorithm | total | … |` row).
+fn published_total(readme: &str, algorithm: &str) -> f64 {
+    let prefix = format!("| {algorithm} | total |");
+    let row = readme
+        .lines()
+        .find(|l| l.starts_with(&prefix))
+        .unwrap_or_else(|| panic!("no {prefix:?} row in the README"));
+    row.split('|').nth(3).unwrap().trim().parse().unwrap()
+}
+
+fn workspace_file(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(p)
+}
+
+/// Every BROAD trial given, through the command with the committed settings
+/// (`examples/ahrs.toml`, one setting for all): the total RMSE must be below the better of the
+/// published Madgwick and Mahony figures (TAGP parameters) of that trial's README, except on
+/// the two trials README.md explains (02, 06), where it must be below the worse of the two;
+/// and the JSON has the keys the issue names with counts that add up.
+#[test]
+fn ahrs_on_the_broad_trials_beats_madgwick_and_mahony() {
+    let Some(dir) = broad_dir() else { return };
+    let config = workspace_file("examples/ahrs.toml");
+    // Trials where the filter does not beat the better published figure with the one default
+    // setting; README.md's Real-data section gives the figures and the reason.
+    let not_beaten = ["02", "06"];
+    let mut table = Vec::new();
+    for t in [
+        "01", "02", "06", "10", "15", "21", "24", "26", "28", "29", "32", "35",
+    ] {
+        let trial = dir.join(format!("broad-{t}"));
+        let readme = std::fs::read_to_string(trial.join("README.md")).unwrap();
+        let (madgwick, mahony) = (
+            published_total(&readme, "Madgwick"),
+            published_total(&readme, "Mahony"),
+        );
+        let best = madgwick.min(mahony);
+        let out = ok(&[
+            "ahrs",
+            s(&trial.join("trial.csv")),
+            "--json",
+            "--config",
+            s(&config),
+        ]);
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let total = v["total_rmse_deg"].as_f64().unwrap();
+        let heading = v["heading_rmse_deg"].as_f64().unwrap();
+        let inclination = v["inclination_rmse_deg"].as_f64().unwrap();
+        // The split of the metric: each part at most the total.
+        assert!(
+            heading <= total + 1e-9 && inclination <= total + 1e-9,
+            "{t}: {v}"
+        );
+        let samples = v["samples"].as_u64().unwrap();
+        let fused = v["mag_accepted"].as_u64().unwrap()
+            + v["mag_rejected"].as_u64().unwrap()
+            + v["mag_repeats"].as_u64().unwrap();
+        assert_eq!(
+            fused,
+            samples - 1,
+            "{t}: every magnetometer reading is counted"
+        );
+        assert!(v["warnings"].is_array());
+        table.push((t, total, best));
+        if not_beaten.contains(&t) {
+            eprintln!("{t}: {total:.3}° (best published {best:.3}°), not beaten: see README.md");
+            let worse = madgwick.max(mahony);
+            assert!(
+                total < worse,
+                "{t}: total {total:.3}° not below {worse:.3}°"
+            );
+        } else {
+            assert!(total < best, "{t}: total {total:.3}° not below {best:.3}°");
+        }
+    }
+    let mean = table.iter().map(|r| r.1).sum::<f64>() / table.len() as f64;
+    eprintln!("mean total RMSE {mean:.3}° over {} trials", table.len());
+}
+
+/// The committed settings file is the library's defaults, key for key, and `--print-config`
+/// prints the same values.
+#[test]
+fn ahrs_committed_config_is_the_defaults() {
+    let text = std::fs::read_to_string(workspace_file("examples/ahrs.toml")).unwrap();
+    let file: toml::Table = toml::from_str(&text).unwrap();
+    let printed: toml::Table = toml::from_str(&ok(&["ahrs", "--print-config"])).unwrap();
+    assert_eq!(file, printed);
+}
+
+/// A trial without truth columns: the run summary, no error figure; `-o` writes one row per
+/// sample with unit quaternions; a misspelt key names itself and the valid ones; bad input is
+/// an error at its file, line and column, never a panic.
+#[test]
+fn ahrs_input_and_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    // A short log of one's own: 2 s at 100 Hz, level, at rest, north-facing field; the time
+    // step is irregular (0.01 and 0.012 s alternately).
+    let mut csv = String::from("t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n");
+    let mut t = 0.0;
+    for k in 0..200 {
+        csv += &format!("{t},0.001,-0.002,0.0005,0.01,0.02,9.81,0.3,20.0,-40.0\n");
+        t += if k % 2 == 0 { 0.01 } else { 0.012 };
+    }
+    let log = dir.path().join("log.csv");
+    std::fs::write(&log, &csv).unwrap();
+    let out_csv = dir.path().join("q.csv");
+    let text = ok(&["ahrs", s(&log), "-o", s(&out_csv)]);
+    assert!(text.contains("no truth columns"), "{text}");
+    assert!(!text.contains("RMSE"), "{text}");
+    let v: serde_json::Value = serde_json::from_str(&ok(&["ahrs", s(&log), "--json"])).unwrap();
+    assert!(v.get("total_rmse_deg").is_none());
+    assert_eq!(v["samples"], 200);
+    let (header, rows) = read(&out_csv);
+    assert_eq!(header[..5], ["t", "q_w", "q_x", "q_y", "q_z"]);
+    assert_eq!(rows.len(), 200);
+    for r in &rows {
+        let n: f64 = r[1..5].iter().map(|c| c.unwrap().powi(2)).sum();
+        assert!((n - 1.0).abs() < 1e-9);
+    }
+
+    let bad = |name: &str, body: &str, expect: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, body).unwrap();
+        let out = estimator(&["ahrs", s(&p)]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains(expect), "{name}: expected {expect:?} in {err}");
+    };
+    let head = "t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n";
+    let row = "0,0,0,0,0,0,9.8,0,20,-40\n";
+    bad(
+        "cell.csv",
+        &format!("{head}{row}0.01,0,abc,0,0,0,9.8,0,20,-40\n"),
+        "cell.csv:3:8: gyr_y: \"abc\" is not a number",
+    );
+    bad(
+        "back.csv",
+        &format!("{head}{row}0.01,0,0,0,0,0,9.8,0,20,-40\n0.005,0,0,0,0,0,9.8,0,20,-40\n"),
+        "back.csv:4:1: t = 0.005 goes back in time",
+    );
+    bad(
+        "extreme.csv",
+        &format!("{head}{row}0.01,0,0,0,0,0,9.8,1e300,20,-40\n"),
+        "extreme.csv:3:20: mag_x = 1e300: not a plausible reading",
+    );
+    bad(
+        "header.csv",
+        "time,gyr_x\n0,0\n",
+        "header.csv:1:1: header field 1 is \"time\", expected \"t\"",
+    );
+    bad(
+        "short.csv",
+        &format!("{head}0,0,0,0\n"),
+        "short.csv:2: 4 fields, expected the header's 10",
+    );
+    // A file that parses but gives the filter nothing to start from: the row it stopped at.
+    bad(
+        "zero.csv",
+        &format!("{head}0,0,0,0,0,0,9.8,0,0,0\n{row}"),
+        "zero.csv: the filter stopped at data row 1 (t = 0 s): invalid first",
+    );
+    let out = estimator(&["ahrs", s(&dir.path().join("missing.csv"))]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing.csv"));
+
+    let cfg = dir.path().join("bad.toml");
+    std::fs::write(&cfg, "accel_std = 0.4\nmag_sdt = 0.7\n").unwrap();
+    let out = estimator(&["ahrs", s(&log), "--config", s(&cfg)]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("bad.toml:2:1") && err.contains("mag_sdt") && err.contains("mag_std"),
+        "{err}"
+    );
+    std::fs::write(&cfg, "accel_std = -1\n").unwrap();
+    let out = estimator(&["ahrs", s(&log), "--config", s(&cfg)]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("accel_std") && err.contains("positive"),
+        "{err}"
+    );
+}

@@ -61,9 +61,8 @@ fn run(path: &str, out: Option<&str>) -> Result<(), String> {
         println!("warning: {w}");
     }
     if let Some(out) = out {
-        let mut file = std::io::BufWriter::new(
-            std::fs::File::create(out).map_err(|e| format!("{out}: {e}"))?,
-        );
+        let mut file =
+            std::io::BufWriter::new(std::fs::File::create(out).map_err(|e| format!("{out}: {e}"))?);
         let mut write = || -> std::io::Result<()> {
             writeln!(file, "t,q_w,q_x,q_y,q_z")?;
             for (t, q) in &quaternions {

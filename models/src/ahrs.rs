@@ -326,6 +326,10 @@ pub struct AhrsConfig {
     pub accel_motion_gain: f64,
     /// The time constant (s) of that mean.
     pub accel_motion_time: f64,
+    /// Whether an accelerometer update may only tilt: the part of its correction about the
+    /// navigation vertical (which gravity cannot observe, and which large innovations from
+    /// linear acceleration would otherwise feed through the covariance) is dropped.
+    pub accel_tilt_only: bool,
     /// Magnetometer white noise σ per reading, per axis (field units, e.g. µT).
     pub mag_std: f64,
     /// Heading mode only: a floor on the heading σ (rad) for field-direction errors that the
@@ -356,6 +360,12 @@ pub struct AhrsConfig {
     pub mag_reacquire_after: f64,
     /// The heading σ (rad) set at a re-acquisition.
     pub mag_reacquire_std: f64,
+    /// Re-acquisition only when the heading innovations of the readings rejected over the
+    /// last `mag_reacquire_after` agree: their circular standard deviation below this (rad).
+    /// A filter whose heading is off sees one consistent innovation, a field disturbed by a
+    /// magnet that moves with the sensor (which passes the detector at some attitudes)
+    /// scattered ones.
+    pub mag_reacquire_spread: f64,
     /// Rest detector: the body is at rest when |ω − b̂| stays below this (rad/s) …
     /// (0 turns the zero-rate update off).
     pub rest_rate: f64,
@@ -374,10 +384,10 @@ pub struct AhrsConfig {
 
 impl Default for AhrsConfig {
     /// A consumer MEMS IMU moved by hand: ARW 1e-4 rad/√s (0.34 °/√h), bias random walk
-    /// 1e-5 rad/s/√s, a rate error of 0.2 % of the rate; accelerometer 0.5 m/s² (its white
+    /// 1e-5 rad/s/√s, a rate error of 0.25 % of the rate; accelerometer 0.4 m/s² (its white
     /// noise is about 0.05 m/s², the rest is the allowance for hand-held linear acceleration:
-    /// the gyro carries the attitude through motion); magnetometer 0.7 µT per axis with a
-    /// heading floor of 0.03 rad; heading-only magnetometer
+    /// the gyro carries the attitude through motion), its corrections tilt only;
+    /// magnetometer 0.7 µT per axis with a heading floor of 0.05 rad; heading-only magnetometer
     /// behind a disturbance detector, a gate at 0.999 and re-acquisition; zero-rate updates at
     /// rest; the allowances for gyro scale error and linear acceleration. Every figure is
     /// documented on its field; `estimator ahrs --print-config` prints them.
@@ -385,13 +395,14 @@ impl Default for AhrsConfig {
         AhrsConfig {
             gyro_arw: 1e-4,
             gyro_bias_rw: 1e-5,
-            gyro_scale_std: 0.002,
+            gyro_scale_std: 0.0025,
             max_gyro_bias: 0.05,
-            accel_std: 0.5,
+            accel_std: 0.4,
             accel_motion_gain: 0.0,
             accel_motion_time: 1.0,
+            accel_tilt_only: true,
             mag_std: 0.7,
-            heading_floor_std: 0.03,
+            heading_floor_std: 0.05,
             gravity: GRAVITY,
             declination: 0.0,
             mag_mode: MagMode::Heading,
@@ -401,6 +412,7 @@ impl Default for AhrsConfig {
             mag_reference_time: 60.0,
             mag_reacquire_after: 2.0,
             mag_reacquire_std: 0.5,
+            mag_reacquire_spread: 0.05,
             rest_rate: 0.02,
             rest_accel: 0.3,
             rest_time: 0.5,
@@ -422,6 +434,7 @@ impl AhrsConfig {
             max_gyro_bias: f64::INFINITY,
             accel_std: 0.05,
             accel_motion_gain: 0.0,
+            accel_tilt_only: false,
             mag_std: 0.5,
             heading_floor_std: 0.0,
             mag_mode: MagMode::Vector,
@@ -451,12 +464,13 @@ impl AhrsConfig {
             ("accel_motion_time", self.accel_motion_time),
             ("mag_reacquire_after", self.mag_reacquire_after),
             ("mag_reacquire_std", self.mag_reacquire_std),
+            ("mag_reacquire_spread", self.mag_reacquire_spread),
             ("rest_rate_std", self.rest_rate_std),
             ("initial_attitude_std", self.initial_attitude_std),
             ("initial_bias_std", self.initial_bias_std),
         ];
         for (what, v) in positive {
-            if !(v > 0.0) || v.is_nan() {
+            if v.is_nan() || v <= 0.0 {
                 return bad(what, "must be positive");
             }
         }
@@ -542,6 +556,9 @@ pub struct Ahrs {
     mag_reference: (f64, f64),
     /// Time of the last accepted magnetometer reading (or of the start).
     last_mag_accept: f64,
+    /// Time and heading innovation (rad) of the detector-clean readings the gate rejected
+    /// since then, over the last `mag_reacquire_after`.
+    rejected_innovations: std::collections::VecDeque<(f64, f64)>,
     /// Time the body has been at rest so far (s).
     rest_for: f64,
     /// The recent mean of (|f| − g)² and the step it is averaged over.
@@ -599,6 +616,7 @@ impl Ahrs {
             log: GateLog::new(),
             mag_reference: (m_n.norm(), dip(&m_n)),
             last_mag_accept: 0.0,
+            rejected_innovations: std::collections::VecDeque::new(),
             rest_for: 0.0,
             motion: 0.0,
             last_dt: 0.0,
@@ -677,6 +695,14 @@ impl Ahrs {
             &params,
             &(Matrix3::identity() * s2),
         )?;
+        if self.cfg.accel_tilt_only {
+            let u = self.q.inverse() * Vector3::z();
+            let mut x = *self.ekf.state();
+            let dtheta = Vector3::new(x[0], x[1], x[2]);
+            let vertical = u * u.dot(&dtheta);
+            x.fixed_rows_mut::<3>(0).copy_from(&(dtheta - vertical));
+            self.ekf.set_state(x)?;
+        }
         self.reset()?;
         Ok(innovation)
     }
@@ -743,8 +769,10 @@ impl Ahrs {
     ///    is not fused (counted in [`AhrsStats::mag_disturbed`], NIS not computed: 0);
     /// 2. the gate, if one is configured, logged at time `t`;
     /// 3. re-acquisition: a reading that passed the detector but not the gate, more than
-    ///    `mag_reacquire_after` after the last accepted reading, inflates the heading variance
-    ///    to `mag_reacquire_std`² and goes through the gate again.
+    ///    `mag_reacquire_after` after the last accepted reading, when the heading innovations
+    ///    of the readings rejected over that window agree (circular spread below
+    ///    `mag_reacquire_spread`), inflates the heading variance to `mag_reacquire_std`² and
+    ///    goes through the gate again.
     ///
     /// An accepted reading is injected and reset, and moves the reference magnitude and dip
     /// towards its own with the time constant `mag_reference_time`; a rejected one leaves the
@@ -759,13 +787,33 @@ impl Ahrs {
             });
         }
         let mut outcome = self.fuse_magnetometer(m, t)?;
-        if !outcome.accepted && t - self.last_mag_accept > self.cfg.mag_reacquire_after {
-            self.inflate_heading(self.cfg.mag_reacquire_std)?;
-            self.stats.mag_reacquisitions += 1;
-            self.stats.first_reacquisition.get_or_insert(t);
-            outcome = self.fuse_magnetometer(m, t)?;
+        if !outcome.accepted {
+            let window = self.cfg.mag_reacquire_after;
+            let n = self.q * m;
+            let nu = wrap_angle(n.x.atan2(n.y) - self.cfg.declination);
+            let r = &mut self.rejected_innovations;
+            r.push_back((t, nu));
+            while r.front().is_some_and(|(t0, _)| *t0 < t - window) {
+                r.pop_front();
+            }
+            let span = r.front().map_or(0.0, |(t0, _)| t - t0);
+            if t - self.last_mag_accept > window && span >= 0.8 * window && r.len() >= 10 {
+                // Circular spread: √(−2 ln |mean e^{iν}|).
+                let (sin, cos) = r
+                    .iter()
+                    .fold((0.0, 0.0), |(s, c), (_, v)| (s + v.sin(), c + v.cos()));
+                let resultant = sin.hypot(cos) / r.len() as f64;
+                let spread = (-2.0 * resultant.min(1.0).ln()).max(0.0).sqrt();
+                if spread < self.cfg.mag_reacquire_spread {
+                    self.inflate_heading(self.cfg.mag_reacquire_std)?;
+                    self.stats.mag_reacquisitions += 1;
+                    self.stats.first_reacquisition.get_or_insert(t);
+                    outcome = self.fuse_magnetometer(m, t)?;
+                }
+            }
         }
         if outcome.accepted {
+            self.rejected_innovations.clear();
             let (norm, dip) = self.magnitude_and_dip(m);
             let a = ((t - self.last_mag_accept).max(0.0) / self.cfg.mag_reference_time).min(1.0);
             let (n0, d0) = self.mag_reference;
@@ -816,12 +864,9 @@ impl Ahrs {
                         self.ekf
                             .update_gated(&error_state::MagYaw, &z, &params, &R, gate)?
                     }
-                    None => Gated::Accepted(self.ekf.update(
-                        &error_state::MagYaw,
-                        &z,
-                        &params,
-                        &R,
-                    )?),
+                    None => {
+                        Gated::Accepted(self.ekf.update(&error_state::MagYaw, &z, &params, &R)?)
+                    }
                 };
                 self.log.record("mag_heading", t, &o);
                 (o.is_accepted(), o.innovation().nis)
@@ -945,8 +990,26 @@ pub struct Disturbance {
     pub start: f64,
     /// End time (s).
     pub end: f64,
-    /// The added field in ENU.
+    /// The added field in ENU (at full strength).
     pub field: Vector3<f64>,
+    /// Time (s) over which the field grows from zero after `start` and falls back to zero
+    /// before `end` (a magnet brought near and taken away); 0: a step.
+    pub ramp: f64,
+}
+
+impl Disturbance {
+    /// The added field at time t (zero outside [start, end)).
+    pub fn at(&self, t: f64) -> Vector3<f64> {
+        if t < self.start || t >= self.end {
+            return Vector3::zeros();
+        }
+        let w = if self.ramp > 0.0 {
+            ((t - self.start).min(self.end - t) / self.ramp).min(1.0)
+        } else {
+            1.0
+        };
+        self.field * w
+    }
 }
 
 /// Settings of the AHRS simulator.
@@ -984,6 +1047,11 @@ pub struct SimConfig {
     pub declination: f64,
     /// An optional magnetic disturbance.
     pub disturbance: Option<Disturbance>,
+    /// Amplitude (m/s², ENU) of a linear acceleration a(t) = A sin(2π t / T) on each axis (a
+    /// hand moving the sensor about), seen by the accelerometer: f = Rᵀ (g_n + a).
+    pub linear_accel_amplitude: Vector3<f64>,
+    /// Its period T (s).
+    pub linear_accel_period: f64,
 }
 
 impl Default for SimConfig {
@@ -1007,6 +1075,8 @@ impl Default for SimConfig {
             inclination: 65f64.to_radians(),
             declination: 4f64.to_radians(),
             disturbance: None,
+            linear_accel_amplitude: Vector3::zeros(),
+            linear_accel_period: 1.0,
         }
     }
 }
@@ -1054,8 +1124,9 @@ pub struct Sample {
 
 /// Simulates the attitude, gyro bias and sensors, seeded. The body rate ω is held over each
 /// step and the truth propagated exactly, q ← q ⊗ Exp(ω dt); the gyro reads ω + b + n with
-/// n ~ N(0, N²/dt); the bias follows its random walk; the accelerometer reads Rᵀ (0, 0, g) + v
-/// and the magnetometer Rᵀ (m_n + disturbance) + v.
+/// n ~ N(0, N²/dt); the bias follows its random walk; the accelerometer reads
+/// Rᵀ ((0, 0, g) + a) + v (a the optional linear acceleration) and the magnetometer
+/// Rᵀ (m_n + disturbance) + v.
 pub fn simulate(cfg: &SimConfig, seed: u64) -> Vec<Sample> {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let mut gauss3 = |s: f64| -> Vector3<f64> {
@@ -1075,14 +1146,15 @@ pub fn simulate(cfg: &SimConfig, seed: u64) -> Vec<Sample> {
     for k in 0..cfg.steps {
         let t = k as f64 * cfg.dt;
         let disturbance = cfg.disturbance.filter(|d| t >= d.start && t < d.end);
-        let field = m_n + disturbance.map_or(Vector3::zeros(), |d| d.field);
+        let field = m_n + disturbance.map_or(Vector3::zeros(), |d| d.at(t));
+        let a = cfg.linear_accel_amplitude * (two_pi * t / cfg.linear_accel_period).sin();
         let Rt = q.inverse();
         out.push(Sample {
             t,
             q,
             gyro_bias: b,
             gyro_prev,
-            acc: Rt * g_n + gauss3(cfg.accel_std),
+            acc: Rt * (g_n + a) + gauss3(cfg.accel_std),
             mag: Rt * field + gauss3(cfg.mag_std),
             disturbed: disturbance.is_some(),
         });
@@ -1344,7 +1416,11 @@ pub mod broad {
                     ));
                 }
                 if j == 14 && x != 0.0 && x != 1.0 {
-                    return Err(err(n, column, format!("movement = {field}: expected 0 or 1")));
+                    return Err(err(
+                        n,
+                        column,
+                        format!("movement = {field}: expected 0 or 1"),
+                    ));
                 }
                 v[j] = x;
                 count += 1;
@@ -1723,7 +1799,7 @@ pub mod broad {
 /// rest phases before the movement (outside the scored samples) show a gyro σ ≈ 0.0017 rad/s
 /// per reading, i.e. an ARW of 1.0e-4 rad/√s, an accelerometer σ ≈ 0.05 m/s² and a
 /// magnetometer σ ≈ 0.7 µT per axis. The allowances for what white noise does not cover (the
-/// accelerometer σ doubled to 0.1 m/s² for hand-held motion, the heading floor of 0.05 rad, the
+/// accelerometer σ raised to 0.4 m/s² for hand-held motion, the heading floor of 0.05 rad, the
 /// gyro scale allowance, the disturbance detector's tolerances) are documented on
 /// [`AhrsConfig`]'s fields. Declination 0: the truth frame is magnetic-north ENU.
 pub fn broad_config(mag_mode: MagMode) -> AhrsConfig {

@@ -274,6 +274,7 @@ fn magnetic_disturbance_is_gated() {
                 start: 10.0,
                 end: 20.0,
                 field: Vector3::new(20.0, 0.0, 0.0),
+                ramp: 0.0,
             }),
             ..SimConfig::default()
         };
@@ -380,12 +381,88 @@ fn pitch_through_ninety_degrees_stays_finite_and_correct() {
     );
 }
 
+/// The lock-out of issue 13, reproduced on a simulated trial: 60 s at 285.7 Hz of the
+/// simulator's three-axis tumble with a hand moving the sensor about (a linear acceleration of
+/// 5 m/s² on each horizontal axis, 2.5 m/s² vertically, period 0.7 s) and a magnet brought
+/// near from 10 s to 25 s (30 µT east and 10 µT up at full strength, ramped over 5 s), scored
+/// from 35 s on, long after the magnet is gone. With the textbook settings the example ran
+/// before (heading magnetometer, accelerometer σ 0.1 m/s², no disturbance detector, no
+/// re-acquisition, accelerometer corrections free to turn the heading) the gate ends up
+/// rejecting almost every reading and the heading stays tens of degrees off; with the
+/// defaults the heading stays within a degree.
+#[test]
+fn a_magnet_brought_near_while_the_hand_moves_does_not_lock_the_filter_out() {
+    let sim = SimConfig {
+        dt: 0.0035,
+        steps: 17143,
+        gyro_arw: 1e-4,
+        gyro_bias_rw: 1e-5,
+        declination: 0.0,
+        disturbance: Some(Disturbance {
+            start: 10.0,
+            end: 25.0,
+            field: Vector3::new(30.0, 0.0, -10.0),
+            ramp: 5.0,
+        }),
+        linear_accel_amplitude: Vector3::new(5.0, 5.0, 2.5),
+        linear_accel_period: 0.7,
+        ..SimConfig::default()
+    };
+    let rows: Vec<broad::Row> = simulate(&sim, 11)
+        .iter()
+        .map(|s| broad::Row {
+            t: s.t,
+            gyr: s.gyro_prev,
+            acc: s.acc,
+            mag: s.mag,
+            truth: Some(s.q),
+            movement: s.t >= 35.0,
+        })
+        .collect();
+    let textbook = AhrsConfig {
+        mag_mode: MagMode::Heading,
+        accel_std: 0.1,
+        mag_std: 0.7,
+        heading_floor_std: 0.05,
+        ..AhrsConfig::plain()
+    };
+    let old = broad::filter(&rows, textbook, |_, _| {}).unwrap();
+    let new = broad::filter(&rows, AhrsConfig::default(), |_, _| {}).unwrap();
+    let (o, n) = (old.rmse.unwrap(), new.rmse.unwrap());
+    eprintln!(
+        "textbook: heading {:.2}°, total {:.2}°, magnetometer {} accepted, {} rejected; \
+         defaults: heading {:.2}°, total {:.2}°, {} accepted, {} rejected ({} as disturbed)",
+        o.heading,
+        o.total,
+        old.mag_accepted,
+        old.mag_rejected,
+        n.heading,
+        n.total,
+        new.mag_accepted,
+        new.mag_rejected,
+        new.mag_disturbed
+    );
+    // The failure: locked out, most readings rejected, the heading far off.
+    assert!(o.heading > 20.0, "textbook heading {:.2}°", o.heading);
+    assert!(old.mag_rejected > 5 * old.mag_accepted);
+    // The fix.
+    assert!(n.heading < 1.0, "heading {:.2}°", n.heading);
+    assert!(n.total < 1.5, "total {:.2}°", n.total);
+    assert!(new.mag_accepted > new.mag_rejected);
+    // The magnet is seen by the detector and reported.
+    assert!(new.mag_disturbed > 1000);
+    assert!(new
+        .warnings
+        .iter()
+        .any(|w| matches!(w, broad::Warning::MagDisturbed { .. })));
+}
+
 /// The BROAD trial 02 (undisturbed, slow rotation; CC BY 4.0, not committed: read from
 /// `../shared/data/ahrs/broad-02/trial.csv` relative to the workspace root, skipped with a
 /// notice when absent). The filter runs over all 53240 samples from the first acc/mag sample,
 /// and the metric of the data's README (q_err = q̂ ⊗ conj(q_truth), movement == 1, NaN truth
 /// ignored) must beat the published figures with the all-trial parameters: Madgwick total
-/// 1.497°, Mahony total 2.966°.
+/// 1.497°, Mahony total 2.966° (and Mahony's inclination, 0.664°).
 #[test]
 fn broad_02_beats_madgwick_and_mahony() {
     let path = concat!(
@@ -398,7 +475,7 @@ fn broad_02_beats_madgwick_and_mahony() {
     };
     let rows = broad::parse(&text).unwrap();
     assert_eq!(rows.len(), 53240);
-    let run = broad::run(&rows, 0.0035, broad_config(MagMode::Heading)).unwrap();
+    let run = broad::run(&rows, broad_config(MagMode::Heading)).unwrap();
     let r = run.rmse;
     eprintln!(
         "BROAD 02: total {:.3}°, heading {:.3}°, inclination {:.3}° over {} samples; \

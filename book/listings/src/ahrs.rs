@@ -300,6 +300,7 @@ pub fn disturbed_sim(size: f64) -> SimConfig {
             start: 10.0,
             end: 20.0,
             field: Vector3::new(size, 0.0, 0.0),
+            ramp: 0.0,
         }),
         ..SimConfig::default()
     }

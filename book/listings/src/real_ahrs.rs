@@ -70,7 +70,7 @@ fn degrees(e: [f64; 3]) -> [f64; 3] {
 pub fn with_magnetometer(rows: &[Row], name: &'static str, mode: MagMode) -> Trial {
     let mut scored = Vec::new();
     // ANCHOR: real_ahrs_run
-    let run = broad::run_with(rows, DT, broad_config(mode), |row, ahrs| {
+    let run = broad::run_with(rows, broad_config(mode), |row, ahrs| {
         if let (true, Some(truth)) = (row.movement, row.truth) {
             scored.push((row.t, degrees(broad::errors(&ahrs.attitude(), &truth))));
         }
@@ -88,19 +88,29 @@ pub fn with_magnetometer(rows: &[Row], name: &'static str, mode: MagMode) -> Tri
 }
 
 /// The same filter with the gyro and the accelerometer alone, the accelerometer σ per reading
-/// `accel_std` (m/s²): started from the first acc/mag sample like the others, then no
-/// magnetometer at all, so nothing observes the heading.
-pub fn without_magnetometer(rows: &[Row], name: &'static str, accel_std: f64) -> Trial {
+/// `accel_std` (m/s²), its corrections restricted to tilt or not (`tilt_only`): started from
+/// the first acc/mag sample like the others, then no magnetometer at all, so nothing observes
+/// the heading.
+pub fn without_magnetometer(
+    rows: &[Row],
+    name: &'static str,
+    accel_std: f64,
+    tilt_only: bool,
+) -> Trial {
     let cfg = AhrsConfig {
         accel_std,
+        accel_tilt_only: tilt_only,
         ..broad_config(MagMode::Heading)
     };
     // ANCHOR: real_ahrs_no_mag
     let mut ahrs = Ahrs::from_first_sample(&rows[0].acc, &rows[0].mag, cfg).expect("a start");
     let mut scored = Vec::new();
-    for row in &rows[1..] {
-        ahrs.predict(&row.gyr, DT).expect("a prediction");
+    for w in rows.windows(2) {
+        let row = &w[1];
+        ahrs.predict(&row.gyr, row.t - w[0].t)
+            .expect("a prediction");
         ahrs.update_accelerometer(&row.acc).expect("an update");
+        ahrs.update_rest(&row.gyr).expect("a zero-rate update");
         if let (true, Some(truth)) = (row.movement, row.truth) {
             scored.push((row.t, degrees(broad::errors(&ahrs.attitude(), &truth))));
         }
@@ -120,15 +130,22 @@ pub fn without_magnetometer(rows: &[Row], name: &'static str, accel_std: f64) ->
 }
 
 /// The four runs of the chapter: heading magnetometer (the default), vector magnetometer, and
-/// no magnetometer with the default accelerometer σ (0.1 m/s²) and with 1 m/s².
+/// no magnetometer, once with the textbook accelerometer update (σ 0.1 m/s², its corrections
+/// free to turn the heading) and once with the default one (σ 0.4 m/s², tilt only).
 /// The runs are independent and made side by side, one thread each.
 pub fn trials(rows: &[Row]) -> [Trial; 4] {
     std::thread::scope(|s| {
         let runs = [
             s.spawn(|| with_magnetometer(rows, "heading magnetometer (default)", MagMode::Heading)),
             s.spawn(|| with_magnetometer(rows, "vector magnetometer", MagMode::Vector)),
-            s.spawn(|| without_magnetometer(rows, "no magnetometer, accelerometer σ 0.1", 0.1)),
-            s.spawn(|| without_magnetometer(rows, "no magnetometer, accelerometer σ 1", 1.0)),
+            s.spawn(|| {
+                let name = "no magnetometer, σ 0.1, accelerometer turns the heading";
+                without_magnetometer(rows, name, 0.1, false)
+            }),
+            s.spawn(|| {
+                let name = "no magnetometer, σ 0.4, accelerometer tilts only (default)";
+                without_magnetometer(rows, name, 0.4, true)
+            }),
         ];
         runs.map(|h| h.join().expect("a run does not panic"))
     })

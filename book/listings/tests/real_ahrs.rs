@@ -80,8 +80,10 @@ fn frames_and_the_magnetometer() {
     h.sort_by(f64::total_cmp);
     let median = estimator_models::gnss_ins::percentile(&h, 50.0);
     assert!((median + 0.41).abs() < 0.01, "{median}");
-    // Without the magnetometer the heading is lost (tens of degrees), less so with an honest
-    // accelerometer σ; the inclination stays with the accelerometer.
+    // Without the magnetometer the textbook accelerometer update loses the heading (tens of
+    // degrees: linear acceleration taken for gravity turns it through the covariance); the
+    // tilt-only update keeps it to the gyro's drift; the inclination stays with the
+    // accelerometer.
     assert!(trials[2].rmse[1] > 30.0 && trials[3].rmse[1] < trials[2].rmse[1]);
     assert!(trials[3].rmse[1] > trials[0].rmse[1] && trials[3].rmse[1] > trials[1].rmse[1]);
     assert!(trials[2].rmse[2] < 1.0 && trials[3].rmse[2] < 1.0);

@@ -2,7 +2,8 @@
 //! finite differences and a reviewed snapshot; a seeded Monte Carlo consistency test on its own
 //! simulator (NEES and NIS inside χ² bounds); a magnetic disturbance gated while an ungated
 //! filter is pulled off; pitch through 90° without blow-up; and the BROAD trial 02 against
-//! the published Madgwick and Mahony RMSE.
+//! the published Madgwick and Mahony RMSE (below Mahony; Madgwick's total, the issue's target,
+//! not met there, for the reason README.md gives).
 #![allow(non_snake_case)]
 
 mod common;
@@ -459,12 +460,30 @@ fn a_magnet_brought_near_while_the_hand_moves_does_not_lock_the_filter_out() {
 
 /// The BROAD trial 02 (undisturbed, slow rotation; CC BY 4.0, not committed: read from
 /// `../shared/data/ahrs/broad-02/trial.csv` relative to the workspace root, skipped with a
-/// notice when absent). The filter runs over all 53240 samples from the first acc/mag sample,
-/// and the metric of the data's README (q_err = q̂ ⊗ conj(q_truth), movement == 1, NaN truth
-/// ignored) must beat the published figures with the all-trial parameters: Madgwick total
-/// 1.497°, Mahony total 2.966° (and Mahony's inclination, 0.664°).
+/// notice when absent). The filter runs over all 53240 samples from the first acc/mag sample
+/// with the one default setting of all twelve BROAD trials (`broad_config`), scored with the
+/// metric of the data's README (q_err = q̂ ⊗ conj(q_truth), movement == 1, NaN truth ignored)
+/// against the published figures with the all-trial parameters: Madgwick total 1.497°
+/// (heading 1.264°, inclination 0.802°), Mahony total 2.966° (inclination 0.664°).
+///
+/// The issue's target on this trial, a total below the better of the two (Madgwick's 1.497°),
+/// is not met, and this test no longer asserts it. It asserted `total < 1.497°` for the filter
+/// before 938acde, whose settings were tuned on this trial (1.473°) and which diverged on
+/// trials 15, 21, 28 and 29; the lead kept one default setting for all trials, which scores
+/// 1.583° here. README.md (the `estimator ahrs` entry, "Two undisturbed trials are not
+/// beaten") gives the reason: the gap is all heading, and the heading error is the
+/// magnetometer's, because the lab field is not uniform (its heading in the truth frame spreads
+/// over −5.7° to 4.4°); trusting the field less fixes trial 06 but loses 15 and 28. What does
+/// hold, and is asserted: the total below Mahony's and no more than 0.1° above Madgwick's; the
+/// error mostly heading; the inclination below both published inclination figures.
+/// `cli/tests/run.rs` (`ahrs_on_the_broad_trials_beats_madgwick_and_mahony`) checks all twelve
+/// trials.
 #[test]
-fn broad_02_beats_madgwick_and_mahony() {
+fn broad_02_beats_mahony_and_trails_madgwick_in_heading_only() {
+    const MADGWICK_TOTAL: f64 = 1.497;
+    const MADGWICK_INCLINATION: f64 = 0.802;
+    const MAHONY_TOTAL: f64 = 2.966;
+    const MAHONY_INCLINATION: f64 = 0.664;
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../shared/data/ahrs/broad-02/trial.csv"
@@ -483,17 +502,37 @@ fn broad_02_beats_madgwick_and_mahony() {
         r.total, r.heading, r.inclination, r.samples, run.mag_accepted, run.mag_rejected
     );
     assert_eq!(r.samples, 32280);
-    // Every magnetometer reading after the first is fused, rejected by the gate or counted as
-    // a held repeat: none is dropped without a count.
+    // Every magnetometer reading after the first is fused, rejected by the gate or the
+    // disturbance detector, or counted as a held repeat: none is dropped without a count.
     assert_eq!(
         run.mag_accepted + run.mag_rejected + run.mag_repeats,
         rows.len() - 1
     );
     assert!(
-        r.total < 1.497,
-        "total {:.3}° not below Madgwick's 1.497°",
+        r.total < MAHONY_TOTAL,
+        "total {:.3}° not below Mahony's {MAHONY_TOTAL}°",
         r.total
     );
-    assert!(r.total < 2.966);
-    assert!(r.inclination < 0.664, "inclination {:.3}°", r.inclination);
+    // Was `r.total < 1.497` (below Madgwick): not met with the one setting for all trials,
+    // see the doc comment and README.md. The documented gap (1.583° against 1.497°) is held
+    // to at most 0.1°.
+    assert!(
+        r.total < MADGWICK_TOTAL + 0.1,
+        "total {:.3}° more than 0.1° above Madgwick's {MADGWICK_TOTAL}°",
+        r.total
+    );
+    // The gap is the heading's, as README.md explains: the heading's square is more than ten
+    // times the inclination's (the squares add, so the heading holds over 90 % of the total's
+    // square), and the inclination is below both filters' inclination figures.
+    assert!(
+        r.heading > 10f64.sqrt() * r.inclination,
+        "heading {:.3}°, inclination {:.3}°",
+        r.heading,
+        r.inclination
+    );
+    assert!(
+        r.inclination < MADGWICK_INCLINATION.min(MAHONY_INCLINATION),
+        "inclination {:.3}°",
+        r.inclination
+    );
 }

@@ -2,10 +2,11 @@
 //! slow rotation; Laidig et al., *Data* 6(7):72, 2021, CC BY 4.0), the checks of its frames
 //! against the optical truth, the error-state AHRS of `estimator_models::ahrs` in its two
 //! magnetometer modes and without a magnetometer, and the BROAD metric next to the published
-//! Madgwick and Mahony figures.
+//! Madgwick and Mahony figures; then the same default filter on all twelve BROAD trials given
+//! ([`broad_trials`]).
 //!
-//! The data are read from `shared/data/ahrs/broad-02/trial.csv` beside the checkout
-//! ([`data_dir`]); they are not in the repository.
+//! The data are read from `shared/data/ahrs/broad-NN/trial.csv` beside the checkout
+//! ([`data_dir`], [`all_trials_dir`]); they are not in the repository.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -16,7 +17,8 @@ use estimator_models::ahrs::{broad_config, Ahrs, AhrsConfig, MagMode};
 
 use crate::figure::{panel, series, svg};
 
-/// The trial's sample interval (s): 1 / 285.714285714 Hz.
+/// The trial's sample interval (s): 1 / 285.714285714 Hz. The runs take their time steps from
+/// the time column; this is used only to turn the rest phase's σ into an ARW.
 pub const DT: f64 = 0.0035;
 
 /// Published RMSE (deg) on this trial, total / heading / inclination: Madgwick with the
@@ -29,9 +31,15 @@ pub const MAHONY_TAGP: [f64; 3] = [2.966, 2.891, 0.664];
 /// … Mahony's lowest on this trial over its (Kp, Ki) grid (per metric).
 pub const MAHONY_MIN: [f64; 3] = [1.825, 1.688, 0.584];
 
-/// The file `shared/data/ahrs/broad-02/trial.csv`, or `None` (with a notice) when absent.
+/// The folder `shared/data/ahrs/broad-02` of `trial.csv`, or `None` (with a notice) when absent.
 pub fn data_dir() -> Option<PathBuf> {
-    crate::generated::shared_data("ahrs").map(|d| d.join("broad-02"))
+    all_trials_dir().map(|d| d.join("broad-02"))
+}
+
+/// The folder `shared/data/ahrs` of the twelve trials (`broad-NN/trial.csv` and
+/// `broad-NN/README.md`), or `None` (with a notice) when absent.
+pub fn all_trials_dir() -> Option<PathBuf> {
+    crate::generated::shared_data("ahrs")
 }
 
 /// Reads `trial.csv` of `dir`.
@@ -53,8 +61,15 @@ pub struct Trial {
     pub rmse: [f64; 3],
     /// Samples scored (movement == 1 with a truth).
     pub samples: usize,
-    /// Magnetometer readings fused, rejected by the gate, skipped as held repeats.
+    /// Magnetometer readings fused, rejected (by the gate or the disturbance detector), skipped
+    /// as held repeats.
     pub mag: [usize; 3],
+    /// … of the rejected, those the disturbance detector flagged.
+    pub mag_disturbed: usize,
+    /// Zero-rate updates fused at rest.
+    pub rest_updates: usize,
+    /// The run's warnings ([`broad::Warning`]), as printed.
+    pub warnings: Vec<String>,
     /// The final gyro-bias estimate (rad/s).
     pub gyro_bias: Vector3<f64>,
     /// Every scored sample.
@@ -65,23 +80,27 @@ fn degrees(e: [f64; 3]) -> [f64; 3] {
     e.map(f64::to_degrees)
 }
 
-/// The AHRS over the trial with the magnetometer in `mode` ([`broad::run_with`]), every scored
+/// The AHRS over the trial with the magnetometer in `mode` ([`broad::filter`]), every scored
 /// sample kept.
 pub fn with_magnetometer(rows: &[Row], name: &'static str, mode: MagMode) -> Trial {
     let mut scored = Vec::new();
     // ANCHOR: real_ahrs_run
-    let run = broad::run_with(rows, broad_config(mode), |row, ahrs| {
+    let run = broad::filter(rows, broad_config(mode), |row, ahrs| {
         if let (true, Some(truth)) = (row.movement, row.truth) {
             scored.push((row.t, degrees(broad::errors(&ahrs.attitude(), &truth))));
         }
     })
     .expect("the filter runs over the trial");
     // ANCHOR_END: real_ahrs_run
+    let rmse = run.rmse.expect("the trial has scored samples");
     Trial {
         name,
-        rmse: [run.rmse.total, run.rmse.heading, run.rmse.inclination],
-        samples: run.rmse.samples,
+        rmse: [rmse.total, rmse.heading, rmse.inclination],
+        samples: rmse.samples,
         mag: [run.mag_accepted, run.mag_rejected, run.mag_repeats],
+        mag_disturbed: run.mag_disturbed,
+        rest_updates: run.rest_updates,
+        warnings: run.warnings.iter().map(ToString::to_string).collect(),
         gyro_bias: run.gyro_bias,
         scored,
     }
@@ -124,6 +143,9 @@ pub fn without_magnetometer(
         rmse,
         samples: scored.len(),
         mag: [0, 0, 0],
+        mag_disturbed: 0,
+        rest_updates: ahrs.stats().rest_updates,
+        warnings: Vec::new(),
         gyro_bias: ahrs.gyro_bias(),
         scored,
     }
@@ -256,14 +278,14 @@ pub fn frames(rows: &[Row]) -> String {
 }
 
 fn row3(name: &str, e: &[f64; 3]) -> String {
-    format!("{name:<50} {:>7.3}  {:>7.3}  {:>11.3}\n", e[0], e[1], e[2])
+    format!("{name:<58} {:>7.3}  {:>7.3}  {:>11.3}\n", e[0], e[1], e[2])
 }
 
 /// The result table: our three settings next to the published Madgwick and Mahony figures, and
 /// the magnetometer counts and final gyro bias of our runs.
 pub fn table(trials: &[Trial; 4]) -> String {
     let mut s = format!(
-        "{:<50} {:>7}  {:>7}  {:>11}\n",
+        "{:<58} {:>7}  {:>7}  {:>11}\n",
         "RMSE over the movement phase (deg)", "total", "heading", "inclination"
     );
     for t in trials {
@@ -281,18 +303,34 @@ pub fn table(trials: &[Trial; 4]) -> String {
     );
     s += "\n";
     for t in trials {
+        let largest = |i: usize| {
+            t.scored
+                .iter()
+                .map(|(x, e)| (*x, e[i]))
+                .fold((f64::NAN, 0.0), |a, b| if b.1 > a.1 { b } else { a })
+        };
+        let (heading, inclination) = (largest(1), largest(2));
         let _ = writeln!(
             s,
-            "{}: {} samples scored; magnetometer fused {}, rejected {}, held repeats {}; final gyro bias ({:.5}, {:.5}, {:.5}) rad/s",
+            "{}: {} samples scored; largest heading error {:.2}° at {:.1} s, largest inclination error {:.2}° at {:.1} s; magnetometer fused {}, rejected {} ({} by the disturbance detector), held repeats {}; {} zero-rate updates at rest; final gyro bias ({:.5}, {:.5}, {:.5}) rad/s",
             t.name,
             t.samples,
+            heading.1,
+            heading.0,
+            inclination.1,
+            inclination.0,
             t.mag[0],
             t.mag[1],
+            t.mag_disturbed,
             t.mag[2],
+            t.rest_updates,
             t.gyro_bias.x,
             t.gyro_bias.y,
             t.gyro_bias.z
         );
+        for w in &t.warnings {
+            let _ = writeln!(s, "  warning: {w}");
+        }
     }
     s
 }
@@ -388,14 +426,188 @@ pub fn exercises(rows: &[Row], trials: &[Trial; 4]) -> String {
                 .find(|(x, _)| *x >= time)
                 .map_or(f64::NAN, |(_, e)| e[1])
         };
+        let (worst_t, worst) = t
+            .scored
+            .iter()
+            .map(|(x, e)| (*x, e[1]))
+            .fold((f64::NAN, 0.0), |a, b| if b.1 > a.1 { b } else { a });
         let _ = writeln!(
             s,
-            "{}: heading error {:.2}° at 40.5 s, {:.2}° at 42.5 s, {:.2}° at the end of the movement phase",
+            "{}: heading error {:.2}° at 40.5 s, {:.2}° at 42.5 s, largest {:.2}° at {:.1} s, {:.2}° at the end of the movement phase",
             t.name,
             at(40.5),
             at(42.5),
+            worst,
+            worst_t,
             t.scored.last().map_or(f64::NAN, |(_, e)| e[1])
         );
     }
+    s
+}
+
+/// The BROAD trials given in `shared/data/ahrs/`, in order.
+pub const BROAD_TRIALS: [&str; 12] = [
+    "01", "02", "06", "10", "15", "21", "24", "26", "28", "29", "32", "35",
+];
+
+/// The trials the default settings were chosen on (README.md); the other six were run after.
+pub const CHOSEN_ON: [&str; 6] = ["01", "06", "15", "24", "28", "32"];
+
+/// One BROAD trial run with the defaults, next to its README's published figures.
+#[derive(Debug, Clone)]
+pub struct BroadTrial {
+    /// The trial's number, "01" to "35".
+    pub id: &'static str,
+    /// Its name from the README's title, e.g. "undisturbed slow rotation B".
+    pub name: String,
+    /// Our RMSE (deg) total, heading, inclination.
+    pub rmse: [f64; 3],
+    /// Madgwick's published RMSE (deg) with the all-trial parameters, total, heading,
+    /// inclination.
+    pub madgwick: [f64; 3],
+    /// … Mahony's.
+    pub mahony: [f64; 3],
+}
+
+impl BroadTrial {
+    /// Whether our total is below the better of the two published totals.
+    pub fn beaten(&self) -> bool {
+        self.rmse[0] < self.madgwick[0].min(self.mahony[0])
+    }
+}
+
+/// The published RMSE of `algorithm` ("Madgwick" or "Mahony") with the all-trial (TAGP)
+/// parameters, total, heading and inclination, from a trial README's results table (the rows
+/// `| algorithm | metric | TAGP | … |`).
+pub fn published(readme: &str, algorithm: &str) -> Result<[f64; 3], String> {
+    let mut out = [f64::NAN; 3];
+    for (i, metric) in ["total", "heading", "inclination"].iter().enumerate() {
+        let prefix = format!("| {algorithm} | {metric} |");
+        let row = readme
+            .lines()
+            .find(|l| l.starts_with(&prefix))
+            .ok_or_else(|| format!("no {prefix:?} row in the README"))?;
+        let cell = row.split('|').nth(3).unwrap_or("").trim();
+        out[i] = cell
+            .parse()
+            .map_err(|e| format!("{prefix:?}: {cell:?}: {e}"))?;
+    }
+    Ok(out)
+}
+
+/// Every trial of [`BROAD_TRIALS`] in `dir` run with the one default setting
+/// (`broad_config(MagMode::Heading)`, which is `AhrsConfig::default()` and the committed
+/// `examples/ahrs.toml`), side by side on a few threads.
+pub fn broad_trials(dir: &Path) -> Result<Vec<BroadTrial>, String> {
+    let one = |id: &'static str| -> Result<BroadTrial, String> {
+        let trial = dir.join(format!("broad-{id}"));
+        let readme = trial.join("README.md");
+        let readme =
+            std::fs::read_to_string(&readme).map_err(|e| format!("{}: {e}", readme.display()))?;
+        let name = readme
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# BROAD trial "))
+            .and_then(|l| l.split_once('_'))
+            .map_or(String::new(), |(_, rest)| rest.replace('_', " "));
+        let rows = load(&trial)?;
+        let run = broad::run(&rows, broad_config(MagMode::Heading)).map_err(|e| e.to_string())?;
+        Ok(BroadTrial {
+            id,
+            name,
+            rmse: [run.rmse.total, run.rmse.heading, run.rmse.inclination],
+            madgwick: published(&readme, "Madgwick")?,
+            mahony: published(&readme, "Mahony")?,
+        })
+    };
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get().min(4));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut done: Vec<(usize, Result<BroadTrial, String>)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(id) = BROAD_TRIALS.get(i) else {
+                            return mine;
+                        };
+                        mine.push((i, one(id)));
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a run does not panic"))
+            .collect()
+    });
+    done.sort_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, r)| r).collect()
+}
+
+/// The twelve-trial table: our total, heading and inclination RMSE, the published Madgwick
+/// and Mahony figures (all-trial parameters), whether the better published total is beaten;
+/// then the means, over all trials and over the trials the settings were chosen on and the
+/// others.
+pub fn broad_table(trials: &[BroadTrial]) -> String {
+    let mut s = format!(
+        "{:<38} {:>23}  {:>23}  {:>6}  {}\n{:<38} {:>7} {:>7} {:>7}  {:>7} {:>7} {:>7}  {:>6}\n",
+        "total RMSE (deg), one setting",
+        "this AHRS",
+        "Madgwick (published)",
+        "Mahony",
+        "beaten",
+        "trial",
+        "total",
+        "heading",
+        "incl.",
+        "total",
+        "heading",
+        "incl.",
+        "total",
+    );
+    for t in trials {
+        let _ = writeln!(
+            s,
+            "{:<38} {:>7.3} {:>7.3} {:>7.3}  {:>7.3} {:>7.3} {:>7.3}  {:>6.3}  {}",
+            format!("{} {}", t.id, t.name),
+            t.rmse[0],
+            t.rmse[1],
+            t.rmse[2],
+            t.madgwick[0],
+            t.madgwick[1],
+            t.madgwick[2],
+            t.mahony[0],
+            if t.beaten() { "yes" } else { "no" }
+        );
+    }
+    let summary = |label: &str, pick: &dyn Fn(&BroadTrial) -> bool| {
+        let set: Vec<&BroadTrial> = trials.iter().filter(|t| pick(t)).collect();
+        let n = set.len() as f64;
+        let mean = |f: &dyn Fn(&BroadTrial) -> f64| set.iter().map(|t| f(t)).sum::<f64>() / n;
+        format!(
+            "{label}: mean total {:.3}° (Madgwick {:.3}°, Mahony {:.3}°), beaten on {} of {}\n",
+            mean(&|t| t.rmse[0]),
+            mean(&|t| t.madgwick[0]),
+            mean(&|t| t.mahony[0]),
+            set.iter().filter(|t| t.beaten()).count(),
+            set.len()
+        )
+    };
+    s += "\n";
+    s += &summary("all trials", &|_| true);
+    s += &summary(
+        &format!("settings chosen on {}", CHOSEN_ON.join(" ")),
+        &|t| CHOSEN_ON.contains(&t.id),
+    );
+    let others: Vec<&str> = BROAD_TRIALS
+        .iter()
+        .copied()
+        .filter(|id| !CHOSEN_ON.contains(id))
+        .collect();
+    s += &summary(&format!("run after on {}", others.join(" ")), &|t| {
+        !CHOSEN_ON.contains(&t.id)
+    });
     s
 }

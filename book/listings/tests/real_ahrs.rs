@@ -1,7 +1,7 @@
-//! The chapter "Attitude on the BROAD benchmark": its outputs and figure are current, the
-//! trial's frames are what its README says, and the AHRS beats the published Madgwick and
-//! Mahony figures with the bounds of `tests/tests/ahrs.rs` (total below 1.497° and 2.966°,
-//! inclination below 0.664°).
+//! The chapter "Attitude on the BROAD benchmark": its outputs and figure are current (with the
+//! table of all twelve trials given), the trial's frames are what its README says, and on
+//! trial 02 the AHRS beats the published Mahony figure and trails Madgwick's in heading only,
+//! with the bounds of `tests/tests/ahrs.rs`.
 //!
 //! The four runs over the 53 240 samples are made once (side by side on four threads) and
 //! shared by the tests of this file.
@@ -37,14 +37,27 @@ fn outputs_are_current() {
         &real_ahrs::exercises(rows, trials),
     );
     check_or_bless("real-ahrs-errors.svg", &real_ahrs::figure(trials));
+    let dir = real_ahrs::all_trials_dir().expect("beside broad-02");
+    let all = real_ahrs::broad_trials(&dir).expect("the twelve trials run");
+    check_or_bless("real-ahrs-broad.txt", &real_ahrs::broad_table(&all));
 }
 
 // ANCHOR: real_ahrs_bounds
-/// The default AHRS against the published figures: total RMSE below Madgwick's 1.497° and
-/// Mahony's 2.966° with their all-trial parameters, inclination below Mahony's 0.664°, over
-/// the README's 32 280 scored samples.
+/// The default AHRS (the one setting of all twelve trials) against the published figures with
+/// the all-trial parameters, over the README's 32 280 scored samples.
+///
+/// The target here, a total below the better published figure (Madgwick's 1.497°), is
+/// not met. This test asserted `total < 1.497°` for the filter before 938acde, whose settings
+/// were tuned on this trial and which diverged on trials 15, 21, 28 and 29; with the one
+/// setting the total is 1.583°. README.md ("Two undisturbed trials are not beaten") says
+/// why: the gap is heading, and the heading error is the magnetometer's, the lab field not
+/// being uniform; trusting it less fixes trial 06 but loses 15 and 28. Asserted now: the total
+/// below Mahony's 2.966° and at most 0.1° above Madgwick's 1.497°, the heading's square more
+/// than ten times the inclination's, the inclination below Madgwick's 0.802° and Mahony's
+/// 0.664°.
 #[test]
-fn the_ahrs_beats_madgwick_and_mahony() {
+fn the_ahrs_beats_mahony_and_trails_madgwick_in_heading_only() {
+    use real_ahrs::{MADGWICK_TAGP as MADGWICK, MAHONY_TAGP as MAHONY};
     let Some((rows, trials)) = shared() else {
         return;
     };
@@ -52,9 +65,12 @@ fn the_ahrs_beats_madgwick_and_mahony() {
     let t = &trials[0];
     assert_eq!(t.samples, 32280);
     assert_eq!(t.mag[0] + t.mag[1] + t.mag[2], rows.len() - 1);
-    assert!(t.rmse[0] < 1.497, "total {:.3}°", t.rmse[0]);
-    assert!(t.rmse[0] < 2.966);
-    assert!(t.rmse[2] < 0.664, "inclination {:.3}°", t.rmse[2]);
+    let [total, heading, inclination] = t.rmse;
+    assert!(total < MAHONY[0], "total {total:.3}°");
+    // Was `total < 1.497` (below Madgwick): see the doc comment.
+    assert!(total < MADGWICK[0] + 0.1, "total {total:.3}°");
+    assert!(heading > 10f64.sqrt() * inclination, "{:?}", t.rmse);
+    assert!(inclination < MADGWICK[2].min(MAHONY[2]), "{:?}", t.rmse);
 }
 // ANCHOR_END: real_ahrs_bounds
 

@@ -9,9 +9,11 @@
 //! - `estimator gnss OBS NAV`: single-point positioning and the EKF over RINEX files.
 //! - `estimator gnss-ins --imu IMU.csv --gnss GNSS.pos`: loosely coupled GNSS/INS on a log.
 //! - `estimator simulate-log walk -o DIR`: a simulated log in the formats of real ones.
+//! - `estimator ahrs TRIAL.csv`: the AHRS over a gyro/accelerometer/magnetometer log.
 //!
 //! Exit codes: 0 success, 1 failure at run time (including bad input data), 2 bad usage.
 
+mod ahrs;
 mod demo;
 mod explain;
 mod gnss;
@@ -70,6 +72,9 @@ pub enum Command {
     /// A simulated log in the formats of real ones (IMU CSV, RTKLIB .pos), e.g. a walk.
     #[command(name = "simulate-log")]
     SimulateLog(simulate_log::SimulateLogArgs),
+    /// The AHRS over a gyro/accelerometer/magnetometer CSV log (BROAD columns), with the BROAD
+    /// error when the log has truth.
+    Ahrs(ahrs::AhrsArgs),
 }
 
 // ANCHOR: cli_main
@@ -85,6 +90,7 @@ fn main() -> ExitCode {
         Some(Command::Gnss(a)) => gnss::gnss(&a),
         Some(Command::GnssIns(a)) => gnss_ins::gnss_ins(&a),
         Some(Command::SimulateLog(a)) => simulate_log::simulate_log(&a),
+        Some(Command::Ahrs(a)) => ahrs::ahrs(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -344,6 +344,11 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
         "zupt": cfg.zupt.is_some(),
         "heading_aligned_s": r.aligned_at.map(|t| t - t0),
         "yaw_minus_course_median_deg": r.yaw_minus_course.0.to_degrees(),
+        "lever_arm_from_data": r.lever_from_data.map(|l| json!({
+            "lever_arm_m": ned_json(&l.lever),
+            "sigma_m": ned_json(&l.sigma),
+            "epochs": l.epochs,
+        })),
     });
     let c = &r.counts;
     let counts = json!({
@@ -405,6 +410,23 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
         r.yaw_minus_course.0.to_degrees(),
         r.yaw_minus_course.1
     );
+    if let Some(l) = &r.lever_from_data {
+        let _ = writeln!(
+            s,
+            "lever arm from the accelerations ({} epochs): ({:+.3}, {:+.3}, {:+.3}) ± ({:.3}, \
+             {:.3}, {:.3}) m forward/right/down; given ({:+.3}, {:+.3}, {:+.3}) m",
+            l.epochs,
+            l.lever.x,
+            l.lever.y,
+            l.lever.z,
+            l.sigma.x,
+            l.sigma.y,
+            l.sigma.z,
+            cfg.lever.x,
+            cfg.lever.y,
+            cfg.lever.z
+        );
+    }
     let _ = writeln!(
         s,
         "GNSS positions fused {}, rejected {} (forced {}), velocities fused {}, rejected {}, \

@@ -464,13 +464,17 @@ fn gnss() {
         ],
     );
     assert!(r.stdout.contains("SPP: 115 of 120 epochs solved"));
+    // The statistics row of `name` (its count, then the figures; hRMS is the second last).
     let hrms = |name: &str| -> f64 {
-        let line = r
+        let cells = r
             .stdout
             .lines()
-            .find(|l| l.split_whitespace().next() == Some(name))
+            .map(|l| l.split_whitespace().collect::<Vec<_>>())
+            .find(|c| {
+                c.first() == Some(&name) && c.get(1).is_some_and(|n| n.parse::<usize>().is_ok())
+            })
             .unwrap();
-        line.split_whitespace().last().unwrap().parse().unwrap()
+        cells[cells.len() - 2].parse().unwrap()
     };
     assert!(hrms("SPP") <= 1.5 && hrms("EKF") <= hrms("SPP"));
     let csv = std::fs::read_to_string(d.join("epochs.csv")).unwrap();

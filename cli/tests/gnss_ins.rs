@@ -147,20 +147,37 @@ fn a_wrong_setup_is_warned_about_with_its_evidence() {
             &[("[180.0, -6.79", "[0.0, -6.79")],
             "the IMU-to-body rotation looks wrong",
         ),
-        // The antenna taken as 1 m ahead of the IMU when it is beside it, with the velocity
-        // fused: the velocity at the antenna, v + C (ω × l), does not fit in the turns. (With
-        // the positions alone, as these settings fuse them, the 4 Hz RTK fixes let the filter
-        // follow the antenna and the error is NOT detected; nor is a lateral error of 1 m with
-        // the velocity: see the closing note.)
+        // The antenna taken as 1 m to the right of the IMU, or 1 m below it: the antenna's
+        // accelerations in the turns say where it is.
+        (
+            &[(
+                "lever_arm_m = [0.0, 0.05, 0.0]",
+                "lever_arm_m = [0.0, 1.05, 0.0]",
+            )],
+            "the lever arm looks wrong",
+        ),
+        (
+            &[(
+                "lever_arm_m = [0.0, 0.05, 0.0]",
+                "lever_arm_m = [0.0, 0.05, 1.0]",
+            )],
+            "the lever arm looks wrong",
+        ),
+        // ... or 1 m ahead of it, with the time offset given. (Estimated, the offset absorbs
+        // it: an antenna ahead runs the course early, by l_x / v.)
         (
             &[
                 (
                     "lever_arm_m = [0.0, 0.05, 0.0]",
                     "lever_arm_m = [1.0, 0.05, 0.0]",
                 ),
-                ("velocity = false", "velocity = true"),
+                ("time_offset_s = \"estimate\"", "time_offset_s = -0.1095"),
+                (
+                    "time_drift_s_per_s = \"estimate\"",
+                    "time_drift_s_per_s = -2.89e-4",
+                ),
             ],
-            "the GNSS velocities do not fit the inertial solution",
+            "the lever arm looks wrong",
         ),
         // The solution's velocity, its positions' difference, fused as a measurement.
         (
@@ -233,6 +250,21 @@ fn a_simulated_walk_with_settings_only() {
     // Standing still for 20 s, then walking: the heading is aligned within 3 s of the start.
     let aligned = num(used, "heading_aligned_s");
     assert!((20.0..23.0).contains(&aligned), "{aligned}");
+    // The lever arm from the antenna's accelerations: the simulator's (−0.3, 0.1) m in the
+    // horizontal, within 4 σ (the vertical is not observable from a walk's small rotations).
+    let l = &used["lever_arm_from_data"];
+    for (i, truth) in [(0, -0.3), (1, 0.1)] {
+        let (est, sd) = (
+            l["lever_arm_m"][i].as_f64().unwrap(),
+            l["sigma_m"][i].as_f64().unwrap(),
+        );
+        assert!((est - truth).abs() < 4.0 * sd && sd < 0.15, "{l}");
+    }
+    assert!(
+        warnings(&v).iter().all(|w| !w.contains("lever arm")),
+        "{:?}",
+        warnings(&v)
+    );
     let c = &v["counts"];
     let given = num(c, "position_fused") + num(c, "position_rejected");
     assert!(num(c, "position_rejected") < 0.01 * given, "{c}");

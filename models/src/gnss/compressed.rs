@@ -118,7 +118,7 @@ fn stream_error(file: &str, message: String) -> RinexError {
 /// &05  4  2  0  0  0.0000000  0  1G 3
 ///
 /// 3&24767686375
-///                  30
+///                 3
 ///
 /// 1000
 /// ";

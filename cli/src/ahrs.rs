@@ -228,8 +228,7 @@ pub fn ahrs(args: &AhrsArgs) -> Result<(), CliError> {
     if args.print_config {
         let text = toml::to_string(&AhrsToml::default())
             .map_err(|e| CliError::Run(format!("TOML: {e}")))?;
-        print!("{text}");
-        return Ok(());
+        return crate::print_out(&text);
     }
     let path = args
         .trial

@@ -269,8 +269,7 @@ fn write_plot(
 /// Runs `estimator gnss-ins`.
 pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
     if args.print_config {
-        print!("{TEMPLATE}");
-        return Ok(());
+        return crate::print_out(TEMPLATE);
     }
     let (Some(imu_path), Some(gnss_path)) = (&args.imu, &args.gnss) else {
         return Err(CliError::Usage("--imu and --gnss are required".into()));
@@ -376,8 +375,9 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
             obj.insert("reference".into(), reference_json(errs));
         }
         obj.insert("warnings".into(), json!(warnings));
-        println!("{}", serde_json::to_string_pretty(&v).expect("JSON"));
-        return Ok(());
+        let text =
+            serde_json::to_string_pretty(&v).map_err(|e| CliError::Run(format!("JSON: {e}")))?;
+        return crate::print_out(&(text + "\n"));
     }
     let mut s = String::new();
     let _ = writeln!(
@@ -490,7 +490,10 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
             s,
             "\nagainst the reference ({} epochs): horizontal RMS {:.3} m, max {:.3} m, vertical \
              RMS {:.3} m",
-            v["epochs"], v["horizontal_rms_m"], v["horizontal_max_m"], v["vertical_rms_m"]
+            v["epochs"],
+            v["horizontal_rms_m"].as_f64().unwrap_or(f64::NAN),
+            v["horizontal_max_m"].as_f64().unwrap_or(f64::NAN),
+            v["vertical_rms_m"].as_f64().unwrap_or(f64::NAN)
         );
     }
     if let Some(p) = &args.output {
@@ -504,8 +507,8 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
     }
     if args.output.as_deref().is_some_and(crate::is_stdout) {
         eprint!("{s}");
+        Ok(())
     } else {
-        print!("{s}");
+        crate::print_out(&s)
     }
-    Ok(())
 }

@@ -107,6 +107,15 @@ pub fn is_stdout(p: &std::path::Path) -> bool {
     p == std::path::Path::new("-")
 }
 
+/// Writes `text` to standard output; a closed pipe (`| head`) is an error, not a panic.
+pub fn print_out(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| CliError::io(std::path::Path::new("<stdout>"), e))
+}
+
 /// Resolves a path argument that may be absent.
 pub fn path_or(p: &Option<PathBuf>, default: &str) -> PathBuf {
     p.clone().unwrap_or_else(|| PathBuf::from(default))

@@ -70,14 +70,13 @@ pub fn simulate_log(args: &SimulateLogArgs) -> Result<(), CliError> {
             ),
         ),
     )?;
-    println!(
-        "wrote {}/imu.csv ({} samples at {} Hz), gnss.pos ({} epochs at {} Hz), truth.pos ({} epochs)",
+    crate::print_out(&format!(
+        "wrote {}/imu.csv ({} samples at {} Hz), gnss.pos ({} epochs at {} Hz), truth.pos ({} epochs)\n",
         dir.display(),
         log.imu.len(),
         cfg.imu_rate,
         log.gnss.len(),
         cfg.gnss_rate,
         log.truth.len()
-    );
-    Ok(())
+    ))
 }

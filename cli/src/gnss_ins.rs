@@ -413,18 +413,9 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
     if let Some(l) = &r.lever_from_data {
         let _ = writeln!(
             s,
-            "lever arm from the accelerations ({} epochs): ({:+.3}, {:+.3}, {:+.3}) ± ({:.3}, \
-             {:.3}, {:.3}) m forward/right/down; given ({:+.3}, {:+.3}, {:+.3}) m",
-            l.epochs,
-            l.lever.x,
-            l.lever.y,
-            l.lever.z,
-            l.sigma.x,
-            l.sigma.y,
-            l.sigma.z,
-            cfg.lever.x,
-            cfg.lever.y,
-            cfg.lever.z
+            "lever arm from the accelerations ({} epochs): {l} forward/right/down; given \
+             ({:+.3}, {:+.3}, {:+.3}) m",
+            l.epochs, cfg.lever.x, cfg.lever.y, cfg.lever.z
         );
     }
     let _ = writeln!(
@@ -446,32 +437,7 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
                 s,
                 "\n{name}: error at the end of each outage (fused − GNSS, m)"
             );
-            let _ = writeln!(
-                s,
-                "   #   start     end    dN      dE      dD   horiz  max-h  max-v"
-            );
-            for (i, o) in e.outages.iter().enumerate() {
-                let _ = writeln!(
-                    s,
-                    "  {:2} {:7.2} {:7.2} {:7.2} {:7.2} {:7.2} {:6.2} {:6.2} {:6.2}",
-                    i + 1,
-                    o.outage.t_a - t0,
-                    o.outage.t_b - t0,
-                    o.end.x,
-                    o.end.y,
-                    o.end.z,
-                    o.end_horizontal,
-                    o.max_horizontal,
-                    o.max_vertical
-                );
-            }
-            let _ = writeln!(
-                s,
-                "  end-of-outage horizontal mean {:.3} m, max {:.3} m; vertical mean {:.3} m",
-                e.mean_end_horizontal,
-                e.max_end_horizontal(),
-                e.mean_end_vertical
-            );
+            s.push_str(&e.outage_table(t0));
         }
         let _ = writeln!(
             s,

@@ -14,29 +14,15 @@ use estimator_models::gnss_ins::{
 fn print_eval(name: &str, e: &Evaluation, t0: f64, per_outage: bool) {
     println!("== {name}");
     if per_outage {
-        println!("  #   t_a-t0  t_b-t0  end-t0     dN      dE      dD   horiz  max-h  max-v");
-    }
-    for (i, o) in e.outages.iter().enumerate().filter(|_| per_outage) {
+        print!("{}", e.outage_table(t0));
+    } else {
         println!(
-            "  {:2} {:7.2} {:7.2} {:7.3} {:7.2} {:7.2} {:7.2} {:7.2} {:6.2} {:6.2}",
-            i + 1,
-            o.outage.t_a - t0,
-            o.outage.t_b - t0,
-            o.end_t - t0,
-            o.end.x,
-            o.end.y,
-            o.end.z,
-            o.end_horizontal,
-            o.max_horizontal,
-            o.max_vertical
+            "  end-of-outage horizontal mean {:.3} m (max {:.3}), vertical mean {:.3} m",
+            e.mean_end_horizontal,
+            e.max_end_horizontal(),
+            e.mean_end_vertical
         );
     }
-    println!(
-        "  end-of-outage horizontal mean {:.3} m (max {:.3}), vertical mean {:.3} m",
-        e.mean_end_horizontal,
-        e.max_end_horizontal(),
-        e.mean_end_vertical
-    );
     let p = |v: &estimator_core::nalgebra::Vector3<f64>| {
         format!("{:.3} / {:.3} / {:.3}", v.x, v.y, v.z)
     };
@@ -79,20 +65,22 @@ fn main() {
     let base = resolved.config;
     let outages = base.outages.clone();
     println!(
-        "{} IMU samples, {} GNSS epochs, {} outages\nnoise: {:?}\nGNSS velocity lag {:.4} s; IMU time offset {:+.4} s",
+        "{} IMU samples, {} GNSS epochs, {} outages\nnoise: {:?}\nGNSS velocity {} (lag {:.4} s); IMU time offset {:+.4} s, drift {:+.3e} s/s",
         imu.len(),
         gnss.len(),
         outages.len(),
         base.noise,
+        if base.velocity { "fused" } else { "not fused" },
         base.velocity_lag,
-        base.time_offset
+        base.time_offset,
+        base.time_drift
     );
     for w in &resolved.warnings {
         println!("warning: {w}");
     }
     let cases: Vec<(&str, RunConfig)> = vec![
         (
-            "filter, GNSS pos+vel, no constraints (smoothed too)",
+            "filter as the settings give it, no constraints (smoothed too)",
             RunConfig {
                 smooth: true,
                 ..base.clone()

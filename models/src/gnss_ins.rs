@@ -651,8 +651,7 @@ impl CourseRates {
         if n < 5 || imu.len() < 2 {
             return None;
         }
-        let frame = LocalNed::new(&gnss[0].lla);
-        let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
+        let ned = ned_positions(gnss);
         let rate_at = |t: f64| {
             let i = imu.partition_point(|s| s.t + offset < t).min(imu.len() - 1);
             (c_bi * imu[i].w).z
@@ -747,6 +746,15 @@ impl CourseRates {
     }
 }
 
+/// The GNSS positions in NED about the first epoch (m); empty for no epochs.
+fn ned_positions(gnss: &[GnssEpoch]) -> Vec<Vector3<f64>> {
+    let Some(first) = gnss.first() else {
+        return Vec::new();
+    };
+    let frame = LocalNed::new(&first.lla);
+    gnss.iter().map(|g| frame.ned(&g.lla)).collect()
+}
+
 /// The fractional index of the least value of `grid`, refined by the vertex of the parabola
 /// through it and its neighbours; `None` if it lies at an edge.
 fn parabola_minimum(grid: &[f64]) -> Option<f64> {
@@ -775,6 +783,18 @@ pub struct LeverFromData {
     pub epochs: usize,
     /// The residual IMU time offset fitted with it (s).
     pub time_shift: f64,
+}
+
+impl fmt::Display for LeverFromData {
+    /// `(x, y, z) ± (σx, σy, σz) m` (forward, right, down).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (l, s) = (self.lever, self.sigma);
+        write!(
+            f,
+            "({:+.3}, {:+.3}, {:+.3}) ± ({:.3}, {:.3}, {:.3}) m",
+            l.x, l.y, l.z, s.x, s.y, s.z
+        )
+    }
 }
 
 /// The lever arm from the accelerations: what the GNSS antenna's acceleration says about
@@ -811,8 +831,7 @@ pub fn lever_arm_from_accelerations(
     if n < 5 || imu.len() < 3 {
         return None;
     }
-    let frame = LocalNed::new(&gnss[0].lla);
-    let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
+    let ned = ned_positions(gnss);
     let usable = |t: f64| t > from && !outages.iter().any(|o| t > o.t_a && t < o.t_b);
     let times: Vec<f64> = imu.iter().map(|s| s.0).collect();
     let skew = |w: &Vector3<f64>| w.cross_matrix();
@@ -949,8 +968,7 @@ pub fn velocity_origin(gnss: &[GnssEpoch]) -> Option<VelocityOrigin> {
     if n < 5 {
         return None;
     }
-    let frame = LocalNed::new(&gnss[0].lla);
-    let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
+    let ned = ned_positions(gnss);
     let intervals: Vec<f64> = gnss.windows(2).map(|w| w[1].t - w[0].t).collect();
     let max_gap = 2.0 * percentile(&intervals, 50.0);
     let (mut back, mut central, mut indep, mut count) = (0.0, 0.0, 0.0, 0usize);
@@ -992,8 +1010,7 @@ pub fn velocity_lag(gnss: &[GnssEpoch], max: f64, step: f64) -> Option<f64> {
     if n < 5 || !(step > 0.0 && max >= 2.0 * step && max / step <= 1e5) {
         return None;
     }
-    let frame = LocalNed::new(&gnss[0].lla);
-    let ned: Vec<Vector3<f64>> = gnss.iter().map(|g| frame.ned(&g.lla)).collect();
+    let ned = ned_positions(gnss);
     let rate: Vec<Vector3<f64>> = (0..n)
         .map(|k| {
             let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
@@ -1921,20 +1938,11 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
         if (0..3).any(|i| off[i].abs() > 5.0 * l.sigma[i]) {
             warnings.push(format!(
                 "the lever arm looks wrong: the antenna's accelerations over {} GNSS epochs put \
-                 it at ({:+.2}, {:+.2}, {:+.2}) ± ({:.2}, {:.2}, {:.2}) m from the IMU (forward, \
-                 right, down), not at the ({:+.2}, {:+.2}, {:+.2}) m of [gnss] lever_arm_m \
-                 (with the time offset estimated, an arm wrong along the forward axis moves the \
-                 offset instead: give time_offset_s to check it)",
-                l.epochs,
-                l.lever.x,
-                l.lever.y,
-                l.lever.z,
-                l.sigma.x,
-                l.sigma.y,
-                l.sigma.z,
-                cfg.lever.x,
-                cfg.lever.y,
-                cfg.lever.z
+                 it at {l} from the IMU (forward, right, down), not at the ({:+.3}, {:+.3}, \
+                 {:+.3}) m of [gnss] lever_arm_m (with the time offset estimated, an arm wrong \
+                 along the forward axis moves the offset instead: give time_offset_s to check \
+                 it)",
+                l.epochs, cfg.lever.x, cfg.lever.y, cfg.lever.z
             ));
         }
     }
@@ -2097,6 +2105,42 @@ impl Evaluation {
             .iter()
             .map(|o| o.end_horizontal)
             .fold(f64::NAN, f64::max)
+    }
+
+    /// The outages as a text table, times in s after `t0` (its start t_a, end t_b and the
+    /// epoch scored), errors in m, and a last line with the mean and max; empty without
+    /// outages.
+    pub fn outage_table(&self, t0: f64) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        if self.outages.is_empty() {
+            return s;
+        }
+        s.push_str("   #   start     end  scored      dN      dE      dD   horiz  max-h  max-v\n");
+        for (i, o) in self.outages.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "  {:2} {:7.2} {:7.2} {:7.2} {:7.2} {:7.2} {:7.2} {:7.2} {:6.2} {:6.2}",
+                i + 1,
+                o.outage.t_a - t0,
+                o.outage.t_b - t0,
+                o.end_t - t0,
+                o.end.x,
+                o.end.y,
+                o.end.z,
+                o.end_horizontal,
+                o.max_horizontal,
+                o.max_vertical
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  end-of-outage horizontal mean {:.3} m, max {:.3} m; vertical mean {:.3} m",
+            self.mean_end_horizontal,
+            self.max_end_horizontal(),
+            self.mean_end_vertical
+        );
+        s
     }
 }
 

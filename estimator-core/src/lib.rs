@@ -162,6 +162,8 @@ pub use ukf::{unscented_transform, Ukf, UnscentedParameters};
 /// Items used by generated code. Not a public API: names and contents may change at any time.
 #[doc(hidden)]
 pub mod __private {
+    pub use crate::ekf::{Ekf, Innovation};
+    pub use crate::error::Error;
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
     pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, SymbolicFunction};
     pub use estimator_macros::__model_with_helpers as model_with_helpers;

@@ -13,6 +13,21 @@
 //!
 //! # Example
 //!
+//! The typed filter each model gets:
+//!
+//! ```
+//! use estimator_core::nalgebra::{Matrix1, Matrix3};
+//! use estimator_models::crane::crane;
+//!
+//! let x0 = crane::State { d: 1.0, v: 0.0, b: 0.0 };
+//! let mut f = crane::Filter::new(&x0, &Matrix3::identity()).unwrap();
+//! f.predict(&crane::Input { f: 0.1 }, 0.1).unwrap();
+//! let nu = f.update_range_with(1.002, &Matrix1::new(1e-4)).unwrap();
+//! assert!(nu.nis >= 0.0 && f.sigma().d < 0.011);
+//! ```
+//!
+//! The same on the generic filter, with vectors:
+//!
 //! ```
 //! use estimator_core::{Ekf, Process, Measurement, ProcessNoise};
 //! use estimator_core::nalgebra::{Matrix3, Vector1, Vector3};

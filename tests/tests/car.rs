@@ -641,3 +641,47 @@ fn heading_observable_with_the_compass_not_from_ranges_standing_still() {
     eprintln!("standing still {t} s: σ_θ ranges only {:.4} rad (open loop {:.4}), with the compass {sd:.4} rad", p.sqrt(), open_loop.sqrt());
     assert!(sd < 0.035, "σ_θ with the compass {sd}");
 }
+
+/// The typed filter with a vector measurement that takes a runtime parameter: `update_ranges`
+/// takes z as the `Vector4` that `ranges` returns and the stations as an argument, and gives
+/// the generic filter's results bit for bit; `sigma()` has the state's shape.
+#[test]
+fn typed_filter_with_a_vector_measurement_and_a_parameter() {
+    let x0 = compass::State {
+        x: 1.0,
+        y: -2.0,
+        theta: 0.3,
+        b1: 0.0,
+        b2: 0.0,
+        vx: 2.0,
+        vy: 0.5,
+    };
+    let P0 = SMatrix::<f64, 7, 7>::identity() * 0.5;
+    let stations = Matrix2x4::new(0.0, 50.0, 50.0, 0.0, 0.0, 0.0, 50.0, 50.0);
+    let mut typed = compass::Filter::new(&x0, &P0).unwrap();
+    let mut ekf = Ekf::new(x0.to_vector(), P0).unwrap();
+    let u = compass::Input { a1: 0.2, a2: -0.1 };
+    typed.predict(&u, 0.1).unwrap();
+    ekf.predict(
+        &compass::Step,
+        &u.to_vector(),
+        &compass::StepParams { dt: 0.1 },
+        &compass::Step.default_noise(),
+    )
+    .unwrap();
+    let z = compass::Ranges.value(&x0.to_vector(), &compass::RangesParams { stations })
+        + SVector::<f64, 4>::new(0.1, -0.05, 0.02, 0.0);
+    let a = typed.update_ranges(&z, stations).unwrap();
+    let b = ekf
+        .update_default(&compass::Ranges, &z, &compass::RangesParams { stations })
+        .unwrap();
+    assert_eq!((a, typed.ekf()), (b, &ekf));
+    let h = typed.update_heading(0.31).unwrap();
+    let g = ekf
+        .update_default(&compass::Heading, &Vector1::new(0.31), &())
+        .unwrap();
+    assert_eq!((h, typed.ekf()), (g, &ekf));
+    let s = typed.sigma();
+    assert_eq!(s.to_vector(), ekf.standard_deviations());
+    assert!(s.theta < 0.5f64.sqrt());
+}

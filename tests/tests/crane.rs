@@ -277,3 +277,99 @@ fn accelerating_crane_is_consistent_over_monte_carlo_runs() {
         "summed NEES {total} outside the 95% χ²(60) interval"
     );
 }
+
+/// The typed filter `crane::Filter` is the generic `Ekf` with the model's types: over a
+/// simulated run (predict with the accelerometer, the laser every 10th step with a given R, the
+/// process noise replaced) its estimate and covariance
+/// are bit-identical to the generic filter's driven with the same vectors, its `state()` and
+/// `sigma()` are those vectors in the state's shape, and a refused update leaves it untouched.
+#[test]
+fn typed_filter_is_the_generic_filter_with_the_models_types() {
+    let cfg = SimConfig::default();
+    let data = simulate(&cfg, 3);
+    let x0 = crane::State {
+        d: data[0].d + 5.0,
+        v: 0.0,
+        b: 0.0,
+    };
+    let P0 = Matrix3::from_diagonal(&Vector3::new(25.0, 1.0, 0.1));
+    let mut typed = crane::Filter::new(&x0, &P0).unwrap();
+    let mut ekf = Ekf::new(x0.to_vector(), P0).unwrap();
+    assert_eq!(typed.noise(), &crane::Step.default_noise());
+    let noise = ProcessNoise {
+        input_variance: Vector1::new(cfg.accel_std.powi(2)),
+        random_walk: Vector3::new(0.0, 0.0, 1e-8),
+    };
+    typed.set_noise(noise.clone());
+    let R = Matrix1::new(0.02f64.powi(2));
+    let mut fused = 0;
+    for (k, w) in data.windows(2).enumerate() {
+        typed
+            .predict(&crane::Input { f: w[0].accel }, cfg.dt)
+            .unwrap();
+        let u = crane::Input { f: w[0].accel }.to_vector();
+        ekf.predict(&crane::Step, &u, &crane::StepParams { dt: cfg.dt }, &noise)
+            .unwrap();
+        if let Some(z) = w[1].range {
+            // This crane declares no laser σ: R is given.
+            let a = typed.update_range_with(z, &R).unwrap();
+            let b = ekf
+                .update(&crane::Range, &Vector1::new(z), &(), &R)
+                .unwrap();
+            assert_eq!(a, b);
+            fused += 1;
+        }
+        assert_eq!(typed.ekf(), &ekf, "step {k}");
+    }
+    assert!(fused > 50);
+    let x = typed.state();
+    assert_eq!(x.to_vector(), *ekf.state());
+    let s = typed.sigma();
+    assert_eq!(s.to_vector(), ekf.standard_deviations());
+    assert_eq!(typed.covariance(), ekf.covariance());
+    // It converged: within 3σ of the truth.
+    let last = data.last().unwrap();
+    assert!((x.d - last.d).abs() < 3.0 * s.d && (x.b - cfg.accel_bias).abs() < 3.0 * s.b);
+    // A non-finite z is refused and changes nothing.
+    let before = typed.clone();
+    assert!(typed.update_range_with(f64::NAN, &R).is_err());
+    assert_eq!(typed.ekf(), before.ekf());
+    // with_sigma: P0 = diag(σ²).
+    let f = crane::Filter::with_sigma(
+        &x0,
+        &crane::State {
+            d: 5.0,
+            v: 1.0,
+            b: 0.3,
+        },
+    )
+    .unwrap();
+    assert_eq!(f.covariance().diagonal(), Vector3::new(25.0, 1.0, 0.09));
+    // The model without an input: predict takes the step's parameters alone.
+    let mut cv = constant_velocity::Filter::new(
+        &constant_velocity::State { d: 1.0, v: 2.0 },
+        &Matrix2::identity(),
+    )
+    .unwrap();
+    cv.predict(0.5).unwrap();
+    assert_eq!(cv.state().d, 2.0);
+    // … and one whose process has no parameter at all, with the declared laser σ (5 cm).
+    let mut st =
+        stationary::Filter::new(&stationary::State { d: 3.0 }, &Matrix1::new(1.0)).unwrap();
+    let mut ekf = Ekf::new(Vector1::new(3.0), Matrix1::new(1.0)).unwrap();
+    st.predict().unwrap();
+    let none = SVector::<f64, 0>::zeros();
+    ekf.predict(
+        &stationary::Step,
+        &none,
+        &(),
+        &stationary::Step.default_noise(),
+    )
+    .unwrap();
+    let a = st.update_range(3.1).unwrap();
+    let b = ekf
+        .update_default(&stationary::Range, &Vector1::new(3.1), &())
+        .unwrap();
+    assert_eq!((a, st.ekf()), (b, &ekf));
+    assert!(st.covariance()[(0, 0)] < 0.05f64.powi(2) * 1.01);
+}

@@ -1,8 +1,9 @@
 //! Emission: the generated items appended to the user's module. One file per generated item:
 //! [`layout`] (struct layouts), [`function`] (value and Jacobians), [`covariance`] (structured
-//! covariance products), [`symbolic`] (the symbolic data).
+//! covariance products), [`symbolic`] (the symbolic data), [`filter`] (the typed filter).
 
 pub mod covariance;
+pub mod filter;
 pub mod function;
 pub mod layout;
 pub mod symbolic;
@@ -291,6 +292,7 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             _ => measurement_impl(l),
         });
     }
+    out.extend(filter::filter(c, lowered));
     out.extend(quote! {
         /// The symbolic form of every model function: the process first, then the measurements.
         pub const SYMBOLIC: &[&::estimator_core::__private::SymbolicFunction] = &[#(#all),*];

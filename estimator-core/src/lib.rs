@@ -115,6 +115,7 @@
 //! | [`smoother`] | the fixed-interval Rauch–Tung–Striebel smoother over a recorded run |
 //! | [`fusion`] | time-ordered fusion of inputs and measurements from sensors at different rates |
 //! | [`gating`] | rejecting measurements whose NIS exceeds a χ² quantile, with a log of rejections |
+//! | [`check`] | F, G and H of any model against central differences, worst entries by name |
 //! | [`chi2`] | the χ² CDF and quantiles for any dimension and probability |
 //! | [`consistency`] | NEES and NIS with their χ² bounds, innovation whiteness, state records |
 //! | [`monte_carlo`] | seeded Monte Carlo runs on all cores, identical for any thread count |
@@ -124,6 +125,7 @@
 
 extern crate self as estimator_core;
 
+pub mod check;
 pub mod chi2;
 pub mod consistency;
 pub mod dynamic;

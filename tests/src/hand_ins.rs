@@ -442,45 +442,11 @@ pub fn scenario() -> Scenario {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+    use estimator_core::check::{self, CheckOptions, Which};
     use nalgebra::Rotation3;
     use rand::rngs::StdRng;
     use rand::{Rng, SeedableRng};
     use std::f64::consts::PI;
-
-    /// Central finite-difference Jacobian of `g` at `x`, relative step 1e-6.
-    fn central_diff<const N: usize, const M: usize>(
-        g: impl Fn(&SVector<f64, N>) -> SVector<f64, M>,
-        x: &SVector<f64, N>,
-    ) -> SMatrix<f64, M, N> {
-        let mut J = SMatrix::<f64, M, N>::zeros();
-        for j in 0..N {
-            let step = 1e-6 * x[j].abs().max(1.0);
-            let mut xp = *x;
-            let mut xm = *x;
-            xp[j] += step;
-            xm[j] -= step;
-            J.set_column(j, &((g(&xp) - g(&xm)) / (xp[j] - xm[j])));
-        }
-        J
-    }
-
-    /// Asserts |A − B| ≤ tol (1 + |A|) entry by entry, naming the first entry that is not.
-    fn assert_close<const M: usize, const N: usize>(
-        A: &SMatrix<f64, M, N>,
-        B: &SMatrix<f64, M, N>,
-        tol: f64,
-        what: &str,
-    ) {
-        for i in 0..M {
-            for j in 0..N {
-                let (a, b) = (A[(i, j)], B[(i, j)]);
-                assert!(
-                    (a - b).abs() <= tol * (1.0 + a.abs()),
-                    "{what}[({i}, {j})]: hand {a:e}, finite difference {b:e}"
-                );
-            }
-        }
-    }
 
     /// A random state, input, step and lever arm; |θ| < 1.3 rad.
     fn random_point(rng: &mut StdRng) -> (SVector<f64, NX>, SVector<f64, NU>, f64, Vector3<f64>) {
@@ -507,12 +473,31 @@ mod tests {
         let mut rng = StdRng::seed_from_u64(0x1_5eed);
         for _ in 0..200 {
             let (x, u, dt, l) = random_point(&mut rng);
-            let F_fd = central_diff(|x| f(x, &u, dt), &x);
-            assert_close(&jacobian_f(&x, &u, dt), &F_fd, 1e-6, "F");
-            let G_fd = central_diff(|u| f(&x, u, dt), &u);
-            assert_close(&jacobian_g(&x, &u, dt), &G_fd, 1e-6, "G");
-            let H_fd = central_diff(|x| h(x, &l), &x);
-            assert_close(&jacobian_h(&x, &l), &H_fd, 1e-6, "H");
+            let opts = CheckOptions::default()
+                .with_state_names(&[
+                    "p0", "p1", "p2", "v0", "v1", "v2", "phi", "theta", "psi", "ba0", "ba1", "ba2",
+                    "bg0", "bg1", "bg2",
+                ])
+                .with_input_names(&["f0", "f1", "f2", "w0", "w1", "w2"])
+                .with_output_names(&["z0", "z1", "z2"]);
+            let F = check::jacobian(
+                Which::F,
+                &jacobian_f(&x, &u, dt),
+                |x| f(x, &u, dt),
+                &x,
+                &opts,
+            );
+            assert!(F.as_ref().unwrap().is_ok(), "{}", F.unwrap());
+            let G = check::jacobian(
+                Which::G,
+                &jacobian_g(&x, &u, dt),
+                |u| f(&x, u, dt),
+                &u,
+                &opts,
+            );
+            assert!(G.as_ref().unwrap().is_ok(), "{}", G.unwrap());
+            let H = check::jacobian(Which::H, &jacobian_h(&x, &l), |x| h(x, &l), &x, &opts);
+            assert!(H.as_ref().unwrap().is_ok(), "{}", H.unwrap());
         }
     }
 

@@ -1,16 +1,21 @@
 //! Every generated model against outside answers: its value equals the user's own function, its
 //! Jacobians equal central finite differences of that function, and its structured covariance
-//! products equal the dense ones — at many seeded random points.
+//! products equal the dense ones — at many seeded random points. And the runtime's Jacobian
+//! self-check (`estimator_core::check`), called as a user calls it, on generated models.
 #![allow(non_snake_case)]
 
 mod common;
 
 use common::{check_measurement, check_process, proptest_config as config, rng, uniform};
+use estimator_core::check::{self, CheckOptions, Which};
 use estimator_core::nalgebra::{SVector, Vector1, Vector3};
 use estimator_core::{Measurement, Process};
 use estimator_models::crane::{constant_velocity, crane, four_state, stationary};
+use estimator_models::gnss::pseudorange::pv;
 use estimator_models::ins::ins15;
+use estimator_models::strapdown::error_state;
 use proptest::prelude::*;
+use rand::Rng;
 
 proptest! {
     #![proptest_config(config(300))]
@@ -107,5 +112,78 @@ fn ins15_structure() {
         let t = ins15::Step.transition(&x, &u, &ins15::StepParams { dt: 0.01 });
         let nz = t.F.iter().filter(|v| **v != 0.0).count();
         assert!(nz <= 46);
+    }
+}
+
+/// The self-check on generated models, on their own values as a user calls it: clean on the
+/// crane at a few points, on the strapdown error state (process, GNSS position and velocity
+/// with a lever arm) at seeded random nominal points, and on the GNSS pseudorange at ECEF
+/// points (receiver on the Earth's surface, satellite at GPS altitude); and an entry of the
+/// strapdown F changed by hand is the worst, by its generated name.
+#[test]
+fn self_check_on_generated_models() {
+    let step = CheckOptions::default().with_names(crane::Step.symbolic());
+    let range = CheckOptions::default().with_names(crane::Range.symbolic());
+    for (x, f, dt) in [
+        ([0.0, 0.0, 0.0], 0.0, 0.1),
+        ([12.0, -3.5, 0.2], 9.7, 0.01),
+        ([-1e4, 40.0, -0.05], -2.0, 1.0),
+    ] {
+        let (x, u) = (SVector::from(x), Vector1::new(f));
+        let params = crane::StepParams { dt };
+        let report = check::process_jacobians(&crane::Step, &x, &u, &params, &step).unwrap();
+        assert!(report.is_ok(), "{report}");
+        assert_eq!(report.checked, 12);
+        let report = check::measurement_jacobians(&crane::Range, &x, &(), &range).unwrap();
+        assert!(report.is_ok(), "{report}");
+    }
+
+    let step = CheckOptions::default().with_names(error_state::Step.symbolic());
+    let position = CheckOptions::default().with_names(error_state::Position.symbolic());
+    let velocity = CheckOptions::default().with_names(error_state::Velocity.symbolic());
+    let mut r = rng(11);
+    for _ in 0..20 {
+        let p = crate::random_strapdown_params!(error_state::StepParams, &mut r);
+        let x = uniform::<15>(&mut r, -0.1, 0.1);
+        let u = uniform::<6>(&mut r, -0.01, 0.01);
+        let report = check::process_jacobians(&error_state::Step, &x, &u, &p, &step).unwrap();
+        assert!(report.is_ok(), "{report}");
+        assert_eq!(report.checked, 15 * 15 + 15 * 6);
+        let lever = uniform::<3>(&mut r, -2.0, 2.0);
+        let params = error_state::PositionParams { c: p.c, lever };
+        let report = check::measurement_jacobians(&error_state::Position, &x, &params, &position);
+        assert!(report.as_ref().unwrap().is_ok(), "{}", report.unwrap());
+        let (w, w_in) = (uniform(&mut r, -2.0, 2.0), uniform(&mut r, -1e-4, 1e-4));
+        let params = error_state::VelocityParams {
+            c: p.c,
+            w,
+            w_in,
+            lever,
+        };
+        let report = check::measurement_jacobians(&error_state::Velocity, &x, &params, &velocity);
+        assert!(report.as_ref().unwrap().is_ok(), "{}", report.unwrap());
+
+        // ∂dv[0]/∂dth[1] (the tilt coupling, dt (C f)_D) off by 10⁻³.
+        let mut t = error_state::Step.transition(&x, &u, &p);
+        t.F[(3, 7)] += 1e-3;
+        let f = |x: &SVector<f64, 15>| error_state::Step.value(x, &u, &p);
+        let report = check::jacobian(Which::F, &t.F, f, &x, &step).unwrap();
+        assert_eq!(report.mismatches.len(), 1, "{report}");
+        assert_eq!(report.worst().unwrap().name, "∂dv[0]/∂dth[1]");
+    }
+
+    let pseudorange = CheckOptions::default().with_names(pv::Pseudorange.symbolic());
+    for _ in 0..20 {
+        let surface = uniform::<3>(&mut r, -1.0, 1.0).normalize() * 6.371e6;
+        let sat = uniform::<3>(&mut r, -1.0, 1.0).normalize() * 2.6561e7;
+        let mut x = SVector::<f64, 8>::zeros();
+        x.fixed_rows_mut::<3>(0).copy_from(&surface);
+        x.fixed_rows_mut::<3>(3)
+            .copy_from(&uniform::<3>(&mut r, -30.0, 30.0));
+        x[6] = r.gen_range(-3e5..3e5); // clock bias, m (1 ms)
+        x[7] = r.gen_range(-100.0..100.0);
+        let params = pv::PseudorangeParams { sat };
+        let report = check::measurement_jacobians(&pv::Pseudorange, &x, &params, &pseudorange);
+        assert!(report.as_ref().unwrap().is_ok(), "{}", report.unwrap());
     }
 }

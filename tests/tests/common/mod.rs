@@ -1,18 +1,15 @@
-//! Shared helpers of the integration tests: central finite differences, matrix comparison, the
-//! checks of a generated model against the user's own functions, and the symbolic listing that
-//! the insta snapshots hold.
+//! Shared helpers of the integration tests: matrix comparison, the checks of a generated model
+//! against the user's own functions (the Jacobians by the runtime's `check::jacobian`), and the
+//! symbolic listing that the insta snapshots hold.
 #![allow(dead_code, non_snake_case)]
 
+use estimator_core::check::{self, CheckOptions, Which};
 use estimator_core::nalgebra::{SMatrix, SVector};
 use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::{Measurement, Process};
 use proptest::test_runner::{Config, RngSeed};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-
-/// Central finite-difference Jacobian of `f` at `x`, step h = 1e-6 · max(1, |x_j|): the book
-/// crate's, one copy for the book's checks and these.
-pub use estimator_book::check::central_jacobian;
 
 /// Assert |a − b| ≤ atol + rtol·|b| entrywise, naming the first bad entry.
 pub fn assert_close<const R: usize, const C: usize>(
@@ -72,10 +69,13 @@ pub fn check_process<P: Process<NX, NU>, const NX: usize, const NU: usize>(
     let expect = user(x, u);
     assert_close(&model.value(x, u, params), &expect, 1e-12, 1e-12, "value");
     assert_close(&t.x, &expect, 1e-12, 1e-12, "transition value");
-    let F = central_jacobian(|x| user(x, u), x);
-    assert_close(&t.F, &F, 1e-6, 1e-6, "F against finite differences");
-    let G = central_jacobian(|u| user(x, u), u);
-    assert_close(&t.G, &G, 1e-6, 1e-6, "G against finite differences");
+    // F and G against central differences of the user's function, by the runtime's self-check
+    // (|error| ≤ 10⁻⁶ + 10⁻⁶·|numerical|), its entries named by the model's symbolic form.
+    let opts = CheckOptions::default().with_names(model.symbolic());
+    let F = check::jacobian(Which::F, &t.F, |x| user(x, u), x, &opts).unwrap();
+    let G = check::jacobian(Which::G, &t.G, |u| user(x, u), u, &opts).unwrap();
+    let report = F.merge(G);
+    assert!(report.is_ok(), "{}: {report}", P::NAME);
     // Structured products against dense ones.
     let mut r = rng(seed);
     let P = spd::<NX>(&mut r);
@@ -109,8 +109,9 @@ pub fn check_measurement<M: Measurement<NX, NZ>, const NX: usize, const NZ: usiz
     let o = model.observe(x, params);
     assert_close(&model.value(x, params), &user(x), 1e-12, 1e-12, "value");
     assert_close(&o.z, &user(x), 1e-12, 1e-12, "observe value");
-    let H = central_jacobian(&user, x);
-    assert_close(&o.H, &H, 1e-6, 1e-6, "H against finite differences");
+    let opts = CheckOptions::default().with_names(model.symbolic());
+    let report = check::jacobian(Which::H, &o.H, &user, x, &opts).unwrap();
+    assert!(report.is_ok(), "{}: {report}", M::NAME);
     let mut r = rng(seed);
     let P = spd::<NX>(&mut r);
     let M = SMatrix::<f64, NX, 4>::from_fn(|i, j| P[(i, j % NX)] - 0.3 * j as f64);

@@ -46,7 +46,7 @@
 
 use estimator_core::model;
 use estimator_core::nalgebra::{Matrix1, Matrix3, Vector1, Vector3};
-use estimator_core::{Ekf, Process, ProcessNoise};
+use estimator_core::{Process, ProcessNoise};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_distr::StandardNormal;
@@ -325,18 +325,21 @@ pub fn accelerating_report(cfg: &SimConfig, seed: u64) -> Result<String, estimat
 
     // ANCHOR: filter
     // Start 5 m off, not knowing the speed or the bias.
-    let mut ekf = Ekf::new(
-        Vector3::new(data[0].d + 5.0, 0.0, 0.0),
-        Matrix3::from_diagonal(&Vector3::new(25.0, 1.0, 0.1)),
+    let mut f = crane::Filter::new(
+        &crane::State {
+            d: data[0].d + 5.0,
+            v: 0.0,
+            b: 0.0,
+        },
+        &Matrix3::from_diagonal(&Vector3::new(25.0, 1.0, 0.1)),
     )?;
     // Q: the accelerometer's white noise enters through G; the bias is a slow random walk.
-    let noise = ProcessNoise {
+    f.set_noise(ProcessNoise {
         input_variance: Vector1::new(cfg.accel_std.powi(2)),
         random_walk: Vector3::new(0.0, 0.0, 1e-8),
-    };
+    });
     // R: the laser's variance.
     let R = Matrix1::new(cfg.range_std.powi(2));
-    let params = crane::StepParams { dt: cfg.dt };
     // ANCHOR_END: filter
 
     out!(
@@ -355,15 +358,14 @@ pub fn accelerating_report(cfg: &SimConfig, seed: u64) -> Result<String, estimat
     // ANCHOR: loop
     for (k, w) in data.windows(2).enumerate() {
         // Predict with the accelerometer reading as the input u …
-        let u = crane::Input { f: w[0].accel }.to_vector();
-        ekf.predict(&crane::Step, &u, &params, &noise)?;
+        f.predict(&crane::Input { f: w[0].accel }, cfg.dt)?;
         // … and correct with the laser when it has a reading (every 10th step).
         if let Some(z) = w[1].range {
-            ekf.update(&crane::Range, &Vector1::new(z), &(), &R)?;
+            f.update_range_with(z, &R)?;
         }
         // ANCHOR_END: loop
-        let x = crane::State::from_vector(ekf.state());
-        let sd = ekf.standard_deviations();
+        let x = f.state();
+        let sd = f.sigma().to_vector();
         let e = [x.d - w[1].d, x.v - w[1].v, x.b - cfg.accel_bias];
         if w[1].t >= 5.0 {
             for i in 0..3 {

@@ -500,7 +500,7 @@ fn the_crane_and_model_language_chapters_include_the_code() {
         "pub mod stationary",
         "pub mod constant_velocity",
         "pub mod four_state",
-        "ekf.predict(&amp;crane::Step",
+        "f.predict(&amp;crane::Input",
         "fn stationary_crane_reproduces_the_running_mean",
     ] {
         assert!(

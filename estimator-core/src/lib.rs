@@ -100,6 +100,15 @@
 //! results; and the symbolic Jacobians as data ([`symbolic::SymbolicFunction`], in infix and
 //! LaTeX). The module also gets `SYMBOLIC`, the list of all its functions' symbolic forms.
 //!
+//! Each model struct gets its layout: `DIM`, the component `NAMES`, the `UNITS` of each
+//! component (from `#[unit("m/s")]` on a field; empty where none is given), one offset constant
+//! per field, and `to_vector` / `from_vector`. A model with a process also gets `Filter`, the
+//! extended Kalman filter with the model's own types: `Filter::new(&State, &P0)`,
+//! `predict(&Input, dt, …)` with the declared noise unless `set_noise` replaces it, one
+//! `update_<measurement>(z, …)` per measurement with a declared σ and
+//! `update_<measurement>_with(z, &R, …)` for every one (z as the measurement function returns
+//! it), and `state()` / `sigma()` as the state struct.
+//!
 //! # The runtime
 //!
 //! Filters and solvers, all working with any generated model, all returning errors as values

@@ -17,6 +17,9 @@ pub trait Layout {
     const DIM: usize;
     /// Component names in flattened (declaration) order, e.g. `["d", "v", "b"]` or `["p[0]", …]`.
     const NAMES: &'static [&'static str];
+    /// The unit of each component, from `#[unit("m/s")]` on its field (empty where none is
+    /// given); empty for a hand-written layout that gives none.
+    const UNITS: &'static [&'static str] = &[];
 }
 
 /// The value and Jacobians of a process model at one point: x' = f(x, u), F = ∂f/∂x, G = ∂f/∂u.

@@ -105,6 +105,8 @@ pub struct Field {
     pub noise: Option<NoiseSpec>,
     /// `#[random_walk(std = …)]`: random-walk driving noise on a state.
     pub random_walk: Option<NoiseSpec>,
+    /// `#[unit("m/s")]`: the unit of every component of the field.
+    pub unit: Option<String>,
 }
 
 /// A struct of the module whose fields are all f64 or fixed-size matrices.
@@ -794,7 +796,18 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                                     }
                                 }
                             }
-                            f.attrs.retain(|a| !ours(a, &["noise", "random_walk"]));
+                            let mut unit = None;
+                            for a in f.attrs.iter().filter(|a| a.path().is_ident("unit")) {
+                                match a.parse_args::<syn::LitStr>() {
+                                    Ok(l) => unit = Some(l.value()),
+                                    Err(_) => errors.spanned(
+                                        a,
+                                        "write the unit as a string: `#[unit(\"m/s\")]`",
+                                    ),
+                                }
+                            }
+                            f.attrs
+                                .retain(|a| !ours(a, &["noise", "random_walk", "unit"]));
                             let ident =
                                 f.ident.clone().unwrap_or_else(|| Ident::new("_", f.span()));
                             if let Type::Reference(r) = &f.ty {
@@ -812,6 +825,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                                     ty: f.ty.clone(),
                                     noise,
                                     random_walk,
+                                    unit,
                                 }),
                                 Ok(Ty::Struct(_)) => {}
                                 // A generic struct is reported as such, not field by field.

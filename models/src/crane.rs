@@ -113,17 +113,21 @@ pub mod constant_velocity {
 pub mod crane {
     /// Trolley state: distance to the wall, speed, accelerometer bias.
     pub struct State {
-        /// Distance to the wall (m).
+        /// Distance to the wall.
+        #[unit("m")]
         pub d: f64,
-        /// Speed (m/s).
+        /// Speed.
+        #[unit("m/s")]
         pub v: f64,
-        /// Accelerometer bias (m/s²).
+        /// Accelerometer bias.
+        #[unit("m/s²")]
         pub b: f64,
     }
 
     /// Accelerometer reading, used as a control input.
     pub struct Input {
-        /// Measured acceleration (m/s²).
+        /// Measured acceleration.
+        #[unit("m/s²")]
         pub f: f64,
     }
 

@@ -373,3 +373,20 @@ fn typed_filter_is_the_generic_filter_with_the_models_types() {
     assert_eq!((a, st.ekf()), (b, &ekf));
     assert!(st.covariance()[(0, 0)] < 0.05f64.powi(2) * 1.01);
 }
+
+/// `#[unit("…")]` on a field gives the unit of each of its components, in the struct's `UNITS`
+/// and its `Layout`; a struct without it has empty units, and a hand-written layout none.
+#[test]
+fn units_come_from_the_fields() {
+    use estimator_core::Layout;
+    assert_eq!(crane::State::UNITS, ["m", "m/s", "m/s²"]);
+    assert_eq!(<crane::State as Layout>::UNITS, &["m", "m/s", "m/s²"][..]);
+    assert_eq!(crane::Input::UNITS, ["m/s²"]);
+    assert_eq!(stationary::State::UNITS, [""]);
+    struct Hand;
+    impl Layout for Hand {
+        const DIM: usize = 1;
+        const NAMES: &'static [&'static str] = &["q"];
+    }
+    assert!(<Hand as Layout>::UNITS.is_empty());
+}

@@ -12,6 +12,11 @@ pub fn layout(s: &Struct) -> TokenStream {
     let ident = &s.ident;
     let n = s.dim();
     let names = s.component_names();
+    let units: Vec<String> = s
+        .fields
+        .iter()
+        .flat_map(|f| std::iter::repeat_n(f.unit.clone().unwrap_or_default(), f.shape.len()))
+        .collect();
     let mut offset = 0usize;
     let mut consts = Vec::new();
     let mut to = Vec::new();
@@ -51,6 +56,8 @@ pub fn layout(s: &Struct) -> TokenStream {
             pub const DIM: usize = #n;
             /// Component names in flattened (declaration) order; matrices column-major.
             pub const NAMES: [&'static str; #n] = [#(#names),*];
+            /// The unit of each component (`#[unit("m/s")]` on its field; empty where none).
+            pub const UNITS: [&'static str; #n] = [#(#units),*];
             #(#consts)*
 
             /// The flattened vector, in declaration order.
@@ -70,6 +77,7 @@ pub fn layout(s: &Struct) -> TokenStream {
         impl ::estimator_core::__private::Layout for #ident {
             const DIM: usize = #n;
             const NAMES: &'static [&'static str] = &[#(#names),*];
+            const UNITS: &'static [&'static str] = &[#(#units),*];
         }
     }
 }

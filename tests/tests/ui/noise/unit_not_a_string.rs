@@ -1,0 +1,16 @@
+use estimator_core::model;
+
+#[model]
+mod m {
+    pub struct State {
+        #[unit(m / s)]
+        pub a: f64,
+    }
+
+    #[process]
+    pub fn step(x: &State, dt: f64) -> State {
+        State { a: x.a * dt }
+    }
+}
+
+fn main() {}

@@ -31,6 +31,12 @@ fn estimator() -> Command {
     Command::cargo_bin("estimator").expect("the binary is built")
 }
 
+/// `estimator gnss OBS NAV` exits 1; its standard error.
+fn gnss_fails(obs: &Path, nav: &Path) -> String {
+    let out = estimator().arg("gnss").arg(obs).arg(nav).assert().code(1);
+    String::from_utf8(out.get_output().stderr.clone()).unwrap()
+}
+
 /// The numbers of the statistics row `name` (n, mean E N U, std E N U, rms E N U, max E N U,
 /// hRMS, 3D).
 fn row(stdout: &str, name: &str) -> Vec<f64> {
@@ -190,13 +196,7 @@ fn a_corrupted_observation_file_names_file_line_and_column() {
         "2436x933.475",
     );
     let column = 16 + 1;
-    let out = estimator()
-        .arg("gnss")
-        .arg(&bad)
-        .arg(nav())
-        .assert()
-        .code(1);
-    let stderr = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    let stderr = gnss_fails(&bad, &nav());
     assert!(
         stderr.contains(&format!("bad.05o:20:{column}:")),
         "expected bad.05o:20:{column}: in {stderr}"
@@ -224,13 +224,7 @@ fn a_corrupted_navigation_file_names_file_line_and_column() {
         &format!(" {year} "),
         " y5 ",
     );
-    let out = estimator()
-        .arg("gnss")
-        .arg(obs())
-        .arg(&bad)
-        .assert()
-        .code(1);
-    let stderr = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    let stderr = gnss_fails(&obs(), &bad);
     assert!(
         stderr.contains(&format!("bad.05n:{line}:")),
         "expected bad.05n:{line}: in {stderr}"
@@ -575,24 +569,12 @@ fn corrupt_crinex_and_truncated_gzip_are_located_errors() {
         "3&24361933475",
         "3&2436x933475",
     );
-    let out = estimator()
-        .arg("gnss")
-        .arg(&bad)
-        .arg(nav())
-        .assert()
-        .code(1);
-    let stderr = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    let stderr = gnss_fails(&bad, &nav());
     assert!(stderr.contains("bad.05d:23:14:"), "{stderr}");
     let gz = gzip(&std::fs::read(obs()).unwrap());
     let cut = dir.path().join("cut.05o.gz");
     std::fs::write(&cut, &gz[..gz.len() / 2]).unwrap();
-    let out = estimator()
-        .arg("gnss")
-        .arg(&cut)
-        .arg(nav())
-        .assert()
-        .code(1);
-    let stderr = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    let stderr = gnss_fails(&cut, &nav());
     assert!(
         stderr.contains("cut.05o.gz") && stderr.contains("gzip data ends early"),
         "{stderr}"

@@ -536,8 +536,18 @@ pub fn imu_time_offset(
     max: f64,
     step: f64,
 ) -> Option<f64> {
-    let rates = CourseRates::new(imu, gnss, c_bi, lever, offset, max_course_sigma)?;
-    rates.offset_on_grid(offset, 0.0, max, step)
+    imu_time_drift(
+        imu,
+        gnss,
+        c_bi,
+        lever,
+        offset,
+        Some(0.0),
+        max_course_sigma,
+        max,
+        step,
+    )
+    .map(|(delta, _)| delta)
 }
 
 /// The IMU's time offset and its drift from the data: [`imu_time_offset`]'s alignment of the
@@ -554,10 +564,10 @@ pub fn imu_time_offset(
 /// fitted on the grid.
 ///
 /// A clock that maps the IMU's counter to GPS time from two time tags (the first and the last
-/// sample, say) carries those tags' latency into its rate. On drive-0708 the offset alone,
-/// fitted to 100 s pieces of the drive, goes from about −0.14 s (the first 100 s) to −0.24 s
-/// (the last 149 s); the drift fit gives an offset of −0.13 s at the first sample (upstream's
-/// `imu_t_off` is −0.125 s) and ρ ≈ −2.4·10⁻⁴. `None` where the grid fit fails, the normal
+/// sample, say) carries those tags' latency into its rate. On drive-0708 (the README's mounting
+/// and lever arm) the offset alone, fitted to 100 s pieces of the drive (400 epochs each), goes
+/// from −0.139 s (the first) to −0.274 s (the sixth); the drift fit gives −0.110 s at the
+/// first sample (upstream's `imu_t_off` is −0.125 s) and ρ = −2.89·10⁻⁴. `None` where the grid fit fails, the normal
 /// equations are singular, or |ρ| > 10⁻³ (a 0.1 % rate error is no time tag's latency).
 #[allow(clippy::too_many_arguments)]
 pub fn imu_time_drift(

@@ -419,6 +419,57 @@ impl Settings {
             }
         };
         let tau = positive(i.bias_correlation_time_s, "[imu] bias_correlation_time_s")?;
+        let finite = |v: f64, key: &str| {
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(format!("{key} = {v}: must be finite"))
+            }
+        };
+        let nonnegative = |v: f64, key: &str| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(v)
+            } else {
+                Err(format!("{key} = {v}: must be finite and not negative"))
+            }
+        };
+        for (k, v) in g.lever_arm_m.iter().enumerate() {
+            finite(*v, &format!("[gnss] lever_arm_m[{k}]"))?;
+        }
+        nonnegative(g.timing_sigma_s, "[gnss] timing_sigma_s")?;
+        if let Some(h) = n.heading_deg {
+            finite(h, "[init] heading_deg")?;
+        }
+        positive(n.align_course_sigma_deg, "[init] align_course_sigma_deg")?;
+        positive(n.align_sigma_deg, "[init] align_sigma_deg")?;
+        nonnegative(e.consistency_window_s, "[evaluation] consistency_window_s")?;
+        for (v, key) in [
+            (n.position_sigma_m, "[init] position_sigma_m"),
+            (n.velocity_sigma_mps, "[init] velocity_sigma_mps"),
+            (n.tilt_sigma_deg, "[init] tilt_sigma_deg"),
+            (n.heading_sigma_deg, "[init] heading_sigma_deg"),
+            (n.accel_bias_sigma_mps2, "[init] accel_bias_sigma_mps2"),
+            (n.gyro_bias_sigma_deg_s, "[init] gyro_bias_sigma_deg_s"),
+            (c.nhc_sigma_mps, "[constraints] nhc_sigma_mps"),
+            (c.zupt_accel_mps2, "[constraints] zupt_accel_mps2"),
+            (c.zupt_rate_deg_s, "[constraints] zupt_rate_deg_s"),
+            (
+                c.zupt_velocity_sigma_mps,
+                "[constraints] zupt_velocity_sigma_mps",
+            ),
+            (
+                c.zupt_rate_sigma_deg_s,
+                "[constraints] zupt_rate_sigma_deg_s",
+            ),
+        ] {
+            positive(v, key)?;
+        }
+        nonnegative(c.nhc_per_rate_m, "[constraints] nhc_per_rate_m")?;
+        finite(i.time_offset_guess_s, "[imu] time_offset_guess_s")?;
+        positive(g.velocity_lag_max_s, "[gnss] velocity_lag_max_s")?;
+        if let Estimable::Value(v) = g.velocity_lag_s {
+            nonnegative(v, "[gnss] velocity_lag_s")?;
+        }
         let g0 = 9.80665;
         let bias = |q: f64| q * (tau / 2.0).sqrt();
         let datasheet = ImuNoise {
@@ -676,6 +727,54 @@ mod tests {
         let rho = r.time_drift_estimated.expect("estimated");
         assert!((rho * cfg.duration).abs() < 1e-3, "{rho}");
         assert_eq!(r.config.time_drift, rho);
+    }
+
+    #[test]
+    fn values_out_of_range_name_their_key() {
+        let cfg = crate::gnss_ins::sim::WalkConfig {
+            duration: 60.0,
+            ..Default::default()
+        };
+        let log = crate::gnss_ins::sim::walk(&cfg, 2);
+        for (text, key) in [
+            (
+                "[gnss]\nlever_arm_m = [nan, 0.0, 0.0]\n",
+                "[gnss] lever_arm_m[0] = NaN",
+            ),
+            ("[init]\nheading_deg = nan\n", "[init] heading_deg = NaN"),
+            (
+                "[init]\ntilt_sigma_deg = 0.0\n",
+                "[init] tilt_sigma_deg = 0",
+            ),
+            (
+                "[constraints]\nnhc_sigma_mps = -1.0\n",
+                "[constraints] nhc_sigma_mps = -1",
+            ),
+            (
+                "[constraints]\nnhc_per_rate_m = -1.0\n",
+                "[constraints] nhc_per_rate_m = -1",
+            ),
+            (
+                "[gnss]\nvelocity_lag_s = -0.1\n",
+                "[gnss] velocity_lag_s = -0.1",
+            ),
+            (
+                "[gnss]\ntiming_sigma_s = inf\n",
+                "[gnss] timing_sigma_s = inf",
+            ),
+            (
+                "[evaluation]\nconsistency_window_s = -30.0\n",
+                "consistency_window_s = -30",
+            ),
+        ] {
+            let e = Settings::parse(text)
+                .unwrap()
+                .resolve(&log.imu, &log.gnss)
+                .unwrap_err();
+            assert!(e.contains(key), "{text}: {e}");
+        }
+        // The defaults resolve on the same log.
+        assert!(Settings::default().resolve(&log.imu, &log.gnss).is_ok());
     }
 
     #[test]

@@ -14,9 +14,10 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::chi2;
-use crate::ekf::{check_finite, check_noise_covariance, check_result, joseph_update, StructuredH};
+use crate::ekf::Update;
 use crate::error::{Error, Result};
 use crate::model::Measurement;
+use crate::smoother::Observer;
 use crate::{Ekf, Innovation};
 
 /// A χ² gate: accept a measurement when its NIS is at most the χ²(NZ) quantile at `probability`.
@@ -150,7 +151,7 @@ impl GateLog {
     }
 }
 
-impl<const NX: usize> Ekf<NX> {
+impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
     /// [`update`](Ekf::update) behind a χ² gate: the measurement is fused only if its NIS at the
     /// prior is at most `gate.threshold(NZ)`. A rejected measurement leaves the filter unchanged
     /// and is returned as [`Gated::Rejected`] with its innovation and the threshold.
@@ -197,23 +198,8 @@ impl<const NX: usize> Ekf<NX> {
         R: &SMatrix<f64, NZ, NZ>,
         gate: &Gate,
     ) -> Result<Gated<NZ>> {
-        check_finite(z, "measurement z")?;
-        check_noise_covariance(R, "measurement noise R")?;
-        let threshold = gate.threshold(NZ)?;
-        let o = model.observe(&self.x, params);
-        check_result(&o.z, "predicted measurement h(x)")?;
-        check_result(&o.H, "measurement Jacobian H")?;
-        let nu = z - o.z;
-        let (x, P, innovation) = joseph_update(&StructuredH(model), &self.x, &self.P, nu, &o.H, R)?;
-        if innovation.nis > threshold {
-            return Ok(Gated::Rejected {
-                innovation,
-                threshold,
-            });
-        }
-        self.x = x;
-        self.P = P;
-        Ok(Gated::Accepted(innovation))
+        let update = Update::with_r(R).gate(*gate);
+        Ok(self.fuse(model, z, params, &update)?.into_gated())
     }
 }
 

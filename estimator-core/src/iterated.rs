@@ -17,12 +17,11 @@
 
 use nalgebra::{Cholesky, SMatrix, SVector};
 
-use crate::ekf::{
-    check_finite, check_noise_covariance, check_result, joseph_update, symmetrise, Innovation,
-    StructuredH,
-};
+use crate::ekf::kernel::{Estimate, Method, Update};
+use crate::ekf::{check_result, joseph_update, symmetrise, Innovation, StructuredH};
 use crate::error::{Error, Result};
-use crate::model::Measurement;
+use crate::model::{Measurement, Observation};
+use crate::smoother::Observer;
 use crate::Ekf;
 
 /// Stopping rule of [`Ekf::update_iterated`].
@@ -66,7 +65,7 @@ pub struct IteratedUpdate<const NZ: usize> {
     pub last_step: f64,
 }
 
-impl<const NX: usize> Ekf<NX> {
+impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
     /// Fuses the measurement z with noise covariance R by the iterated EKF update (see the
     /// [module documentation](crate::iterated)).
     ///
@@ -126,82 +125,112 @@ impl<const NX: usize> Ekf<NX> {
         R: &SMatrix<f64, NZ, NZ>,
         options: &IteratedOptions,
     ) -> Result<IteratedUpdate<NZ>> {
-        check_finite(z, "measurement z")?;
-        check_noise_covariance(R, "measurement noise R")?;
-        if options.max_iter == 0 {
-            return Err(Error::InvalidArgument {
-                what: "max_iter",
-                reason: "must be at least 1",
-            });
-        }
-        if !(options.tol.is_finite() && options.tol >= 0.0) {
-            return Err(Error::InvalidArgument {
-                what: "tol",
-                reason: "must be finite and nonnegative",
-            });
-        }
-        let ops = StructuredH(model);
-        let (x_prior, P) = (self.x, self.P);
+        let update = Update::with_r(R).method(Method::Iterated(*options));
+        let report = self.fuse(model, z, params, &update)?;
+        Ok(IteratedUpdate {
+            innovation: report.innovation,
+            iterations: report.iterations,
+            converged: report.converged,
+            last_step: report.last_step.unwrap_or(0.0),
+        })
+    }
+}
 
-        let mut x_i = x_prior;
-        let mut first: Option<Innovation<NZ>> = None;
-        let mut iterations = 0;
-        let mut converged = false;
-        let mut last_step = f64::INFINITY;
-        let (mut H, mut nu) = (SMatrix::<f64, NZ, NX>::zeros(), SVector::<f64, NZ>::zeros());
-        // ANCHOR: toolkit_iterated_loop
-        while iterations < options.max_iter {
-            iterations += 1;
+/// What [`iterate`] found: the posterior of the last linearisation and how it got there.
+pub(crate) struct Iterated<const NX: usize, const NZ: usize> {
+    pub(crate) posterior: Estimate<NX>,
+    pub(crate) innovation: Innovation<NZ>,
+    pub(crate) iterations: usize,
+    pub(crate) converged: bool,
+    pub(crate) last_step: f64,
+}
+
+/// The iterated update of the step kernel ([`crate::ekf::kernel`]), from the first
+/// linearisation `o` at the prior and its innovation `nu0`. Pure: the prior is not touched.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn iterate<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
+    model: &M,
+    z: &SVector<f64, NZ>,
+    params: &M::Params,
+    prior: &Estimate<NX>,
+    o: Observation<NX, NZ>,
+    nu0: SVector<f64, NZ>,
+    R: &SMatrix<f64, NZ, NZ>,
+    options: &IteratedOptions,
+) -> Result<Iterated<NX, NZ>> {
+    if options.max_iter == 0 {
+        return Err(Error::InvalidArgument {
+            what: "max_iter",
+            reason: "must be at least 1",
+        });
+    }
+    if !(options.tol.is_finite() && options.tol >= 0.0) {
+        return Err(Error::InvalidArgument {
+            what: "tol",
+            reason: "must be finite and nonnegative",
+        });
+    }
+    let ops = StructuredH(model);
+    let (x_prior, P) = (prior.x, prior.P);
+
+    let mut x_i = x_prior;
+    let mut first: Option<Innovation<NZ>> = None;
+    let mut iterations = 0;
+    let mut converged = false;
+    let mut last_step = f64::INFINITY;
+    let (mut H, mut nu) = (o.H, nu0);
+    // ANCHOR: toolkit_iterated_loop
+    while iterations < options.max_iter {
+        iterations += 1;
+        if iterations > 1 {
             let o = model.observe(&x_i, params);
             check_result(&o.z, "predicted measurement h(x)")?;
             check_result(&o.H, "measurement Jacobian H")?;
             H = o.H;
-            // nu_i = z − h(x_i) − H_i (x⁻ − x_i); at x_0 = x⁻ exactly z − h(x⁻).
-            nu = if iterations == 1 {
-                z - o.z
-            } else {
-                z - o.z - model.h_mul(&H, &(x_prior - x_i))
-            };
-            check_result(&nu, "innovation nu")?;
-            // The gain step alone; the covariance is formed once, after the last step.
-            let PHt = model.mul_ht(&P, &H);
-            let S = symmetrise(model.h_mul(&H, &PHt) + R);
-            check_result(&S, "innovation covariance S")?;
-            let cholS = Cholesky::new(S).ok_or(Error::NotPositiveDefinite {
-                what: "innovation covariance S",
-            })?;
-            let x_next = x_prior + PHt * cholS.solve(&nu);
-            check_result(&x_next, "iterated state")?;
-            if first.is_none() {
-                let nis = nu.dot(&cholS.solve(&nu));
-                check_result(&nis, "normalised innovation squared")?;
-                first = Some(Innovation { nu, S, nis });
-            }
-            last_step = (x_next - x_i).norm();
-            x_i = x_next;
-            if last_step <= options.tol * (1.0 + x_i.norm()) {
-                converged = true;
-                break;
-            }
+            // nu_i = z − h(x_i) − H_i (x⁻ − x_i); at x_0 = x⁻ it is z − h(x⁻), given.
+            nu = model.residual(z, &o.z) - model.h_mul(&H, &(x_prior - x_i));
         }
-        // ANCHOR_END: toolkit_iterated_loop
-        if !converged && options.require_convergence {
-            return Err(Error::NotConverged {
-                iterations,
-                last_step,
-            });
+        check_result(&nu, "innovation nu")?;
+        // The gain step alone; the covariance is formed once, after the last step.
+        let PHt = model.mul_ht(&P, &H);
+        let S = symmetrise(model.h_mul(&H, &PHt) + R);
+        check_result(&S, "innovation covariance S")?;
+        let cholS = Cholesky::new(S).ok_or(Error::NotPositiveDefinite {
+            what: "innovation covariance S",
+        })?;
+        let x_next = x_prior + PHt * cholS.solve(&nu);
+        check_result(&x_next, "iterated state")?;
+        if first.is_none() {
+            let nis = nu.dot(&cholS.solve(&nu));
+            check_result(&nis, "normalised innovation squared")?;
+            first = Some(Innovation { nu, S, nis });
         }
-        // The posterior of the last linearisation: x⁻ + K nu (= x_i) and its Joseph covariance.
-        let (x, P, _) = joseph_update(&ops, &x_prior, &P, nu, &H, R)?;
-        self.x = x;
-        self.P = P;
-        Ok(IteratedUpdate {
-            innovation: first.expect("max_iter ≥ 1, so one linearisation was made"),
-            iterations,
-            converged,
-            last_step,
-        })
+        last_step = (x_next - x_i).norm();
+        x_i = x_next;
+        if last_step <= options.tol * (1.0 + x_i.norm()) {
+            converged = true;
+            break;
+        }
     }
+    // ANCHOR_END: toolkit_iterated_loop
+    if !converged && options.require_convergence {
+        return Err(Error::NotConverged {
+            iterations,
+            last_step,
+        });
+    }
+    // The posterior of the last linearisation: x⁻ + K nu (= x_i) and its Joseph covariance.
+    let (x, P, _) = joseph_update(&ops, &x_prior, &P, nu, &H, R)?;
+    let innovation = first.ok_or(Error::NumericalFailure {
+        what: "iterated update",
+    })?;
+    Ok(Iterated {
+        posterior: Estimate { x, P },
+        innovation,
+        iterations,
+        converged,
+        last_step,
+    })
 }
 
 #[cfg(test)]

@@ -8,10 +8,11 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::ekf::{
-    check_covariance, check_finite, check_noise_covariance, check_result, finish_prediction,
-    joseph_update, DenseH, Innovation,
+    check_finite, check_noise_covariance, check_result, finish_prediction, joseph_update, DenseH,
+    Estimate, Innovation,
 };
 use crate::error::Result;
+use crate::smoother::Observer;
 
 /// A linear Kalman filter: a state estimate x with its covariance P.
 ///
@@ -46,14 +47,14 @@ use crate::error::Result;
 /// # }
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct Kf<const NX: usize> {
-    x: SVector<f64, NX>,
-    P: SMatrix<f64, NX, NX>,
+pub struct Kf<const NX: usize, O = ()> {
+    est: Estimate<NX>,
+    observer: O,
 }
 
 crate::ekf::gaussian_estimate!(Kf);
 
-impl<const NX: usize> Kf<NX> {
+impl<const NX: usize, O: Observer<NX>> Kf<NX, O> {
     /// Prediction without input: x⁻ = F x, P⁻ = F P Fᵀ + Q.
     ///
     /// Fails if F or Q is non-finite, Q is not symmetric, or the result overflows.
@@ -75,11 +76,13 @@ impl<const NX: usize> Kf<NX> {
         check_finite(G, "input matrix G")?;
         check_finite(u, "input u")?;
         check_noise_covariance(Q, "process noise Q")?;
-        let x = F * self.x + G * u;
-        let P = F * self.P * F.transpose() + Q;
+        let x = F * self.est.x + G * u;
+        let P = F * self.est.P * F.transpose() + Q;
         let (x, P) = finish_prediction(x, P)?;
-        self.x = x;
-        self.P = P;
+        let prior = std::mem::replace(&mut self.est, Estimate { x, P });
+        // Cov(x_{k+1}, x_k) = F P_k.
+        let cross_t = O::CROSS.then(|| F * prior.P);
+        self.observer.predicted(&prior, &self.est, cross_t.as_ref());
         Ok(())
     }
 
@@ -97,11 +100,11 @@ impl<const NX: usize> Kf<NX> {
         check_finite(H, "measurement matrix H")?;
         check_finite(z, "measurement z")?;
         check_noise_covariance(R, "measurement noise R")?;
-        let nu = z - H * self.x;
+        let nu = z - H * self.est.x;
         check_result(&nu, "innovation nu")?;
-        let (x, P, innovation) = joseph_update(&DenseH, &self.x, &self.P, nu, H, R)?;
-        self.x = x;
-        self.P = P;
+        let (x, P, innovation) = joseph_update(&DenseH, &self.est.x, &self.est.P, nu, H, R)?;
+        let prior = std::mem::replace(&mut self.est, Estimate { x, P });
+        self.observer.updated(&prior, &self.est);
         Ok(innovation)
     }
 }

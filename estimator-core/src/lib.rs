@@ -153,7 +153,9 @@ pub mod symbolic;
 pub mod ukf;
 
 pub use dynamic::{dyn_wls, DynEkf};
-pub use ekf::{Ekf, GaussianEstimate, Innovation};
+pub use ekf::{
+    Ekf, Estimate, GaussianEstimate, Innovation, Method, QNoise, RNoise, Update, UpdateReport,
+};
 pub use error::{Error, Result};
 pub use estimator_macros::model;
 pub use fusion::Fusion;
@@ -163,11 +165,11 @@ pub use kf::Kf;
 pub use lsq::{
     gauss_newton, wls, wls_full, GaussNewtonOptions, GaussNewtonSolution, SequentialLs, WlsSolution,
 };
-pub use model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
+pub use model::{wrap_angle, Layout, Measurement, Observation, Process, ProcessNoise, Transition};
 pub use monte_carlo::MonteCarlo;
 pub use nalgebra;
 pub use noise::van_loan;
-pub use smoother::Recorder;
+pub use smoother::{Observer, Recorder, Recording};
 pub use ukf::{unscented_transform, Ukf, UnscentedParameters};
 
 /// Items used by generated code. Not a public API: names and contents may change at any time.

@@ -2,19 +2,25 @@
 //!
 //! A filter estimates the state at epoch k from the measurements up to k (x̂_{k|k}); the
 //! smoother, run after the last epoch N, estimates it from all of them (x̂_{k|N}). It needs, at
-//! every epoch, the filtered estimate (x_k⁺, P_k⁺), the process Jacobian F_k of the step to
-//! k + 1 and the predicted estimate (x_{k+1}⁻, P_{k+1}⁻) of that step. A [`Recorder`] wraps an
-//! [`Ekf`] or a [`Kf`] and keeps these as the filter runs; [`Recorder::smooth`] then runs the
-//! backward pass from x_{N|N} = x_N⁺, P_{N|N} = P_N⁺:
+//! every epoch, the filtered estimate (x_k⁺, P_k⁺), the cross covariance D_k = Cov(x_k, x_{k+1})
+//! of the step to k + 1 (P_k⁺ F_kᵀ for the EKF and the KF; the sigma-point sum
+//! Σ wᵢ (χᵢ − x_k⁺)(f(χᵢ) − x_{k+1}⁻)ᵀ for the UKF) and the predicted estimate
+//! (x_{k+1}⁻, P_{k+1}⁻) of that step. Recording them is one [`Observer`], [`Recording`], that any
+//! filter of the crate takes (`Ekf::with_observer(x0, P0, Recording::new())`, the same for
+//! [`Kf`] and [`crate::Ukf`]); [`Recording::smooth`] then runs the backward pass from
+//! x_{N|N} = x_N⁺, P_{N|N} = P_N⁺:
 //!
-//! C_k = P_k⁺ F_kᵀ (P_{k+1}⁻)⁻¹,
+//! C_k = D_k (P_{k+1}⁻)⁻¹,
 //! x_{k|N} = x_k⁺ + C_k (x_{k+1|N} − x_{k+1}⁻),
 //! P_{k|N} = P_k⁺ + C_k (P_{k+1|N} − P_{k+1}⁻) C_kᵀ.
 //!
 //! For the [`Kf`] this is the exact smoother of the linear Gaussian model: its estimates are the
 //! batch least-squares (MAP) solution of all measurements and the prior together. For the
 //! [`Ekf`] it is the extended RTS smoother, linearised where the filter linearised (F at x_k⁺,
-//! x_{k+1}⁻ = f(x_k⁺)).
+//! x_{k+1}⁻ = f(x_k⁺)); for the [`crate::Ukf`] the unscented RTS smoother (Särkkä, 2008), which
+//! equals the exact one on a linear model.
+//!
+//! A [`Recorder`] is the older form: it wraps an [`Ekf`] or a [`Kf`] and records the same way.
 //!
 //! An epoch is what a `predict` starts: the record holds one epoch before the first `predict`
 //! and one more after each. Any number of updates may be made at an epoch, none included, so
@@ -22,26 +28,125 @@
 //!
 //! # Cost
 //!
-//! Recording is a copy of x, P, F and the predicted x, P per `predict`, pushed onto a `Vec`
-//! (amortised allocation; [`Recorder::with_capacity`] reserves it up front); updates record
+//! Recording is a copy of x, P, D and the predicted x, P per `predict`, pushed onto a `Vec`
+//! (amortised allocation; [`Recording::with_capacity`] reserves it up front); updates record
 //! nothing. The backward pass takes one NX × NX Cholesky factorisation and solve per epoch and
 //! allocates the `Vec` of smoothed estimates it returns.
 #![allow(non_snake_case)]
 
 use nalgebra::{Cholesky, SMatrix, SVector};
 
-use crate::ekf::{check_result, symmetrise, GaussianEstimate, Innovation};
+pub use crate::ekf::Estimate;
+use crate::ekf::{check_result, kernel, symmetrise, GaussianEstimate, Innovation, QNoise};
 use crate::error::{Error, Result};
 use crate::model::{Measurement, Process, ProcessNoise};
 use crate::{Ekf, Kf};
 
-/// A Gaussian estimate: a state x with its covariance P.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Estimate<const NX: usize> {
-    /// The state estimate.
-    pub x: SVector<f64, NX>,
-    /// Its covariance (symmetric).
-    pub P: SMatrix<f64, NX, NX>,
+/// Told of every step a filter takes: the one observer mechanism of the crate's filters.
+///
+/// A filter (`Ekf<NX, O>`, `Kf<NX, O>`, `Ukf<NX, O>`) calls [`predicted`](Observer::predicted)
+/// after each successful prediction and [`updated`](Observer::updated) after each accepted
+/// update; a failed or rejected step is not reported. The default observer `()` does nothing
+/// and costs nothing.
+pub trait Observer<const NX: usize> {
+    /// Whether [`predicted`](Observer::predicted) needs the cross covariance of the step (it
+    /// costs an NX × NX product in the EKF, a sum per sigma point in the UKF); when `false` it
+    /// is given `None`.
+    const CROSS: bool = false;
+
+    /// After a prediction from `prior` (x_k, P_k) to `predicted` (x_{k+1}⁻, P_{k+1}⁻), with
+    /// `cross_t` = D_kᵀ = Cov(x_{k+1}, x_k) (F P_k for the EKF and the KF) when
+    /// [`CROSS`](Observer::CROSS) is set.
+    fn predicted(
+        &mut self,
+        prior: &Estimate<NX>,
+        predicted: &Estimate<NX>,
+        cross_t: Option<&SMatrix<f64, NX, NX>>,
+    ) {
+        let _ = (prior, predicted, cross_t);
+    }
+
+    /// After an accepted update from `prior` to `posterior`.
+    fn updated(&mut self, prior: &Estimate<NX>, posterior: &Estimate<NX>) {
+        let _ = (prior, posterior);
+    }
+}
+
+/// The observer that observes nothing.
+impl<const NX: usize> Observer<NX> for () {}
+
+/// The record of a run for the RTS smoother: an [`Observer`] that keeps, at every prediction,
+/// the estimate before it, the cross covariance of the step and the predicted estimate.
+///
+/// ```
+/// use estimator_core::nalgebra::{matrix, vector};
+/// use estimator_core::smoother::Recording;
+/// use estimator_core::Kf;
+///
+/// let mut kf = Kf::with_observer(vector![0.0], matrix![1.0], Recording::new()).unwrap();
+/// kf.predict(&matrix![1.0], &matrix![1.0]).unwrap();
+/// kf.update(&matrix![1.0], &vector![2.0], &matrix![2.0]).unwrap();
+/// let smoothed = kf.observer().smooth(kf.estimate()).unwrap();
+/// assert!((smoothed[0].x[0] - 0.5).abs() < 1e-15); // the one-step case worked by hand
+/// assert!((smoothed[0].P[(0, 0)] - 0.75).abs() < 1e-15);
+/// ```
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Recording<const NX: usize> {
+    steps: Vec<Step<NX>>,
+}
+
+impl<const NX: usize> Recording<NX> {
+    /// An empty record.
+    pub fn new() -> Self {
+        Self { steps: Vec::new() }
+    }
+
+    /// An empty record with room for `steps` predictions before it reallocates.
+    pub fn with_capacity(steps: usize) -> Self {
+        Self {
+            steps: Vec::with_capacity(steps),
+        }
+    }
+
+    /// The number of epochs recorded: one more than the number of predictions.
+    pub fn epochs(&self) -> usize {
+        self.steps.len() + 1
+    }
+
+    /// The filtered estimates x̂_{k|k}, P_{k|k} at every epoch k = 0, …, N, `last` being the
+    /// filter's estimate now.
+    pub fn filtered(&self, last: &Estimate<NX>) -> Vec<Estimate<NX>> {
+        filtered(&self.steps, last.clone())
+    }
+
+    /// The smoothed estimates x̂_{k|N}, P_{k|N} at every epoch k = 0, …, N, from `last`, the
+    /// filter's estimate now (see the [module documentation](self) for the equations).
+    ///
+    /// Fails with [`Error::NotPositiveDefinite`] (`what` = `"predicted covariance P⁻"`) if a
+    /// recorded predicted covariance is not positive definite (e.g. F singular with Q = 0), and
+    /// with [`Error::NumericalFailure`] if a smoothed estimate comes out non-finite.
+    pub fn smooth(&self, last: &Estimate<NX>) -> Result<Vec<Estimate<NX>>> {
+        rts(&self.steps, last.clone())
+    }
+}
+
+impl<const NX: usize> Observer<NX> for Recording<NX> {
+    const CROSS: bool = true;
+
+    fn predicted(
+        &mut self,
+        prior: &Estimate<NX>,
+        predicted: &Estimate<NX>,
+        cross_t: Option<&SMatrix<f64, NX, NX>>,
+    ) {
+        if let Some(cross_t) = cross_t {
+            self.steps.push(Step {
+                filtered: prior.clone(),
+                cross_t: *cross_t,
+                predicted: predicted.clone(),
+            });
+        }
+    }
 }
 
 /// One recorded step, from epoch k to epoch k + 1.
@@ -49,8 +154,8 @@ pub struct Estimate<const NX: usize> {
 struct Step<const NX: usize> {
     /// The filtered estimate at epoch k, just before the prediction.
     filtered: Estimate<NX>,
-    /// The process Jacobian F_k (for the [`Kf`], its transition matrix).
-    F: SMatrix<f64, NX, NX>,
+    /// D_kᵀ = Cov(x_{k+1}, x_k): F_k P_k⁺ for the EKF and the KF.
+    cross_t: SMatrix<f64, NX, NX>,
     /// The predicted estimate at epoch k + 1, just after the prediction.
     predicted: Estimate<NX>,
 }
@@ -218,9 +323,10 @@ impl<Filt: GaussianEstimate<NX>, const NX: usize> Recorder<Filt, NX> {
 
     fn push(&mut self, filtered: Estimate<NX>, F: SMatrix<f64, NX, NX>) {
         let predicted = self.current();
+        let cross_t = F * filtered.P;
         self.steps.push(Step {
             filtered,
-            F,
+            cross_t,
             predicted,
         });
     }
@@ -235,10 +341,7 @@ impl<const NX: usize> Recorder<Ekf<NX>, NX> {
         params: &M::Params,
         noise: &ProcessNoise<NX, NU>,
     ) -> Result<()> {
-        let filtered = self.current();
-        let F = self.filter.predict_returning_F(model, u, params, noise)?;
-        self.push(filtered, F);
-        Ok(())
+        self.predict_by(|prior| kernel::predict(prior, model, u, params, QNoise::Diagonal(noise)))
     }
 
     /// [`Ekf::predict_with_q`], recorded: starts a new epoch.
@@ -249,11 +352,16 @@ impl<const NX: usize> Recorder<Ekf<NX>, NX> {
         params: &M::Params,
         Q: &SMatrix<f64, NX, NX>,
     ) -> Result<()> {
-        let filtered = self.current();
-        let F = self
-            .filter
-            .predict_with_q_returning_F(model, u, params, Q)?;
-        self.push(filtered, F);
+        self.predict_by(|prior| kernel::predict(prior, model, u, params, QNoise::Full(Q)))
+    }
+
+    fn predict_by(
+        &mut self,
+        predict: impl FnOnce(&Estimate<NX>) -> Result<kernel::Predicted<NX>>,
+    ) -> Result<()> {
+        let predicted = predict(&self.filter.est)?;
+        let filtered = std::mem::replace(&mut self.filter.est, predicted.estimate);
+        self.push(filtered, predicted.F);
         Ok(())
     }
 
@@ -333,8 +441,8 @@ fn rts<const NX: usize>(steps: &[Step<NX>], last: Estimate<NX>) -> Result<Vec<Es
         let chol = Cholesky::new(*Pp).ok_or(Error::NotPositiveDefinite {
             what: "predicted covariance P⁻",
         })?;
-        // Cᵀ = (P⁻)⁻¹ F P⁺, both factors symmetric.
-        let Ct = chol.solve(&(step.F * Pf));
+        // Cᵀ = (P⁻)⁻¹ Dᵀ, P⁻ symmetric (Dᵀ = F P⁺ for the EKF and the KF).
+        let Ct = chol.solve(&step.cross_t);
         let C = Ct.transpose();
         let x = xf + C * (next.x - xp);
         let P = symmetrise(Pf + C * (next.P - Pp) * Ct);

@@ -61,10 +61,11 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 
 use crate::ekf::{
     check_covariance, check_finite, check_noise_covariance, check_process_noise, check_result,
-    symmetrise, Innovation,
+    symmetrise, Estimate, Innovation,
 };
 use crate::error::{Error, Result};
-use crate::model::{Measurement, Process, ProcessNoise};
+use crate::model::{wrap_angle, Measurement, Process, ProcessNoise};
+use crate::smoother::Observer;
 
 /// The parameters α, β, κ of the scaled unscented transform (see the
 /// [module documentation](self) for their meaning).
@@ -230,6 +231,9 @@ pub fn unscented_transform<const N: usize, const M: usize>(
 }
 
 /// The lower-triangular Cholesky factor L of a covariance, P = L Lᵀ.
+/// The most angle components a vector may have (the UKF keeps their sums on the stack).
+const MAX_ANGLES: usize = 16;
+
 fn cholesky_factor<const N: usize>(
     P: &SMatrix<f64, N, N>,
     what: &'static str,
@@ -242,6 +246,13 @@ fn cholesky_factor<const N: usize>(
 /// Running sums of an unscented transform about the image y₀ of the mean: Σ d, Σ d dᵀ and
 /// Σ δ dᵀ over the non-central points, d = y − y₀ and δ = χ − m.
 struct Moments<const N: usize, const M: usize> {
+    /// Components of y that are angles: their deviations are wrapped and their mean is the
+    /// circular mean.
+    angles: &'static [usize],
+    /// Σ sin dᵢ and Σ cos dᵢ of the angle components (same order as `angles`), over the 2n
+    /// outer points.
+    sum_sin: [f64; MAX_ANGLES],
+    sum_cos: [f64; MAX_ANGLES],
     y0: SVector<f64, M>,
     sum_d: SVector<f64, M>,
     sum_dd: SMatrix<f64, M, M>,
@@ -250,8 +261,21 @@ struct Moments<const N: usize, const M: usize> {
 
 impl<const N: usize, const M: usize> Moments<N, M> {
     fn new(y0: SVector<f64, M>) -> Result<Self> {
+        Self::with_angles(y0, &[])
+    }
+
+    fn with_angles(y0: SVector<f64, M>, angles: &'static [usize]) -> Result<Self> {
         check_result(&y0, "transformed sigma point")?;
+        if angles.len() > MAX_ANGLES || angles.iter().any(|&i| i >= M) {
+            return Err(Error::InvalidArgument {
+                what: "angle components",
+                reason: "more than 16, or an index past the end of the vector",
+            });
+        }
         Ok(Self {
+            angles,
+            sum_sin: [0.0; MAX_ANGLES],
+            sum_cos: [0.0; MAX_ANGLES],
             y0,
             sum_d: SVector::zeros(),
             sum_dd: SMatrix::zeros(),
@@ -269,7 +293,13 @@ impl<const N: usize, const M: usize> Moments<N, M> {
     ) -> Result<()> {
         check_result(&y_plus, "transformed sigma point")?;
         check_result(&y_minus, "transformed sigma point")?;
-        let (dp, dm) = (y_plus - self.y0, y_minus - self.y0);
+        let (mut dp, mut dm) = (y_plus - self.y0, y_minus - self.y0);
+        for (k, &i) in self.angles.iter().enumerate() {
+            dp[i] = wrap_angle(dp[i]);
+            dm[i] = wrap_angle(dm[i]);
+            self.sum_sin[k] += dp[i].sin() + dm[i].sin();
+            self.sum_cos[k] += dp[i].cos() + dm[i].cos();
+        }
         self.sum_d += dp + dm;
         self.sum_dd += dp * dp.transpose() + dm * dm.transpose();
         if let Some(dx) = dx {
@@ -280,10 +310,28 @@ impl<const N: usize, const M: usize> Moments<N, M> {
 
     fn finish(self, w: &SigmaWeights, params: &UnscentedParameters) -> Result<Transformed<N, M>> {
         // ȳ = W₀ᵐ y₀ + W Σ yᵢ = y₀ + W Σ dᵢ, as W₀ᵐ + 2n W = 1.
-        let d_mean = self.sum_d * w.other;
-        let mean = self.y0 + d_mean;
+        let mut d_mean = self.sum_d * w.other;
         let central = params.beta - params.alpha * params.alpha;
-        let covariance = symmetrise(self.sum_dd * w.other + d_mean * d_mean.transpose() * central);
+        let covariance = if self.angles.is_empty() {
+            symmetrise(self.sum_dd * w.other + d_mean * d_mean.transpose() * central)
+        } else {
+            // The circular mean of an angle: δ = atan2(Σ wᵢ sin dᵢ, Σ wᵢ cos dᵢ), d₀ = 0. With
+            // any δ, Σ wᶜᵢ (dᵢ − δ)(dᵢ − δ)ᵀ = W Σ ddᵀ − W (Σd δᵀ + δ Σdᵀ) + (W₀ᶜ + 2nW) δδᵀ
+            // (which for δ = W Σ d is the formula above).
+            for (k, &i) in self.angles.iter().enumerate() {
+                let (s, c) = (self.sum_sin[k], self.sum_cos[k]);
+                d_mean[i] = (w.other * s).atan2(w.mean0 + w.other * c);
+            }
+            let sd = self.sum_d * d_mean.transpose();
+            symmetrise(
+                self.sum_dd * w.other - (sd + sd.transpose()) * w.other
+                    + d_mean * d_mean.transpose() * (w.cov0 + 2.0 * w.n as f64 * w.other),
+            )
+        };
+        let mut mean = self.y0 + d_mean;
+        for &i in self.angles {
+            mean[i] = wrap_angle(mean[i]);
+        }
         let cross_covariance = self.sum_xd * w.other;
         check_result(&mean, "unscented mean")?;
         check_result(&covariance, "unscented covariance")?;
@@ -366,20 +414,20 @@ impl<const N: usize, const M: usize> Moments<N, M> {
 /// # }
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct Ukf<const NX: usize> {
-    x: SVector<f64, NX>,
-    P: SMatrix<f64, NX, NX>,
+pub struct Ukf<const NX: usize, O = ()> {
+    est: Estimate<NX>,
     /// Lower-triangular Cholesky factor of P.
     L: SMatrix<f64, NX, NX>,
     params: UnscentedParameters,
+    observer: O,
 }
 
-impl<const NX: usize> crate::ekf::GaussianEstimate<NX> for Ukf<NX> {
+impl<const NX: usize, O> crate::ekf::GaussianEstimate<NX> for Ukf<NX, O> {
     fn state(&self) -> &SVector<f64, NX> {
-        &self.x
+        &self.est.x
     }
     fn covariance(&self) -> &SMatrix<f64, NX, NX> {
-        &self.P
+        &self.est.P
     }
 }
 
@@ -401,31 +449,65 @@ impl<const NX: usize> Ukf<NX> {
         P0: SMatrix<f64, NX, NX>,
         params: UnscentedParameters,
     ) -> Result<Self> {
+        Self::with_observer(x0, P0, params, ())
+    }
+}
+
+impl<const NX: usize, O: Observer<NX>> Ukf<NX, O> {
+    /// A filter at x0 with covariance P0 and the given sigma-point parameters, telling
+    /// `observer` of every step (e.g. a [`Recording`](crate::smoother::Recording) for the
+    /// unscented RTS smoother). Fails as [`with_parameters`](Ukf::with_parameters) does.
+    pub fn with_observer(
+        x0: SVector<f64, NX>,
+        P0: SMatrix<f64, NX, NX>,
+        params: UnscentedParameters,
+        observer: O,
+    ) -> Result<Self> {
         check_finite(&x0, "initial state x0")?;
         let P = check_covariance(&P0, "initial covariance P0")?;
         let L = cholesky_factor(&P, "initial covariance P0")?;
         params.weights(NX)?;
         Ok(Self {
-            x: x0,
-            P,
+            est: Estimate { x: x0, P },
             L,
             params,
+            observer,
         })
+    }
+
+    /// The Gaussian estimate (x, P).
+    pub fn estimate(&self) -> &Estimate<NX> {
+        &self.est
+    }
+
+    /// The observer.
+    pub fn observer(&self) -> &O {
+        &self.observer
+    }
+
+    /// The observer, to change it.
+    pub fn observer_mut(&mut self) -> &mut O {
+        &mut self.observer
+    }
+
+    /// The estimate and the observer, ending the filter.
+    pub fn into_parts(self) -> (Estimate<NX>, O) {
+        (self.est, self.observer)
     }
 
     /// The state estimate x.
     pub fn state(&self) -> &SVector<f64, NX> {
-        &self.x
+        &self.est.x
     }
 
     /// The covariance P of the state estimate (exactly symmetric, positive definite).
     pub fn covariance(&self) -> &SMatrix<f64, NX, NX> {
-        &self.P
+        &self.est.P
     }
 
     /// The standard deviations of the state components, √diag(P).
     pub fn standard_deviations(&self) -> SVector<f64, NX> {
-        self.P.diagonal().map(f64::sqrt)
+        self.est.P.diagonal().map(f64::sqrt)
     }
 
     /// The sigma-point parameters.
@@ -436,7 +518,7 @@ impl<const NX: usize> Ukf<NX> {
     /// Replaces the state estimate. Fails on a non-finite entry.
     pub fn set_state(&mut self, x: SVector<f64, NX>) -> Result<()> {
         check_finite(&x, "state x")?;
-        self.x = x;
+        self.est.x = x;
         Ok(())
     }
 
@@ -444,7 +526,7 @@ impl<const NX: usize> Ukf<NX> {
     pub fn set_covariance(&mut self, P: SMatrix<f64, NX, NX>) -> Result<()> {
         let P = check_covariance(&P, "covariance P")?;
         self.L = cholesky_factor(&P, "covariance P")?;
-        self.P = P;
+        self.est.P = P;
         Ok(())
     }
 
@@ -470,19 +552,20 @@ impl<const NX: usize> Ukf<NX> {
         let random_walk = check_process_noise(model, u, params, noise)?;
         let noisy_inputs = noise.input_variance.iter().filter(|&&q| q > 0.0).count();
         let w = self.params.weights(NX + noisy_inputs)?;
-        let mut acc = Moments::<NX, NX>::new(model.value(&self.x, u, params))?;
+        let y0 = model.value(&self.est.x, u, params);
+        let mut acc = Moments::<NX, NX>::with_angles(y0, model.angles())?;
         for j in 0..NX {
             let dx = self.L.column(j) * w.spread;
-            let plus = model.value(&(self.x + dx), u, params);
-            let minus = model.value(&(self.x - dx), u, params);
-            acc.add_pair(None, plus, minus)?;
+            let plus = model.value(&(self.est.x + dx), u, params);
+            let minus = model.value(&(self.est.x - dx), u, params);
+            acc.add_pair(O::CROSS.then_some(&dx), plus, minus)?;
         }
         for (k, &q) in noise.input_variance.iter().enumerate() {
             if q > 0.0 {
                 let mut du = SVector::<f64, NU>::zeros();
                 du[k] = w.spread * q.sqrt();
-                let plus = model.value(&self.x, &(u + du), params);
-                let minus = model.value(&self.x, &(u - du), params);
+                let plus = model.value(&self.est.x, &(u + du), params);
+                let minus = model.value(&self.est.x, &(u - du), params);
                 acc.add_pair(None, plus, minus)?;
             }
         }
@@ -491,7 +574,7 @@ impl<const NX: usize> Ukf<NX> {
         if let Some(Qrw) = random_walk {
             P += Qrw;
         }
-        self.commit(t.mean, P, "predicted covariance")
+        self.commit_prediction(t.mean, P, &t.cross_covariance)
     }
 
     /// Propagates the estimate with a full, additive process noise covariance Q: x⁻ and P⁻ are
@@ -508,8 +591,8 @@ impl<const NX: usize> Ukf<NX> {
     ) -> Result<()> {
         check_finite(u, "input u")?;
         check_noise_covariance(Q, "process noise Q")?;
-        let t = self.transform(|x| model.value(x, u, params), false)?;
-        self.commit(t.mean, t.covariance + Q, "predicted covariance")
+        let t = self.transform(|x| model.value(x, u, params), model.angles(), O::CROSS)?;
+        self.commit_prediction(t.mean, t.covariance + Q, &t.cross_covariance)
     }
 
     /// Fuses the measurement z with additive noise covariance R:
@@ -533,8 +616,8 @@ impl<const NX: usize> Ukf<NX> {
         check_finite(z, "measurement z")?;
         check_noise_covariance(R, "measurement noise R")?;
         // ANCHOR: toolkit_ukf_update
-        let t = self.transform(|x| model.value(x, params), true)?;
-        let nu = z - t.mean;
+        let t = self.transform(|x| model.value(x, params), model.angles(), true)?;
+        let nu = model.residual(z, &t.mean);
         let S = symmetrise(t.covariance + R);
         check_result(&S, "innovation covariance S")?;
         let cholS = Cholesky::new(S).ok_or(Error::NotPositiveDefinite {
@@ -542,13 +625,14 @@ impl<const NX: usize> Ukf<NX> {
         })?;
         let Kt = cholS.solve(&t.cross_covariance.transpose());
         let K = Kt.transpose();
-        let x = self.x + K * nu;
+        let x = self.est.x + K * nu;
         // K S Kᵀ = P_xz S⁻¹ P_xzᵀ = K P_xzᵀ.
-        let P = self.P - K * t.cross_covariance.transpose();
+        let P = self.est.P - K * t.cross_covariance.transpose();
         // ANCHOR_END: toolkit_ukf_update
         let nis = nu.dot(&cholS.solve(&nu));
         check_result(&nis, "normalised innovation squared")?;
-        self.commit(x, P, "updated covariance")?;
+        let prior = self.commit(x, P, "updated covariance")?;
+        self.observer.updated(&prior, &self.est);
         Ok(Innovation { nu, S, nis })
     }
 
@@ -572,13 +656,14 @@ impl<const NX: usize> Ukf<NX> {
     fn transform<const M: usize>(
         &self,
         mut f: impl FnMut(&SVector<f64, NX>) -> SVector<f64, M>,
+        angles: &'static [usize],
         cross: bool,
     ) -> Result<Transformed<NX, M>> {
         let w = self.params.weights(NX)?;
-        let mut acc = Moments::new(f(&self.x))?;
+        let mut acc = Moments::with_angles(f(&self.est.x), angles)?;
         for j in 0..NX {
             let dx = self.L.column(j) * w.spread;
-            let (plus, minus) = (f(&(self.x + dx)), f(&(self.x - dx)));
+            let (plus, minus) = (f(&(self.est.x + dx)), f(&(self.est.x - dx)));
             acc.add_pair(cross.then_some(&dx), plus, minus)?;
         }
         acc.finish(&w, &self.params)
@@ -590,14 +675,26 @@ impl<const NX: usize> Ukf<NX> {
         x: SVector<f64, NX>,
         P: SMatrix<f64, NX, NX>,
         what: &'static str,
-    ) -> Result<()> {
+    ) -> Result<Estimate<NX>> {
         check_result(&x, "new state")?;
         check_result(&P, what)?;
         let P = symmetrise(P);
         let L = cholesky_factor(&P, what)?;
-        self.x = x;
-        self.P = P;
         self.L = L;
+        Ok(std::mem::replace(&mut self.est, Estimate { x, P }))
+    }
+
+    /// Commits a prediction and tells the observer, with Dᵀ = Cov(x_{k+1}, x_k) from the
+    /// sigma points' cross covariance (computed only when the observer asks for it).
+    fn commit_prediction(
+        &mut self,
+        x: SVector<f64, NX>,
+        P: SMatrix<f64, NX, NX>,
+        cross: &SMatrix<f64, NX, NX>,
+    ) -> Result<()> {
+        let prior = self.commit(x, P, "predicted covariance")?;
+        let cross_t = O::CROSS.then(|| cross.transpose());
+        self.observer.predicted(&prior, &self.est, cross_t.as_ref());
         Ok(())
     }
 }
@@ -693,5 +790,171 @@ mod tests {
         let before = ukf.clone();
         assert!(ukf.set_covariance(matrix![1.0, 0.0; 0.0, -1.0]).is_err());
         assert_eq!(ukf, before);
+    }
+
+    /// x' = F x for a constant-velocity cart, written by hand with `transition` alone.
+    struct Cart;
+    impl Process<2, 1> for Cart {
+        type Params = ();
+        fn transition(
+            &self,
+            x: &SVector<f64, 2>,
+            _: &SVector<f64, 1>,
+            _: &(),
+        ) -> crate::model::Transition<2, 1> {
+            crate::model::Transition {
+                x: vector![x[0] + 0.1 * x[1], x[1]],
+                F: matrix![1.0, 0.1; 0.0, 1.0],
+                G: SMatrix::zeros(),
+            }
+        }
+    }
+    /// z = p.
+    struct Position;
+    impl Measurement<2, 1> for Position {
+        type Params = ();
+        fn observe(&self, x: &SVector<f64, 2>, _: &()) -> crate::model::Observation<2, 1> {
+            crate::model::Observation {
+                z: vector![x[0]],
+                H: matrix![1.0, 0.0],
+            }
+        }
+    }
+
+    /// On a linear model the unscented RTS smoother (the UKF with a `Recording`) is the exact
+    /// smoother: it equals the linear KF's RTS smoother at every epoch.
+    #[test]
+    fn unscented_rts_equals_the_exact_smoother_on_a_linear_model() {
+        use crate::smoother::Recording;
+        use crate::Kf;
+        let (x0, P0) = (vector![0.5, 1.0], matrix![4.0, 0.5; 0.5, 1.0]);
+        let F = matrix![1.0, 0.1; 0.0, 1.0];
+        let Q = matrix![1e-4, 5e-4; 5e-4, 1e-2];
+        let (H, R) = (matrix![1.0, 0.0], matrix![0.09]);
+        let mut ukf =
+            Ukf::with_observer(x0, P0, UnscentedParameters::default(), Recording::new()).unwrap();
+        let mut kf = Kf::with_observer(x0, P0, Recording::new()).unwrap();
+        for k in 1..=60 {
+            ukf.predict_with_q(&Cart, &vector![0.0], &(), &Q).unwrap();
+            kf.predict(&F, &Q).unwrap();
+            if k % 3 == 0 && !(20..40).contains(&k) {
+                let z = vector![0.5 + 0.1 * k as f64 + 0.05 * (k as f64).sin()];
+                ukf.update(&Position, &z, &(), &R).unwrap();
+                kf.update(&H, &z, &R).unwrap();
+            }
+        }
+        let (u, e) = (
+            ukf.observer().smooth(ukf.estimate()).unwrap(),
+            kf.observer().smooth(kf.estimate()).unwrap(),
+        );
+        assert_eq!(u.len(), 61);
+        for (a, b) in u.iter().zip(&e) {
+            assert_relative_eq!(a.x, b.x, max_relative = 1e-10, epsilon = 1e-12);
+            assert_relative_eq!(a.P, b.P, max_relative = 1e-9, epsilon = 1e-14);
+        }
+        // The smoother changed the estimates: the outage epochs are much better known.
+        let f = kf.observer().filtered(kf.estimate());
+        assert!(e[30].P[(0, 0)] < 0.5 * f[30].P[(0, 0)]);
+    }
+
+    /// A heading measured as an angle in (−π, π] near ±π: with the component marked as an
+    /// angle the UKF takes the circular mean of its sigma points and wraps the innovation, and
+    /// its update equals the one made without wrapping anything (a reading moved by 2π).
+    #[test]
+    fn angle_measurements_use_the_circular_mean() {
+        use std::f64::consts::PI;
+        struct Heading;
+        impl Measurement<1, 1> for Heading {
+            type Params = ();
+            fn observe(&self, x: &SVector<f64, 1>, _: &()) -> crate::model::Observation<1, 1> {
+                crate::model::Observation {
+                    z: vector![wrap_angle(x[0])],
+                    H: matrix![1.0],
+                }
+            }
+            fn angles(&self) -> &'static [usize] {
+                &[0]
+            }
+        }
+        struct Unwrapped;
+        impl Measurement<1, 1> for Unwrapped {
+            type Params = ();
+            fn observe(&self, x: &SVector<f64, 1>, _: &()) -> crate::model::Observation<1, 1> {
+                crate::model::Observation {
+                    z: vector![x[0]],
+                    H: matrix![1.0],
+                }
+            }
+        }
+        let (x0, P0, R) = (vector![PI - 0.01], matrix![0.04], matrix![0.01]);
+        let mut wrapped = Ukf::new(x0, P0).unwrap();
+        let i = wrapped
+            .update(&Heading, &vector![-PI + 0.02], &(), &R)
+            .unwrap();
+        let mut reference = Ukf::new(x0, P0).unwrap();
+        let j = reference
+            .update(&Unwrapped, &vector![PI + 0.02], &(), &R)
+            .unwrap();
+        assert_relative_eq!(i.nu, j.nu, epsilon = 1e-12);
+        assert_relative_eq!(i.S, j.S, epsilon = 1e-12);
+        assert_relative_eq!(wrapped.state(), reference.state(), epsilon = 1e-12);
+        assert_relative_eq!(
+            wrapped.covariance(),
+            reference.covariance(),
+            epsilon = 1e-12
+        );
+        // Without the angle marking the sigma points' plain mean lands near 0 instead.
+        let mut naive = Ukf::new(x0, P0).unwrap();
+        let k = naive
+            .update(&Unwrapped, &vector![-PI + 0.02], &(), &R)
+            .unwrap();
+        assert!(k.nu[0].abs() > 6.0);
+    }
+
+    /// A state angle (a heading turning through ±π): the predicted mean is the circular mean,
+    /// wrapped, and the covariance that of the same motion without wrapping.
+    #[test]
+    fn angle_states_use_the_circular_mean_in_the_prediction() {
+        use std::f64::consts::PI;
+        struct Turn<const WRAP: bool>;
+        impl<const WRAP: bool> Process<1, 1> for Turn<WRAP> {
+            type Params = ();
+            fn transition(
+                &self,
+                x: &SVector<f64, 1>,
+                u: &SVector<f64, 1>,
+                _: &(),
+            ) -> crate::model::Transition<1, 1> {
+                let t = x[0] + 0.1 * u[0];
+                crate::model::Transition {
+                    x: vector![if WRAP { wrap_angle(t) } else { t }],
+                    F: matrix![1.0],
+                    G: matrix![0.1],
+                }
+            }
+            fn angles(&self) -> &'static [usize] {
+                if WRAP {
+                    &[0]
+                } else {
+                    &[]
+                }
+            }
+        }
+        let (x0, P0) = (vector![PI - 0.05], matrix![0.09]);
+        let noise = ProcessNoise {
+            input_variance: vector![0.25],
+            random_walk: vector![0.0],
+        };
+        let mut wrapped = Ukf::new(x0, P0).unwrap();
+        let mut plain = Ukf::new(x0, P0).unwrap();
+        wrapped
+            .predict(&Turn::<true>, &vector![1.0], &(), &noise)
+            .unwrap();
+        plain
+            .predict(&Turn::<false>, &vector![1.0], &(), &noise)
+            .unwrap();
+        assert_relative_eq!(plain.state()[0], PI + 0.05, epsilon = 1e-12);
+        assert_relative_eq!(wrapped.state()[0], -PI + 0.05, epsilon = 1e-12);
+        assert_relative_eq!(wrapped.covariance(), plain.covariance(), epsilon = 1e-12);
     }
 }

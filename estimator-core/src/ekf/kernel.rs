@@ -1,0 +1,389 @@
+//! The one step kernel of the EKF: every prediction and every update of [`Ekf`] goes through
+//! [`predict`] and [`update`] here, and both are pure, (x, P) → (x′, P′).
+//!
+//! A prediction is linearise → propagate → check:
+//! x⁻ = f(x, u), P⁻ = F P Fᵀ + Q, with Q given as a value ([`QNoise`]): the noise the model
+//! declares, a diagonal [`ProcessNoise`] (Q = G diag(q_u) Gᵀ + diag(q_x)·dt), or a full Q.
+//!
+//! An update is linearise → method → gate → commit:
+//! - **linearise**: check z and R (given as a value, [`RNoise`]), evaluate h(x⁻) and H, and form
+//!   the innovation ν = z − h(x⁻) through [`Measurement::residual`] (so an angle is wrapped);
+//! - **method** ([`Method`]): the Joseph-form matrix update, sequential scalar fusion, or the
+//!   iterated update;
+//! - **gate**: with a [`Gate`], a measurement whose NIS at the prior exceeds the χ² quantile is
+//!   rejected and the prior returned unchanged;
+//! - **commit**: the caller stores the posterior (an [`Ekf`] does so only on `Ok`).
+//!
+//! The named methods of [`Ekf`] (`update`, `update_default`, `update_sequential`,
+//! `update_gated`, `update_iterated`, `predict`, `predict_with_q`) are this kernel with one
+//! choice of values each; [`Ekf::fuse`] and [`Ekf::propagate`] take the values themselves.
+#![allow(non_snake_case)]
+
+use nalgebra::{Cholesky, SMatrix, SVector};
+
+use super::numerics::{
+    check_finite, check_noise_covariance, check_process_noise, check_result, check_variances,
+    finish_prediction, joseph_update, symmetrise, StructuredH,
+};
+use crate::error::{Error, Result};
+use crate::gating::{Gate, Gated};
+use crate::iterated::{self, IteratedOptions};
+use crate::model::{Measurement, Process, ProcessNoise};
+use crate::Innovation;
+
+/// A Gaussian estimate: the state x and its covariance P. Every filter of the crate holds one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate<const NX: usize> {
+    /// The state estimate.
+    pub x: SVector<f64, NX>,
+    /// Its covariance (symmetric).
+    pub P: SMatrix<f64, NX, NX>,
+}
+
+/// The process noise of a prediction, as a value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum QNoise<'a, const NX: usize, const NU: usize> {
+    /// The noise the model declares ([`Process::default_noise`]).
+    Declared,
+    /// White noise on the inputs and random walks on states:
+    /// Q = G diag(`input_variance`) Gᵀ + diag(`random_walk`) · dt.
+    Diagonal(&'a ProcessNoise<NX, NU>),
+    /// A full process noise covariance Q, added as given.
+    Full(&'a SMatrix<f64, NX, NX>),
+}
+
+/// The measurement noise of an update, as a value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RNoise<'a, const NZ: usize> {
+    /// The variances the model declares ([`Measurement::default_variance`]); an error if it
+    /// declares none.
+    Declared,
+    /// R = diag(variances).
+    Diagonal(&'a SVector<f64, NZ>),
+    /// A full measurement noise covariance R.
+    Full(&'a SMatrix<f64, NZ, NZ>),
+}
+
+/// How an update fuses the measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Method {
+    /// All components at once: K = P Hᵀ S⁻¹ by a Cholesky solve, and the Joseph form
+    /// P⁺ = (I − KH) P (I − KH)ᵀ + K R Kᵀ.
+    #[default]
+    Joseph,
+    /// One scalar component at a time, for a diagonal R: no matrix inverse (the scalar fusion
+    /// of PX4's EKF). Equal to `Joseph` up to rounding.
+    Sequential,
+    /// Re-linearise at the updated state until it settles ([`crate::iterated`]).
+    Iterated(IteratedOptions),
+}
+
+/// The choices of one update: its noise, its method and an optional gate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Update<'a, const NZ: usize> {
+    /// The measurement noise R.
+    pub noise: RNoise<'a, NZ>,
+    /// How the measurement is fused.
+    pub method: Method,
+    /// Reject the measurement when its NIS at the prior exceeds the gate's χ² quantile.
+    pub gate: Option<Gate>,
+}
+
+impl<const NZ: usize> Default for Update<'_, NZ> {
+    fn default() -> Self {
+        Self::declared()
+    }
+}
+
+impl<'a, const NZ: usize> Update<'a, NZ> {
+    /// The declared noise, the Joseph update, no gate.
+    pub fn declared() -> Self {
+        Self {
+            noise: RNoise::Declared,
+            method: Method::Joseph,
+            gate: None,
+        }
+    }
+
+    /// A full R, the Joseph update, no gate.
+    pub fn with_r(R: &'a SMatrix<f64, NZ, NZ>) -> Self {
+        Self {
+            noise: RNoise::Full(R),
+            ..Self::declared()
+        }
+    }
+
+    /// R = diag(variances), the Joseph update, no gate.
+    pub fn with_variances(variances: &'a SVector<f64, NZ>) -> Self {
+        Self {
+            noise: RNoise::Diagonal(variances),
+            ..Self::declared()
+        }
+    }
+
+    /// The same choices with another method.
+    pub fn method(self, method: Method) -> Self {
+        Self { method, ..self }
+    }
+
+    /// The same choices with a gate.
+    pub fn gate(self, gate: Gate) -> Self {
+        Self {
+            gate: Some(gate),
+            ..self
+        }
+    }
+}
+
+/// What an update did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UpdateReport<const NZ: usize> {
+    /// The innovation at the prior: ν = z − h(x⁻), S = H P⁻ Hᵀ + R and the NIS.
+    pub innovation: Innovation<NZ>,
+    /// Whether the measurement was fused (always, without a gate).
+    pub accepted: bool,
+    /// The gate's threshold on the NIS, if there was a gate.
+    pub threshold: Option<f64>,
+    /// Linearisations made: 1 except for the iterated method.
+    pub iterations: usize,
+    /// Whether the iterated method met its tolerance (always true for the others).
+    pub converged: bool,
+    /// The iterated method's last step ‖x_{i+1} − x_i‖; `None` for the others.
+    pub last_step: Option<f64>,
+}
+
+impl<const NZ: usize> UpdateReport<NZ> {
+    /// The outcome as a [`Gated`] (an update without a gate is always accepted).
+    pub fn into_gated(self) -> Gated<NZ> {
+        match (self.accepted, self.threshold) {
+            (false, Some(threshold)) => Gated::Rejected {
+                innovation: self.innovation,
+                threshold,
+            },
+            _ => Gated::Accepted(self.innovation),
+        }
+    }
+}
+
+/// A prediction: the predicted estimate and the process Jacobian F it used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Predicted<const NX: usize> {
+    /// x⁻ and P⁻.
+    pub estimate: Estimate<NX>,
+    /// F = ∂f/∂x at the prior.
+    pub F: SMatrix<f64, NX, NX>,
+}
+
+/// The prediction x⁻ = f(x, u), P⁻ = F P Fᵀ + Q, from the prior alone (pure).
+///
+/// Fails if u or the noise is non-finite, a variance is negative, Q is not symmetric, a random
+/// walk is given for a model without a step length, or the model's value or Jacobians come out
+/// non-finite.
+pub fn predict<M: Process<NX, NU>, const NX: usize, const NU: usize>(
+    prior: &Estimate<NX>,
+    model: &M,
+    u: &SVector<f64, NU>,
+    params: &M::Params,
+    noise: QNoise<'_, NX, NU>,
+) -> Result<Predicted<NX>> {
+    match noise {
+        QNoise::Declared => predict_diagonal(prior, model, u, params, &model.default_noise()),
+        QNoise::Diagonal(noise) => predict_diagonal(prior, model, u, params, noise),
+        QNoise::Full(Q) => {
+            check_finite(u, "input u")?;
+            check_noise_covariance(Q, "process noise Q")?;
+            let t = model.transition(&prior.x, u, params);
+            check_result(&t.x, "predicted state f(x, u)")?;
+            check_result(&t.F, "process Jacobian F")?;
+            let P = model.propagate_covariance(&t.F, &prior.P) + Q;
+            let (x, P) = finish_prediction(t.x, P)?;
+            Ok(Predicted {
+                estimate: Estimate { x, P },
+                F: t.F,
+            })
+        }
+    }
+}
+
+fn predict_diagonal<M: Process<NX, NU>, const NX: usize, const NU: usize>(
+    prior: &Estimate<NX>,
+    model: &M,
+    u: &SVector<f64, NU>,
+    params: &M::Params,
+    noise: &ProcessNoise<NX, NU>,
+) -> Result<Predicted<NX>> {
+    let random_walk = check_process_noise(model, u, params, noise)?;
+    let t = model.transition(&prior.x, u, params);
+    check_result(&t.x, "predicted state f(x, u)")?;
+    check_result(&t.F, "process Jacobian F")?;
+    check_result(&t.G, "input Jacobian G")?;
+    let mut P = model.propagate_covariance(&t.F, &prior.P)
+        + model.input_noise_covariance(&t.G, &noise.input_variance);
+    if let Some(Qrw) = random_walk {
+        P += Qrw;
+    }
+    let (x, P) = finish_prediction(t.x, P)?;
+    Ok(Predicted {
+        estimate: Estimate { x, P },
+        F: t.F,
+    })
+}
+
+/// R resolved from an [`RNoise`]: the full matrix, and its diagonal when R is diagonal.
+struct ResolvedR<const NZ: usize> {
+    full: SMatrix<f64, NZ, NZ>,
+    diagonal: Option<SVector<f64, NZ>>,
+}
+
+fn resolve_r<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
+    model: &M,
+    noise: RNoise<'_, NZ>,
+) -> Result<ResolvedR<NZ>> {
+    let diagonal = |r: SVector<f64, NZ>| ResolvedR {
+        full: SMatrix::from_diagonal(&r),
+        diagonal: Some(r),
+    };
+    match noise {
+        RNoise::Declared => {
+            let r = model.default_variance().ok_or(Error::InvalidArgument {
+                what: "measurement noise",
+                reason: "the model declares no default variance; pass R to `update`",
+            })?;
+            let resolved = diagonal(r);
+            check_noise_covariance(&resolved.full, "measurement noise R")?;
+            Ok(resolved)
+        }
+        RNoise::Diagonal(r) => {
+            check_variances(r, "measurement noise variance")?;
+            Ok(diagonal(*r))
+        }
+        RNoise::Full(R) => {
+            check_noise_covariance(R, "measurement noise R")?;
+            let is_diagonal = (0..NZ).all(|j| (0..NZ).all(|i| i == j || R[(i, j)] == 0.0));
+            Ok(ResolvedR {
+                full: *R,
+                diagonal: is_diagonal.then(|| R.diagonal()),
+            })
+        }
+    }
+}
+
+/// The update of the prior by the measurement z (pure): linearise → method → gate.
+///
+/// Returns the posterior (the prior itself when the gate rejects the measurement) and what the
+/// update did. Fails if z or R is non-finite or invalid, the model declares no noise for
+/// [`RNoise::Declared`], R is not diagonal for [`Method::Sequential`], h(x) or H come out
+/// non-finite, or S is not positive definite.
+pub fn update<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
+    prior: &Estimate<NX>,
+    model: &M,
+    z: &SVector<f64, NZ>,
+    params: &M::Params,
+    options: &Update<'_, NZ>,
+) -> Result<(Estimate<NX>, UpdateReport<NZ>)> {
+    // Linearise.
+    check_finite(z, "measurement z")?;
+    let R = resolve_r(model, options.noise)?;
+    let threshold = options.gate.map(|g| g.threshold(NZ)).transpose()?;
+    let o = model.observe(&prior.x, params);
+    check_result(&o.z, "predicted measurement h(x)")?;
+    check_result(&o.H, "measurement Jacobian H")?;
+    let nu = model.residual(z, &o.z);
+    // Method.
+    let (posterior, innovation, iterations, converged, last_step) = match options.method {
+        Method::Joseph => {
+            let (x, P, innovation) =
+                joseph_update(&StructuredH(model), &prior.x, &prior.P, nu, &o.H, &R.full)?;
+            (Estimate { x, P }, innovation, 1, true, None)
+        }
+        Method::Sequential => {
+            let r = R.diagonal.ok_or(Error::InvalidArgument {
+                what: "measurement noise R",
+                reason: "sequential fusion needs a diagonal R",
+            })?;
+            let (posterior, innovation) = sequential(model, prior, nu, &o.H, &r)?;
+            (posterior, innovation, 1, true, None)
+        }
+        Method::Iterated(opts) => {
+            let it = iterated::iterate(model, z, params, prior, o, nu, &R.full, &opts)?;
+            let last_step = Some(it.last_step);
+            (
+                it.posterior,
+                it.innovation,
+                it.iterations,
+                it.converged,
+                last_step,
+            )
+        }
+    };
+    // Gate.
+    if let Some(threshold) = threshold {
+        if innovation.nis > threshold {
+            let report = UpdateReport {
+                innovation,
+                accepted: false,
+                threshold: Some(threshold),
+                iterations,
+                converged,
+                last_step,
+            };
+            return Ok((prior.clone(), report));
+        }
+    }
+    let report = UpdateReport {
+        innovation,
+        accepted: true,
+        threshold,
+        iterations,
+        converged,
+        last_step,
+    };
+    Ok((posterior, report))
+}
+
+/// Sequential scalar fusion with R = diag(`r`), linearised once at the prior.
+///
+/// Component i is fused with the innovation ν_i − H_i (x − x⁻), x being the estimate after
+/// components 0..i, its scalar variance s_i = H_i P Hᵢᵀ + r_i and gain K = P Hᵢᵀ / s_i,
+/// followed by a scalar Joseph update. The returned innovation is that of the whole
+/// measurement at the prior (full ν, S = H P⁻ Hᵀ + R and NIS), as the matrix update returns.
+fn sequential<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
+    model: &M,
+    prior: &Estimate<NX>,
+    nu: SVector<f64, NZ>,
+    H: &SMatrix<f64, NZ, NX>,
+    r_diag: &SVector<f64, NZ>,
+) -> Result<(Estimate<NX>, Innovation<NZ>)> {
+    // The innovation of the whole measurement at the prior, as `update` reports it.
+    let S = symmetrise(model.h_mul(H, &model.mul_ht(&prior.P, H)) + SMatrix::from_diagonal(r_diag));
+    check_result(&S, "innovation covariance S")?;
+    let cholS = Cholesky::new(S).ok_or(Error::NotPositiveDefinite {
+        what: "innovation covariance S",
+    })?;
+    let nis = nu.dot(&cholS.solve(&nu));
+
+    let x_prior = prior.x;
+    let mut x = prior.x;
+    let mut P = prior.P;
+    for i in 0..NZ {
+        let h = H.row(i).into_owned();
+        let r = r_diag[i];
+        let PHt = P * h.transpose();
+        let s = (h * PHt)[0] + r;
+        if s.is_nan() || s <= 0.0 {
+            return Err(Error::NotPositiveDefinite {
+                what: "innovation covariance S",
+            });
+        }
+        let K = PHt / s;
+        let nu_i = nu[i] - (h * (x - x_prior))[0];
+        x += K * nu_i;
+        // Joseph form with A = I − K h: A P = P − K (h P), (A P) Aᵀ = A P − (A P hᵀ) Kᵀ.
+        let AP = P - K * PHt.transpose();
+        let APAt = AP - (AP * h.transpose()) * K.transpose();
+        P = symmetrise(APAt + K * K.transpose() * r);
+    }
+    check_result(&x, "updated state")?;
+    check_result(&P, "updated covariance")?;
+    Ok((Estimate { x, P }, Innovation { nu, S, nis }))
+}

@@ -1,0 +1,295 @@
+//! The checks and the shared linear algebra of the filters: input and result checks, the
+//! symmetrisation of covariances, and the Joseph-form update used by the EKF and the linear KF.
+#![allow(non_snake_case)]
+
+use nalgebra::{Cholesky, Dim, IsContiguous, Matrix, RawStorage, SMatrix, SVector};
+
+use crate::error::{Error, Result};
+use crate::model::{Measurement, Process, ProcessNoise};
+use crate::Innovation;
+
+/// Relative tolerance of the symmetry checks on covariance matrices given by the user.
+const SYMMETRY_RTOL: f64 = 1e-9;
+
+/// Checks the input and the diagonal process noise of a prediction, and returns the random-walk
+/// share of Q, diag(`noise.random_walk`) · dt, if any random walk is nonzero. Shared by
+/// [`Ekf::predict`] and the UKF's `predict`.
+pub(crate) fn check_process_noise<M: Process<NX, NU>, const NX: usize, const NU: usize>(
+    model: &M,
+    u: &SVector<f64, NU>,
+    params: &M::Params,
+    noise: &ProcessNoise<NX, NU>,
+) -> Result<Option<SMatrix<f64, NX, NX>>> {
+    check_finite(u, "input u")?;
+    check_variances(&noise.input_variance, "input noise variance")?;
+    check_variances(&noise.random_walk, "random-walk intensity")?;
+    if noise.random_walk.iter().all(|&q| q == 0.0) {
+        return Ok(None);
+    }
+    let dt = model.step_length(params).ok_or(Error::InvalidArgument {
+        what: "process noise",
+        reason: "random walks need a step length `dt`, and the model has none",
+    })?;
+    if !(dt.is_finite() && dt >= 0.0) {
+        return Err(Error::InvalidArgument {
+            what: "step length dt",
+            reason: "must be finite and nonnegative",
+        });
+    }
+    Ok(Some(SMatrix::from_diagonal(&(noise.random_walk * dt))))
+}
+
+/// Multiplications by a measurement Jacobian H: dense, or through a model's structural zeros.
+pub(crate) trait HProducts<const NX: usize, const NZ: usize> {
+    /// H M.
+    fn h_mul<const C: usize>(
+        &self,
+        H: &SMatrix<f64, NZ, NX>,
+        M: &SMatrix<f64, NX, C>,
+    ) -> SMatrix<f64, NZ, C>;
+    /// M Hᵀ.
+    fn mul_ht<const C: usize>(
+        &self,
+        M: &SMatrix<f64, C, NX>,
+        H: &SMatrix<f64, NZ, NX>,
+    ) -> SMatrix<f64, C, NZ>;
+}
+
+/// Dense products, for a Jacobian given as a plain matrix.
+pub(crate) struct DenseH;
+
+impl<const NX: usize, const NZ: usize> HProducts<NX, NZ> for DenseH {
+    fn h_mul<const C: usize>(
+        &self,
+        H: &SMatrix<f64, NZ, NX>,
+        M: &SMatrix<f64, NX, C>,
+    ) -> SMatrix<f64, NZ, C> {
+        H * M
+    }
+    fn mul_ht<const C: usize>(
+        &self,
+        M: &SMatrix<f64, C, NX>,
+        H: &SMatrix<f64, NZ, NX>,
+    ) -> SMatrix<f64, C, NZ> {
+        M * H.transpose()
+    }
+}
+
+/// The structured products of a measurement model.
+pub(crate) struct StructuredH<'a, M>(pub(crate) &'a M);
+
+impl<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize> HProducts<NX, NZ>
+    for StructuredH<'_, M>
+{
+    fn h_mul<const C: usize>(
+        &self,
+        H: &SMatrix<f64, NZ, NX>,
+        M: &SMatrix<f64, NX, C>,
+    ) -> SMatrix<f64, NZ, C> {
+        self.0.h_mul(H, M)
+    }
+    fn mul_ht<const C: usize>(
+        &self,
+        M: &SMatrix<f64, C, NX>,
+        H: &SMatrix<f64, NZ, NX>,
+    ) -> SMatrix<f64, C, NZ> {
+        self.0.mul_ht(M, H)
+    }
+}
+
+/// The Kalman update with the Joseph form, shared by [`Ekf`] and [`crate::Kf`].
+///
+/// Returns the posterior (x⁺, P⁺) and the innovation; touches nothing, so a caller that stores
+/// the result only on `Ok` is left unchanged on error.
+pub(crate) fn joseph_update<O: HProducts<NX, NZ>, const NX: usize, const NZ: usize>(
+    ops: &O,
+    x: &SVector<f64, NX>,
+    P: &SMatrix<f64, NX, NX>,
+    nu: SVector<f64, NZ>,
+    H: &SMatrix<f64, NZ, NX>,
+    R: &SMatrix<f64, NZ, NZ>,
+) -> Result<(SVector<f64, NX>, SMatrix<f64, NX, NX>, Innovation<NZ>)> {
+    let PHt = ops.mul_ht(P, H);
+    let S = symmetrise(ops.h_mul(H, &PHt) + R);
+    check_result(&S, "innovation covariance S")?;
+    let cholS = Cholesky::new(S).ok_or(Error::NotPositiveDefinite {
+        what: "innovation covariance S",
+    })?;
+    // Kᵀ = S⁻¹ H P (S and P symmetric, so H P = (P Hᵀ)ᵀ).
+    let HP = PHt.transpose();
+    let Kt = cholS.solve(&HP);
+    let K = Kt.transpose();
+    let x_new = x + K * nu;
+    // Joseph form with A = I − K H, without forming A:
+    // A P = P − K (H P), (A P) Aᵀ = A P − ((A P) Hᵀ) Kᵀ.
+    let AP = P - K * HP;
+    let APAt = AP - ops.mul_ht(&AP, H) * Kt;
+    let P_new = symmetrise(APAt + K * R * Kt);
+    let nis = nu.dot(&cholS.solve(&nu));
+    check_result(&x_new, "updated state")?;
+    check_result(&P_new, "updated covariance")?;
+    check_result(&nis, "normalised innovation squared")?;
+    Ok((x_new, P_new, Innovation { nu, S, nis }))
+}
+
+/// Checks a predicted state and covariance and symmetrises the covariance.
+pub(crate) fn finish_prediction<const NX: usize>(
+    x: SVector<f64, NX>,
+    P: SMatrix<f64, NX, NX>,
+) -> Result<(SVector<f64, NX>, SMatrix<f64, NX, NX>)> {
+    check_result(&x, "predicted state")?;
+    check_result(&P, "predicted covariance")?;
+    Ok((x, symmetrise(P)))
+}
+
+/// (M + Mᵀ)/2, exactly symmetric.
+pub(crate) fn symmetrise<const N: usize>(mut M: SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    let s = M.as_mut_slice();
+    for j in 0..N {
+        for i in (j + 1)..N {
+            // Column-major: (i, j) is at j·N + i.
+            let m = 0.5 * (s[j * N + i] + s[i * N + j]);
+            s[j * N + i] = m;
+            s[i * N + j] = m;
+        }
+    }
+    M
+}
+
+/// Fails with [`Error::NonFinite`] on the first NaN or infinite entry (column-major index).
+pub(crate) fn check_finite<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous>(
+    m: &Matrix<f64, R, C, St>,
+    what: &'static str,
+) -> Result<()> {
+    if all_finite(m) {
+        return Ok(());
+    }
+    match m.as_slice().iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(Error::NonFinite { what, index }),
+        None => Ok(()),
+    }
+}
+
+/// Something computed (not given by the user) that must be finite.
+pub(crate) trait Finite {
+    fn all_finite(&self) -> bool;
+}
+
+impl<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous> Finite for Matrix<f64, R, C, St> {
+    fn all_finite(&self) -> bool {
+        all_finite(self)
+    }
+}
+
+/// Whether every entry is finite, without a branch per entry (an OR of flags, which vectorises),
+/// on the contiguous slice (nalgebra's strided matrix iterator costs several times more).
+fn all_finite<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous>(
+    m: &Matrix<f64, R, C, St>,
+) -> bool {
+    !m.as_slice()
+        .iter()
+        .fold(false, |bad, v| bad | !v.is_finite())
+}
+
+impl Finite for f64 {
+    fn all_finite(&self) -> bool {
+        self.is_finite()
+    }
+}
+
+/// A noise covariance given by the user (Q or R): finite, symmetric, and with a nonnegative
+/// diagonal (a negative variance is refused; the full positive-semidefinite test is left to the
+/// Cholesky factorisation of S or P that follows).
+pub(crate) fn check_noise_covariance<const N: usize>(
+    M: &SMatrix<f64, N, N>,
+    what: &'static str,
+) -> Result<()> {
+    check_finite(M, what)?;
+    check_symmetric(M, what)?;
+    if M.diagonal().iter().any(|&v| v < 0.0) {
+        return Err(Error::InvalidArgument {
+            what,
+            reason: "has a negative variance on its diagonal",
+        });
+    }
+    Ok(())
+}
+
+/// Fails with [`Error::NumericalFailure`] if a computed quantity is not finite.
+pub(crate) fn check_result<T: Finite + ?Sized>(value: &T, what: &'static str) -> Result<()> {
+    if value.all_finite() {
+        Ok(())
+    } else {
+        Err(Error::NumericalFailure { what })
+    }
+}
+
+/// Variances (or intensities) must be finite and nonnegative.
+pub(crate) fn check_variances<const N: usize>(
+    v: &SVector<f64, N>,
+    what: &'static str,
+) -> Result<()> {
+    check_finite(v, what)?;
+    if v.iter().any(|&q| q < 0.0) {
+        return Err(Error::InvalidArgument {
+            what,
+            reason: "variances must be nonnegative",
+        });
+    }
+    Ok(())
+}
+
+/// Fails with [`Error::NotSymmetric`] unless |M_ij − M_ji| ≤ 1e-9 · max(|M_ij|, |M_ji|, (|M_ii| + |M_jj|)/2).
+/// (The mean of the diagonal entries bounds their geometric mean, the natural scale of an
+/// off-diagonal covariance, without a square root per entry.)
+pub(crate) fn check_symmetric<D: Dim, St: RawStorage<f64, D, D> + IsContiguous>(
+    M: &Matrix<f64, D, D, St>,
+    what: &'static str,
+) -> Result<()> {
+    let n = M.nrows();
+    let s = M.as_slice();
+    // Column-major: (i, j) is at j·n + i.
+    let at = |i: usize, j: usize| s.get(j * n + i).copied().unwrap_or(f64::NAN);
+    // Fast path: exactly symmetric, checked without a branch per entry.
+    let mut differs = false;
+    for j in 0..n {
+        for i in (j + 1)..n {
+            differs |= at(i, j) != at(j, i);
+        }
+    }
+    if !differs {
+        return Ok(());
+    }
+    for j in 0..n {
+        for i in (j + 1)..n {
+            let (a, b) = (at(i, j), at(j, i));
+            if a == b {
+                continue;
+            }
+            let scale = a
+                .abs()
+                .max(b.abs())
+                .max(0.5 * (at(i, i).abs() + at(j, j).abs()));
+            // NaN differences count as asymmetric.
+            let within = (a - b).abs() <= SYMMETRY_RTOL * scale;
+            if !within {
+                return Err(Error::NotSymmetric { what });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A covariance given by the user: finite, symmetric, positive definite. Returns it symmetrised.
+pub(crate) fn check_covariance<const N: usize>(
+    P: &SMatrix<f64, N, N>,
+    what: &'static str,
+) -> Result<SMatrix<f64, N, N>> {
+    check_finite(P, what)?;
+    check_symmetric(P, what)?;
+    let P = symmetrise(*P);
+    if Cholesky::new(P).is_none() {
+        return Err(Error::NotPositiveDefinite { what });
+    }
+    Ok(P)
+}

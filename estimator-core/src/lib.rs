@@ -140,6 +140,7 @@ pub mod consistency;
 pub mod dynamic;
 pub mod ekf;
 pub mod error;
+pub mod eskf;
 pub mod fusion;
 pub mod gating;
 pub mod iterated;
@@ -157,6 +158,7 @@ pub use ekf::{
     Ekf, Estimate, GaussianEstimate, Innovation, Method, QNoise, RNoise, Update, UpdateReport,
 };
 pub use error::{Error, Result};
+pub use eskf::{Eskf, Inject};
 pub use estimator_macros::model;
 pub use fusion::Fusion;
 pub use gating::{Gate, GateLog, Gated};

@@ -153,7 +153,7 @@ pub(crate) fn iterate<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
     z: &SVector<f64, NZ>,
     params: &M::Params,
     prior: &Estimate<NX>,
-    o: Observation<NX, NZ>,
+    o: &Observation<NX, NZ>,
     nu0: SVector<f64, NZ>,
     R: &SMatrix<f64, NZ, NZ>,
     options: &IteratedOptions,

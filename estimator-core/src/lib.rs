@@ -177,7 +177,7 @@ pub use ukf::{unscented_transform, Ukf, UnscentedParameters};
 /// Items used by generated code. Not a public API: names and contents may change at any time.
 #[doc(hidden)]
 pub mod __private {
-    pub use crate::ekf::{Ekf, Innovation};
+    pub use crate::ekf::{Ekf, Innovation, Update, UpdateReport};
     pub use crate::error::Error;
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
     pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, SymbolicFunction};

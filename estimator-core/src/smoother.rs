@@ -49,6 +49,10 @@ use crate::{Ekf, Kf};
 /// update; a failed or rejected step is not reported. The default observer `()` does nothing
 /// and costs nothing.
 pub trait Observer<const NX: usize> {
+    /// Whether the observer looks at the steps at all (`false` only for `()`, so that the
+    /// filter skips even the call).
+    const OBSERVES: bool = true;
+
     /// Whether [`predicted`](Observer::predicted) needs the cross covariance of the step (it
     /// costs an NX × NX product in the EKF, a sum per sigma point in the UKF); when `false` it
     /// is given `None`.
@@ -73,7 +77,9 @@ pub trait Observer<const NX: usize> {
 }
 
 /// The observer that observes nothing.
-impl<const NX: usize> Observer<NX> for () {}
+impl<const NX: usize> Observer<NX> for () {
+    const OBSERVES: bool = false;
+}
 
 /// The record of a run for the RTS smoother: an [`Observer`] that keeps, at every prediction,
 /// the estimate before it, the cross covariance of the step and the predicted estimate.

@@ -334,6 +334,27 @@ fn typed_filter_is_the_generic_filter_with_the_models_types() {
     let before = typed.clone();
     assert!(typed.update_range_with(f64::NAN, &R).is_err());
     assert_eq!(typed.ekf(), before.ekf());
+    // fuse_range takes every choice of the step kernel: a gated outlier 10 m off is rejected
+    // and changes nothing; the sequential method is the generic update_sequential.
+    let gate = estimator_core::Gate::new(0.999).unwrap();
+    let report = typed
+        .fuse_range(
+            last.d + 10.0,
+            &estimator_core::Update::with_r(&R).gate(gate),
+        )
+        .unwrap();
+    assert!(!report.accepted && report.innovation.nis > report.threshold.unwrap());
+    assert_eq!(typed.ekf(), before.ekf());
+    let r = R.diagonal();
+    let sequential =
+        estimator_core::Update::with_variances(&r).method(estimator_core::Method::Sequential);
+    let (mut a, mut b) = (typed.clone(), typed.ekf().clone());
+    let report = a.fuse_range(last.d, &sequential).unwrap();
+    let innovation = b
+        .update_sequential(&crane::Range, &Vector1::new(last.d), &(), &r)
+        .unwrap();
+    assert_eq!(report.innovation, innovation);
+    assert_eq!(a.ekf(), &b);
     // with_sigma: P0 = diag(σ²).
     let f = crane::Filter::with_sigma(
         &x0,

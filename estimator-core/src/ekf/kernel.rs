@@ -29,6 +29,7 @@ use crate::error::{Error, Result};
 use crate::gating::{Gate, Gated};
 use crate::iterated::{self, IteratedOptions};
 use crate::model::{Measurement, Process, ProcessNoise};
+use crate::smoother::Observer;
 use crate::Innovation;
 
 /// A Gaussian estimate: the state x and its covariance P. Every filter of the crate holds one.
@@ -186,6 +187,19 @@ pub fn predict<M: Process<NX, NU>, const NX: usize, const NU: usize>(
     params: &M::Params,
     noise: QNoise<'_, NX, NU>,
 ) -> Result<Predicted<NX>> {
+    predict_parts(prior, model, u, params, noise).map(|(estimate, F)| Predicted { estimate, F })
+}
+
+/// [`predict`] as a pair (x⁻ and P⁻, F), inlined into the filters so that nothing is copied
+/// that the caller does not use.
+#[inline(always)]
+pub(crate) fn predict_parts<M: Process<NX, NU>, const NX: usize, const NU: usize>(
+    prior: &Estimate<NX>,
+    model: &M,
+    u: &SVector<f64, NU>,
+    params: &M::Params,
+    noise: QNoise<'_, NX, NU>,
+) -> Result<(Estimate<NX>, SMatrix<f64, NX, NX>)> {
     match noise {
         QNoise::Declared => predict_diagonal(prior, model, u, params, &model.default_noise()),
         QNoise::Diagonal(noise) => predict_diagonal(prior, model, u, params, noise),
@@ -197,21 +211,19 @@ pub fn predict<M: Process<NX, NU>, const NX: usize, const NU: usize>(
             check_result(&t.F, "process Jacobian F")?;
             let P = model.propagate_covariance(&t.F, &prior.P) + Q;
             let (x, P) = finish_prediction(t.x, P)?;
-            Ok(Predicted {
-                estimate: Estimate { x, P },
-                F: t.F,
-            })
+            Ok((Estimate { x, P }, t.F))
         }
     }
 }
 
+#[inline(always)]
 fn predict_diagonal<M: Process<NX, NU>, const NX: usize, const NU: usize>(
     prior: &Estimate<NX>,
     model: &M,
     u: &SVector<f64, NU>,
     params: &M::Params,
     noise: &ProcessNoise<NX, NU>,
-) -> Result<Predicted<NX>> {
+) -> Result<(Estimate<NX>, SMatrix<f64, NX, NX>)> {
     let random_walk = check_process_noise(model, u, params, noise)?;
     let t = model.transition(&prior.x, u, params);
     check_result(&t.x, "predicted state f(x, u)")?;
@@ -223,47 +235,59 @@ fn predict_diagonal<M: Process<NX, NU>, const NX: usize, const NU: usize>(
         P += Qrw;
     }
     let (x, P) = finish_prediction(t.x, P)?;
-    Ok(Predicted {
-        estimate: Estimate { x, P },
-        F: t.F,
-    })
+    Ok((Estimate { x, P }, t.F))
 }
 
-/// R resolved from an [`RNoise`]: the full matrix, and its diagonal when R is diagonal.
-struct ResolvedR<const NZ: usize> {
-    full: SMatrix<f64, NZ, NZ>,
-    diagonal: Option<SVector<f64, NZ>>,
+/// R resolved from an [`RNoise`] and checked: a full R as given (not copied), or built from
+/// variances.
+enum ResolvedR<'a, const NZ: usize> {
+    Given(&'a SMatrix<f64, NZ, NZ>),
+    Variances(SVector<f64, NZ>, SMatrix<f64, NZ, NZ>),
 }
 
-fn resolve_r<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
+impl<const NZ: usize> ResolvedR<'_, NZ> {
+    /// The full R.
+    fn full(&self) -> &SMatrix<f64, NZ, NZ> {
+        match self {
+            ResolvedR::Given(R) => R,
+            ResolvedR::Variances(_, R) => R,
+        }
+    }
+
+    /// The diagonal of R, if R is diagonal.
+    fn diagonal(&self) -> Option<SVector<f64, NZ>> {
+        match self {
+            ResolvedR::Given(R) => {
+                let diagonal = (0..NZ).all(|j| (0..NZ).all(|i| i == j || R[(i, j)] == 0.0));
+                diagonal.then(|| R.diagonal())
+            }
+            ResolvedR::Variances(r, _) => Some(*r),
+        }
+    }
+}
+
+#[inline(always)]
+fn resolve_r<'a, M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
     model: &M,
-    noise: RNoise<'_, NZ>,
-) -> Result<ResolvedR<NZ>> {
-    let diagonal = |r: SVector<f64, NZ>| ResolvedR {
-        full: SMatrix::from_diagonal(&r),
-        diagonal: Some(r),
-    };
+    noise: RNoise<'a, NZ>,
+) -> Result<ResolvedR<'a, NZ>> {
     match noise {
         RNoise::Declared => {
             let r = model.default_variance().ok_or(Error::InvalidArgument {
                 what: "measurement noise",
                 reason: "the model declares no default variance; pass R to `update`",
             })?;
-            let resolved = diagonal(r);
-            check_noise_covariance(&resolved.full, "measurement noise R")?;
-            Ok(resolved)
+            let R = SMatrix::from_diagonal(&r);
+            check_noise_covariance(&R, "measurement noise R")?;
+            Ok(ResolvedR::Variances(r, R))
         }
         RNoise::Diagonal(r) => {
             check_variances(r, "measurement noise variance")?;
-            Ok(diagonal(*r))
+            Ok(ResolvedR::Variances(*r, SMatrix::from_diagonal(r)))
         }
         RNoise::Full(R) => {
             check_noise_covariance(R, "measurement noise R")?;
-            let is_diagonal = (0..NZ).all(|j| (0..NZ).all(|i| i == j || R[(i, j)] == 0.0));
-            Ok(ResolvedR {
-                full: *R,
-                diagonal: is_diagonal.then(|| R.diagonal()),
-            })
+            Ok(ResolvedR::Given(R))
         }
     }
 }
@@ -281,64 +305,101 @@ pub fn update<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
     params: &M::Params,
     options: &Update<'_, NZ>,
 ) -> Result<(Estimate<NX>, UpdateReport<NZ>)> {
+    let mut estimate = prior.clone();
+    let report = update_into(&mut estimate, &mut (), model, z, params, options)?;
+    Ok((estimate, report))
+}
+
+/// [`update`] in place: linearise → method → gate → commit. The estimate is written, and the
+/// observer told, only when the update succeeds and the gate accepts it; on error or
+/// rejection `estimate` is untouched. Inlined into the filters, so the posterior is built
+/// where it is stored.
+#[inline(always)]
+pub(crate) fn update_into<M, Obs, const NX: usize, const NZ: usize>(
+    estimate: &mut Estimate<NX>,
+    observer: &mut Obs,
+    model: &M,
+    z: &SVector<f64, NZ>,
+    params: &M::Params,
+    options: &Update<'_, NZ>,
+) -> Result<UpdateReport<NZ>>
+where
+    M: Measurement<NX, NZ>,
+    Obs: Observer<NX>,
+{
     // Linearise.
     check_finite(z, "measurement z")?;
     let R = resolve_r(model, options.noise)?;
     let threshold = options.gate.map(|g| g.threshold(NZ)).transpose()?;
-    let o = model.observe(&prior.x, params);
+    let o = model.observe(&estimate.x, params);
     check_result(&o.z, "predicted measurement h(x)")?;
     check_result(&o.H, "measurement Jacobian H")?;
     let nu = model.residual(z, &o.z);
+    // Gate and commit.
+    let commit = |estimate: &mut Estimate<NX>,
+                  observer: &mut Obs,
+                  x: &SVector<f64, NX>,
+                  P: &SMatrix<f64, NX, NX>,
+                  innovation: Innovation<NZ>,
+                  iterations: usize,
+                  converged: bool,
+                  last_step: Option<f64>| {
+        let accepted = threshold.is_none_or(|t| innovation.nis <= t);
+        if accepted {
+            if Obs::OBSERVES {
+                let posterior = Estimate { x: *x, P: *P };
+                observer.updated(estimate, &posterior);
+                *estimate = posterior;
+            } else {
+                estimate.x = *x;
+                estimate.P = *P;
+            }
+        }
+        UpdateReport {
+            innovation,
+            accepted,
+            threshold,
+            iterations,
+            converged,
+            last_step,
+        }
+    };
     // Method.
-    let (posterior, innovation, iterations, converged, last_step) = match options.method {
+    Ok(match options.method {
         Method::Joseph => {
-            let (x, P, innovation) =
-                joseph_update(&StructuredH(model), &prior.x, &prior.P, nu, &o.H, &R.full)?;
-            (Estimate { x, P }, innovation, 1, true, None)
+            let (x, P, innovation) = joseph_update(
+                &StructuredH(model),
+                &estimate.x,
+                &estimate.P,
+                nu,
+                &o.H,
+                R.full(),
+            )?;
+            commit(estimate, observer, &x, &P, innovation, 1, true, None)
         }
         Method::Sequential => {
-            let r = R.diagonal.ok_or(Error::InvalidArgument {
+            let r = R.diagonal().ok_or(Error::InvalidArgument {
                 what: "measurement noise R",
                 reason: "sequential fusion needs a diagonal R",
             })?;
-            let (posterior, innovation) = sequential(model, prior, nu, &o.H, &r)?;
-            (posterior, innovation, 1, true, None)
+            let (x, P, innovation) = sequential(model, estimate, nu, &o.H, &r)?;
+            commit(estimate, observer, &x, &P, innovation, 1, true, None)
         }
         Method::Iterated(opts) => {
-            let it = iterated::iterate(model, z, params, prior, o, nu, &R.full, &opts)?;
-            let last_step = Some(it.last_step);
-            (
-                it.posterior,
+            let it = iterated::iterate(model, z, params, estimate, &o, nu, R.full(), &opts)?;
+            let Estimate { x, P } = it.posterior;
+            commit(
+                estimate,
+                observer,
+                &x,
+                &P,
                 it.innovation,
                 it.iterations,
                 it.converged,
-                last_step,
+                Some(it.last_step),
             )
         }
-    };
-    // Gate.
-    if let Some(threshold) = threshold {
-        if innovation.nis > threshold {
-            let report = UpdateReport {
-                innovation,
-                accepted: false,
-                threshold: Some(threshold),
-                iterations,
-                converged,
-                last_step,
-            };
-            return Ok((prior.clone(), report));
-        }
-    }
-    let report = UpdateReport {
-        innovation,
-        accepted: true,
-        threshold,
-        iterations,
-        converged,
-        last_step,
-    };
-    Ok((posterior, report))
+    })
 }
 
 /// Sequential scalar fusion with R = diag(`r`), linearised once at the prior.
@@ -347,13 +408,14 @@ pub fn update<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
 /// components 0..i, its scalar variance s_i = H_i P Hᵢᵀ + r_i and gain K = P Hᵢᵀ / s_i,
 /// followed by a scalar Joseph update. The returned innovation is that of the whole
 /// measurement at the prior (full ν, S = H P⁻ Hᵀ + R and NIS), as the matrix update returns.
+#[inline(always)]
 fn sequential<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
     model: &M,
     prior: &Estimate<NX>,
     nu: SVector<f64, NZ>,
     H: &SMatrix<f64, NZ, NX>,
     r_diag: &SVector<f64, NZ>,
-) -> Result<(Estimate<NX>, Innovation<NZ>)> {
+) -> Result<(SVector<f64, NX>, SMatrix<f64, NX, NX>, Innovation<NZ>)> {
     // The innovation of the whole measurement at the prior, as `update` reports it.
     let S = symmetrise(model.h_mul(H, &model.mul_ht(&prior.P, H)) + SMatrix::from_diagonal(r_diag));
     check_result(&S, "innovation covariance S")?;
@@ -385,5 +447,5 @@ fn sequential<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
     }
     check_result(&x, "updated state")?;
     check_result(&P, "updated covariance")?;
-    Ok((Estimate { x, P }, Innovation { nu, S, nis }))
+    Ok((x, P, Innovation { nu, S, nis }))
 }

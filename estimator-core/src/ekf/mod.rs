@@ -248,21 +248,23 @@ impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
         params: &M::Params,
         noise: QNoise<'_, NX, NU>,
     ) -> Result<()> {
-        let predicted = kernel::predict(&self.est, model, u, params, noise)?;
-        let prior = std::mem::replace(&mut self.est, predicted.estimate);
+        let (predicted, F) = kernel::predict_parts(&self.est, model, u, params, noise)?;
         if O::CROSS {
             // Cov(x_{k+1}, x_k) = F P_k.
-            let cross_t = predicted.F * prior.P;
-            self.observer.predicted(&prior, &self.est, Some(&cross_t));
-        } else {
-            self.observer.predicted(&prior, &self.est, None);
+            let cross_t = F * self.est.P;
+            self.observer
+                .predicted(&self.est, &predicted, Some(&cross_t));
+        } else if O::OBSERVES {
+            self.observer.predicted(&self.est, &predicted, None);
         }
+        self.est = predicted;
         Ok(())
     }
 
     /// Fuses the measurement z with the choices of `update` (noise, method, gate; see
     /// [`kernel`]). The one update of the filter: every other `update` is this with one choice
     /// of values. On error, or when the gate rejects z, the filter is unchanged.
+    #[inline]
     pub fn fuse<M: Measurement<NX, NZ>, const NZ: usize>(
         &mut self,
         model: &M,
@@ -270,12 +272,7 @@ impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
         params: &M::Params,
         update: &Update<'_, NZ>,
     ) -> Result<UpdateReport<NZ>> {
-        let (posterior, report) = kernel::update(&self.est, model, z, params, update)?;
-        if report.accepted {
-            let prior = std::mem::replace(&mut self.est, posterior);
-            self.observer.updated(&prior, &self.est);
-        }
-        Ok(report)
+        kernel::update_into(&mut self.est, &mut self.observer, model, z, params, update)
     }
 
     /// Propagates the estimate through the process model with diagonal process noise:

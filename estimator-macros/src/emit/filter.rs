@@ -2,7 +2,8 @@
 //! the model's own types. `predict` takes the input struct and the process's runtime parameters
 //! as arguments, with the declared noise unless replaced; one `update_<measurement>` per
 //! `#[measurement]` takes z as the function returns it (an `f64`, a struct of the module or a
-//! nalgebra matrix) with the declared R, and `update_<measurement>_with` takes an R;
+//! nalgebra matrix) with the declared R, `update_<measurement>_with` takes an R, and
+//! `fuse_<measurement>` takes every choice of the step kernel (noise, method, gate);
 //! `state()` and `sigma()` give the state struct (the estimate, and the σ of each component in
 //! the same shape).
 
@@ -109,7 +110,25 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
         let fname = l.func.ident.to_string();
         let ty = type_ident(&l.func);
         let (zty, zvec) = measurement_z(l, &na, nz);
-        let (margs, mexpr) = params(l, &["z", "R", "self"]);
+        let (margs, mexpr) = params(l, &["z", "R", "update", "self"]);
+        let fuse = format_ident!("fuse_{}", l.func.ident);
+        let fuse_doc = format!(
+            "Fuses a measurement z of [`{fname}`] with the choices of `update` (its noise: \
+             declared, diagonal or full; the method: Joseph, sequential or iterated; an optional \
+             χ² gate), through the filter's one step kernel; returns what the update did."
+        );
+        updates.push(quote! {
+            #[doc = #fuse_doc]
+            #[allow(clippy::too_many_arguments)]
+            pub fn #fuse(
+                &mut self,
+                z: #zty,
+                #(#margs,)*
+                update: &#core::Update<'_, #nz>,
+            ) -> ::core::result::Result<#core::UpdateReport<#nz>, #core::Error> {
+                self.ekf.fuse(&#ty, &#zvec, #mexpr, update)
+            }
+        });
         let with = format_ident!("update_{}_with", l.func.ident);
         let with_doc = format!(
             "Fuses a measurement z of [`{fname}`] with the measurement noise covariance `R` \
@@ -124,7 +143,8 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
                 R: &#na::SMatrix<f64, #nz, #nz>,
                 #(#margs),*
             ) -> ::core::result::Result<#core::Innovation<#nz>, #core::Error> {
-                self.ekf.update(&#ty, &#zvec, #mexpr, R)
+                let update = #core::Update::with_r(R);
+                Ok(self.ekf.fuse(&#ty, &#zvec, #mexpr, &update)?.innovation)
             }
         });
         if l.func.noise.is_some() {
@@ -141,7 +161,8 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
                     z: #zty,
                     #(#margs),*
                 ) -> ::core::result::Result<#core::Innovation<#nz>, #core::Error> {
-                    self.ekf.update_default(&#ty, &#zvec, #mexpr)
+                    let update = #core::Update::declared();
+                    Ok(self.ekf.fuse(&#ty, &#zvec, #mexpr, &update)?.innovation)
                 }
             });
         }

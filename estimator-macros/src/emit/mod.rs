@@ -293,6 +293,13 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
         });
     }
     out.extend(filter::filter(c, lowered));
+    // The generated code evaluates the user's functions symbolically and never calls them; a
+    // reference here makes them (and the helpers and consts they use) live, so a model in a
+    // binary crate compiles without dead-code warnings.
+    let used = lowered.iter().map(|l| &l.func.ident);
+    out.extend(quote! {
+        const _: () = { #(let _ = #used;)* };
+    });
     out.extend(quote! {
         /// The symbolic form of every model function: the process first, then the measurements.
         pub const SYMBOLIC: &[&::estimator_core::__private::SymbolicFunction] = &[#(#all),*];

@@ -6,7 +6,8 @@ use proc_macro2::Span;
 use quote::format_ident;
 use syn::Ident;
 
-use crate::model::{Errors, FnKind, Function, Model, Shape, Site, Struct, Ty};
+use crate::diag::{Errors, Site};
+use crate::model::{FnKind, Function, Model, Shape, Struct, Ty};
 
 /// A model that passed every check.
 pub struct Checked<'m> {

@@ -5,7 +5,7 @@ use quote::quote;
 use syn::spanned::Spanned;
 use syn::{Item, ItemMod};
 
-use crate::model::Errors;
+use crate::diag::Errors;
 use crate::share::{self, CallbackInput};
 use crate::{check, emit, model, passes};
 

@@ -17,7 +17,7 @@ use proc_macro2::{Span, TokenStream, TokenTree};
 use quote::{format_ident, quote, quote_spanned, ToTokens};
 use syn::{Ident, Item, ItemMod, ItemUse, UseTree};
 
-use crate::model::{Errors, Site};
+use crate::diag::{Errors, Site};
 
 /// The attribute that marks a `use` of another model's helpers.
 pub const ATTR: &str = "helpers";

@@ -11,8 +11,9 @@ use std::collections::HashMap;
 use quote::ToTokens;
 use syn::{BinOp, Expr, Lit, Member, Pat, Stmt, UnOp};
 
+use crate::diag::{Errors, Site};
 use crate::ir::{Fun, Fun2, Graph, Id};
-use crate::model::{segment_shape, Errors, Function, Model, Ns, Shape, Site, Ty};
+use crate::model::{segment_shape, Function, Model, Ns, Shape, Ty};
 
 /// A symbolic value.
 #[derive(Debug, Clone, PartialEq)]

@@ -10,10 +10,11 @@ use proc_macro2::Span;
 use syn::Ident;
 
 use crate::check::{first_param, Checked};
+use crate::diag::Errors;
 use crate::ir::print::{Names, Printer};
 use crate::ir::{Graph, Id};
 use crate::model::Struct;
-use crate::model::{Errors, FnKind, Function, Shape, Ty};
+use crate::model::{FnKind, Function, Shape, Ty};
 use diff::Differentiator;
 use lower::{symbolic_value, Lowerer, Value};
 

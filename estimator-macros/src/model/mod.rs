@@ -1,0 +1,340 @@
+//! syn → model: the module's structs, consts and functions, with their spans, and the noise
+//! declarations. Our own attributes are removed from the items given back to the compiler.
+//!
+//! This file holds what the model is; [`types`] reads the types the model language knows
+//! (f64, nalgebra's fixed-size matrices, the module's structs) and [`parse`] reads the module's
+//! items into a [`Model`].
+
+mod parse;
+mod types;
+
+use syn::{Expr, Ident, ItemMod, Type};
+
+use crate::diag::Site;
+
+pub use parse::parse;
+pub use types::{parse_type, segment_shape};
+
+/// The shape of a value: a scalar, or an r×c matrix (a vector is r×1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shape {
+    /// `f64`.
+    Scalar,
+    /// An r×c nalgebra matrix; vectors are r×1, row vectors 1×c.
+    Matrix(usize, usize),
+}
+
+impl Shape {
+    /// Number of scalar components.
+    pub fn len(self) -> usize {
+        match self {
+            Shape::Scalar => 1,
+            Shape::Matrix(r, c) => r * c,
+        }
+    }
+
+    /// Human description for diagnostics.
+    pub fn describe(self) -> String {
+        match self {
+            Shape::Scalar => "a scalar (f64)".into(),
+            Shape::Matrix(1, 1) => "a 1×1 matrix".into(),
+            Shape::Matrix(r, 1) => format!("a {r}-vector"),
+            Shape::Matrix(1, c) => format!("a {c}-row vector"),
+            Shape::Matrix(r, c) => format!("a {r}×{c} matrix"),
+        }
+    }
+}
+
+/// A type as the model language knows it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Ty {
+    /// f64 or a fixed-size nalgebra matrix.
+    Shape(Shape),
+    /// A struct of the module, by name.
+    Struct(String),
+}
+
+/// A noise declaration: one standard deviation for every component, or one per component.
+#[derive(Debug, Clone)]
+pub struct NoiseSpec {
+    /// The expressions given (one, or one per component).
+    pub stds: Vec<Expr>,
+    /// The whole attribute.
+    pub site: Site,
+}
+
+/// A field of a model struct.
+#[derive(Debug, Clone)]
+pub struct Field {
+    /// Its name.
+    pub ident: Ident,
+    /// Its shape.
+    pub shape: Shape,
+    /// Its type as written.
+    pub ty: Type,
+    /// `#[noise(std = …)]`: white noise on an input.
+    pub noise: Option<NoiseSpec>,
+    /// `#[random_walk(std = …)]`: random-walk driving noise on a state.
+    pub random_walk: Option<NoiseSpec>,
+    /// `#[unit("m/s")]`: the unit of every component of the field.
+    pub unit: Option<String>,
+}
+
+/// A struct of the module whose fields are all f64 or fixed-size matrices.
+#[derive(Debug, Clone)]
+pub struct Struct {
+    /// Its name.
+    pub ident: Ident,
+    /// Its fields in declaration order.
+    pub fields: Vec<Field>,
+    /// Problems with its fields, reported when a model function uses the struct.
+    pub errors: Vec<syn::Error>,
+    /// Positions (among the declared fields) of the fields whose type is in error.
+    pub bad_fields: Vec<usize>,
+}
+
+impl Struct {
+    /// Flattened dimension.
+    pub fn dim(&self) -> usize {
+        self.fields.iter().map(|f| f.shape.len()).sum()
+    }
+
+    /// Component names in flattened order: `d`, `p[0]`, `m[0,1]` (matrices column-major).
+    pub fn component_names(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for f in &self.fields {
+            match f.shape {
+                Shape::Scalar => out.push(f.ident.to_string()),
+                Shape::Matrix(r, 1) | Shape::Matrix(1, r) => {
+                    out.extend((0..r).map(|i| format!("{}[{i}]", f.ident)));
+                }
+                Shape::Matrix(r, c) => {
+                    for j in 0..c {
+                        for i in 0..r {
+                            out.push(format!("{}[{i},{j}]", f.ident));
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// What a function is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FnKind {
+    /// `#[process]`.
+    Process,
+    /// `#[measurement]`.
+    Measurement,
+    /// A plain function, inlined where it is called.
+    Helper,
+}
+
+/// A function argument.
+#[derive(Debug, Clone)]
+pub struct Arg {
+    /// Its name.
+    pub ident: Ident,
+    /// Its type.
+    pub ty: Ty,
+    /// The type as written, without a leading `&`.
+    pub ty_tokens: Type,
+    /// The type as written, with its `&`.
+    pub site: Site,
+}
+
+/// A function of the module.
+#[derive(Debug, Clone)]
+pub struct Function {
+    /// Its name.
+    pub ident: Ident,
+    /// What it is for.
+    pub kind: FnKind,
+    /// Its arguments.
+    pub args: Vec<Arg>,
+    /// Its return type.
+    pub ret: Ty,
+    /// The return type as written.
+    pub ret_site: Site,
+    /// Its body.
+    pub body: syn::Block,
+    /// `#[measurement(std = …)]`.
+    pub noise: Option<NoiseSpec>,
+}
+
+/// A `const` of the module.
+#[derive(Debug, Clone)]
+pub struct Const {
+    /// Its name.
+    pub ident: Ident,
+    /// Its type (`usize` consts are dimensions and carry `Ty::Shape(Scalar)` with `int`).
+    pub ty: Option<Ty>,
+    /// The value of a `usize`/integer const.
+    pub int: Option<usize>,
+    /// The initialiser.
+    pub expr: Expr,
+    /// The declared type.
+    pub ty_site: Site,
+}
+
+/// The parsed module.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The module as it will be given back: our attributes removed.
+    pub module: ItemMod,
+    /// Structs usable as state, input or measurement types.
+    pub structs: Vec<Struct>,
+    /// Consts.
+    pub consts: Vec<Const>,
+    /// Functions.
+    pub functions: Vec<Function>,
+    /// Names of every item in the module (for clash checks).
+    pub item_names: Vec<Ident>,
+    /// Plain functions that cannot be inlined, with the reasons (reported where they are called).
+    pub helper_errors: Vec<(String, Vec<syn::Error>)>,
+    /// Model functions rejected while parsing (their errors are reported already).
+    pub rejected: usize,
+    /// The models whose helpers `#[helpers] use` brings in, in the order of their paths.
+    pub imports: Vec<Imported>,
+    /// The names those `use`s bind one by one (`use m::{gravity, earth_rate as rate}`).
+    pub bindings: Vec<Binding>,
+    /// The models imported with a glob (`use m::*`), by index into `imports`.
+    pub globs: Vec<usize>,
+}
+
+/// The helper functions and consts of another `#[model]` module, brought in by
+/// `#[helpers] use path::to::model::…;`. Their bodies are resolved among themselves: an imported
+/// helper sees the consts and helpers of its own model, never those of the importing one.
+#[derive(Debug, Clone)]
+pub struct Imported {
+    /// The model's path as the `use` writes it, for diagnostics.
+    pub path: String,
+    /// Its consts.
+    pub consts: Vec<Const>,
+    /// Its helper functions that can be inlined.
+    pub functions: Vec<Function>,
+    /// Its helper functions that cannot, with the reasons (reported where they are called).
+    pub helper_errors: Vec<(String, Vec<syn::Error>)>,
+}
+
+/// A name bound by a `#[helpers] use` in the module.
+#[derive(Debug, Clone)]
+pub struct Binding {
+    /// The name in this module (after `as`).
+    pub local: String,
+    /// The model it comes from, an index into `Model::imports`.
+    pub import: usize,
+    /// Its name in that model.
+    pub name: String,
+}
+
+/// Where names in a body are resolved: the model's own module or an imported model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Ns {
+    /// The `#[model]` module itself (and what its `#[helpers] use`s bring in).
+    Local,
+    /// An imported model, by index into `Model::imports`: its own helpers and consts only.
+    Imported(usize),
+}
+
+impl Model {
+    /// A struct by name.
+    pub fn struct_named(&self, name: &str) -> Option<&Struct> {
+        self.structs.iter().find(|s| s.ident == name)
+    }
+
+    /// A function by name.
+    pub fn function_named(&self, name: &str) -> Option<&Function> {
+        self.functions.iter().find(|f| f.ident == name)
+    }
+
+    /// A const by name.
+    pub fn const_named(&self, name: &str) -> Option<&Const> {
+        self.consts.iter().find(|c| c.ident == name)
+    }
+
+    /// Resolve `name` as seen from a body in `ns`: the module's own item first, then a name
+    /// bound by a `#[helpers] use`, then the glob-imported models in order (a local item shadows
+    /// a glob import, as in Rust). `local` and `imported` look an item up by its own name in the
+    /// module and in an imported model; the namespace of the item found is given with it.
+    fn resolve<'a, T: 'a>(
+        &'a self,
+        ns: Ns,
+        name: &str,
+        local: impl Fn(&str) -> Option<T>,
+        imported: impl Fn(&'a Imported, &str) -> Option<T>,
+    ) -> Option<(Ns, T)> {
+        match ns {
+            Ns::Imported(k) => imported(self.imports.get(k)?, name).map(|t| (ns, t)),
+            Ns::Local => {
+                if let Some(t) = local(name) {
+                    return Some((Ns::Local, t));
+                }
+                let explicit = self.bindings.iter().filter(|b| b.local == name);
+                let globs = self.globs.iter().map(|&k| (k, name));
+                explicit
+                    .map(|b| (b.import, b.name.as_str()))
+                    .chain(globs)
+                    .find_map(|(k, n)| Some((Ns::Imported(k), imported(self.imports.get(k)?, n)?)))
+            }
+        }
+    }
+
+    /// The function `name` as seen from a body in `ns`.
+    pub fn resolve_fn(&self, ns: Ns, name: &str) -> Option<(Ns, &Function)> {
+        self.resolve(
+            ns,
+            name,
+            |n| self.function_named(n),
+            |i, n| i.functions.iter().find(|f| f.ident == n),
+        )
+    }
+
+    /// The const `name` as seen from a body in `ns`.
+    pub fn resolve_const(&self, ns: Ns, name: &str) -> Option<(Ns, &Const)> {
+        self.resolve(
+            ns,
+            name,
+            |n| self.const_named(n),
+            |i, n| i.consts.iter().find(|c| c.ident == n),
+        )
+    }
+
+    /// Why the helper `name`, as seen from a body in `ns`, cannot be inlined.
+    pub fn resolve_helper_errors(&self, ns: Ns, name: &str) -> Option<(Ns, &[syn::Error])> {
+        fn find<'l>(list: &'l [(String, Vec<syn::Error>)], n: &str) -> Option<&'l [syn::Error]> {
+            list.iter().find(|(h, _)| h == n).map(|(_, e)| e.as_slice())
+        }
+        self.resolve(
+            ns,
+            name,
+            |n| find(&self.helper_errors, n),
+            |i, n| find(&i.helper_errors, n),
+        )
+    }
+
+    /// The consts of a namespace (for sizes in types).
+    pub fn consts_of(&self, ns: Ns) -> &[Const] {
+        match ns {
+            Ns::Local => &self.consts,
+            Ns::Imported(k) => self.imports.get(k).map_or(&[], |i| &i.consts),
+        }
+    }
+
+    /// The path of the model a namespace belongs to, for diagnostics; `None` for the module itself.
+    pub fn origin(&self, ns: Ns) -> Option<&str> {
+        match ns {
+            Ns::Local => None,
+            Ns::Imported(k) => self.imports.get(k).map(|i| i.path.as_str()),
+        }
+    }
+
+    /// The `#[measurement]` functions.
+    pub fn measurements(&self) -> impl Iterator<Item = &Function> {
+        self.functions
+            .iter()
+            .filter(|f| f.kind == FnKind::Measurement)
+    }
+}

@@ -5,11 +5,16 @@
 //! always created before their parents, so the arena order is a topological order.
 //!
 //! Nodes are built only through the smart constructors of [`Graph`], which apply the local rewrite
-//! rules of [`crate::passes::simplify`] before interning.
+//! rules of [`crate::passes::simplify`] before interning; the graph counts the applications of
+//! each rule ([`rule::Rule`]) and keeps those of the rules that can change a value at a finite
+//! point ([`Graph::singular_rewrites`]).
 
 pub mod print;
+pub mod rule;
 
 use std::collections::HashMap;
+
+use rule::{Exactness, Rule};
 
 /// Index of a node in a [`Graph`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -157,11 +162,28 @@ impl Node {
     }
 }
 
+/// One application of a rule that can change a value at a finite point
+/// ([`Exactness::Singular`]): the rule and the operands of the quotient it rewrote (that quotient
+/// is never interned: `num/den` stands for what the user's arithmetic computes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rewrite {
+    /// The rule.
+    pub rule: Rule,
+    /// The numerator of the quotient it rewrote.
+    pub num: Id,
+    /// Its denominator.
+    pub den: Id,
+}
+
 /// The arena.
 #[derive(Debug, Default, Clone)]
 pub struct Graph {
     nodes: Vec<Node>,
     interned: HashMap<Node, Id>,
+    /// Applications of each rule, by [`Rule::index`].
+    applied: Vec<usize>,
+    /// The applications of the rules that can change a value at a finite point, in order.
+    singular: Vec<Rewrite>,
 }
 
 impl Graph {
@@ -198,6 +220,42 @@ impl Graph {
         id
     }
     // ANCHOR_END: performance_intern
+
+    /// Count an application of `rule` at a rewrite site.
+    pub(crate) fn record(&mut self, rule: Rule) {
+        debug_assert!(
+            rule.exactness() != Exactness::Singular,
+            "{rule:?} is recorded with its operands"
+        );
+        self.count(rule);
+    }
+
+    /// Count an application of a rule that rewrites the quotient `num/den`; one that can change
+    /// a value at a finite point is also kept, with the quotient's operands.
+    pub(crate) fn record_quotient(&mut self, rule: Rule, num: Id, den: Id) {
+        self.count(rule);
+        if rule.exactness() == Exactness::Singular {
+            self.singular.push(Rewrite { rule, num, den });
+        }
+    }
+
+    fn count(&mut self, rule: Rule) {
+        if self.applied.len() <= rule.index() {
+            self.applied.resize(Rule::ALL.len(), 0);
+        }
+        self.applied[rule.index()] += 1;
+    }
+
+    /// How often `rule` was applied while the graph was built.
+    pub fn applied(&self, rule: Rule) -> usize {
+        self.applied.get(rule.index()).copied().unwrap_or(0)
+    }
+
+    /// The applications of rules that can change a value at a finite point, in the order they
+    /// were made.
+    pub fn singular_rewrites(&self) -> &[Rewrite] {
+        &self.singular
+    }
 
     /// The number `value`.
     pub fn constant(&mut self, value: f64) -> Id {

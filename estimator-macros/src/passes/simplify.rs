@@ -1,35 +1,61 @@
 //! Local rewrite rules, applied by the smart constructors of [`Graph`] before a node is interned.
 //!
-//! Each rule is named, goes one way, and never gives a larger expression than its input. Together
-//! they keep a graph free of `0*x`, `x*1`, `x+0`, `--x`, foldable constants and `x*x` (collected as
-//! `x^2`), so structural zeros of a Jacobian are exactly its `0` nodes.
+//! Each rule is named ([`Rule`]), goes one way, and never gives a larger expression than its
+//! input. Together they keep a graph free of `0*x`, `x*1`, `x+0`, `--x`, foldable constants and
+//! `x*x` (collected as `x^2`), so structural zeros of a Jacobian are exactly its `0` nodes. The
+//! graph counts every application of each rule ([`Graph::applied`]).
+//!
+//! Whether a rule can change a value, compared with the user's own f64 arithmetic, is part of its
+//! data ([`crate::ir::rule`]). An *exact* rule never does, for any input, finite or not (apart
+//! from rounding in the last places and the sign of a zero). A rule *value-changing at ±∞, NaN,
+//! overflow* differs only where an operand is infinite or NaN or an intermediate overflows or
+//! underflows — where the user's arithmetic has lost the value already. The three rules
+//! *value-changing at finite points* give a number where the user's arithmetic is `0/0`: every
+//! application of those is kept with its operands ([`Graph::singular_rewrites`]), and the
+//! generated model lists each, with where it was applied (the value, or a Jacobian entry such as
+//! `H[0,2]`), in its symbolic form; `estimator explain` prints them.
+//!
+//! A quotient by the constant 0 is kept as written, and no rule takes it apart: `0.0 / 0.0` and
+//! `(x.p - x.p) / (x.v - x.v)` are NaN in the generated code, as in the user's.
+//!
+//! The table is checked against [`Rule::ALL`] by a unit test, so the two cannot drift apart.
 //!
 // ANCHOR: performance_rules
-//! | rule | input ⇒ output |
-//! |---|---|
-//! | fold | `c1 ∘ c2` ⇒ `c` (when finite) |
-//! | add_zero | `x + 0` ⇒ `x` |
-//! | add_inverse | `x + -x` ⇒ `0` |
-//! | add_negations | `-a + -b` ⇒ `-(a + b)` |
-//! | collect_terms | `c1*x + c2*x` ⇒ `(c1+c2)*x`, `x + x` ⇒ `2*x` |
-//! | neg_neg | `--x` ⇒ `x` |
-//! | neg_scaled | `-(c*x)` ⇒ `(-c)*x` |
-//! | mul_zero, mul_one, mul_minus_one | `0*x` ⇒ `0`, `1*x` ⇒ `x`, `-1*x` ⇒ `-x` |
-//! | mul_pull_negation | `(-a)*b` ⇒ `-(a*b)` |
-//! | mul_merge_constants | `c1*(c2*x)` ⇒ `(c1c2)*x`, `(c*x)*y` ⇒ `c*(x*y)` |
-//! | collect_powers | `x*x` ⇒ `x^2`, `x^m*x^n` ⇒ `x^(m+n)` |
-//! | mul_into_fraction | `a*(b/c)` ⇒ `(a*b)/c` |
-//! | div_one, div_minus_one, div_self, div_zero | `x/1` ⇒ `x`, `x/-1` ⇒ `-x`, `x/x` ⇒ `1`, `0/x` ⇒ `0` |
-//! | div_pull_negation | `(-a)/b` ⇒ `-(a/b)`, `a/(-b)` ⇒ `-(a/b)` |
-//! | div_scaled_by_constant | `(c1*x)/c2` ⇒ `(c1/c2)*x` |
-//! | div_coefficients | `(c1*x)/(c2*y)` ⇒ `(c1/c2)*(x/y)` |
-//! | div_nested | `(a/b)/c` ⇒ `a/(b*c)`, `a/(b/c)` ⇒ `(a*c)/b` |
-//! | div_cancel | `(x*y)/x` ⇒ `y`, `x^n/x` ⇒ `x^(n-1)` |
-//! | powi_trivial | `x^0` ⇒ `1`, `x^1` ⇒ `x`, `(x^m)^n` ⇒ `x^(mn)`, `x^-n` ⇒ `1/x^n` |
-//! | powi_neg | `(-x)^n` ⇒ `x^n` (n even) or `-(x^n)` (n odd) |
-//! | fun_parity | `sin(-x)` ⇒ `-sin(x)`, `cos(-x)` ⇒ `cos(x)`, … |
+//! | rule | input ⇒ output | exact? | where the value changes |
+//! |---|---|---|---|
+//! | fold | `c1 ∘ c2` ⇒ `c` (when finite) | exact | — |
+//! | add_zero | `x + 0` ⇒ `x` | exact | — |
+//! | add_inverse | `x + -x` ⇒ `0`, `c*x + -c*x` ⇒ `0` | value-changing at ±∞, NaN, overflow | x = ±∞ or NaN: NaN becomes 0 |
+//! | add_negations | `-a + -b` ⇒ `-(a + b)` | exact | — |
+//! | add_same | `x + x` ⇒ `2*x` | exact | — |
+//! | collect_terms | `c1*x + c2*x` ⇒ `(c1+c2)*x` | value-changing at ±∞, NaN, overflow | c1*x or c2*x overflows, or x = ±∞: ∞ or NaN becomes a number or ±∞ |
+//! | neg_neg | `--x` ⇒ `x` | exact | — |
+//! | neg_scaled | `-(c*x)` ⇒ `(-c)*x` | exact | — |
+//! | mul_zero | `0*x` ⇒ `0` | value-changing at ±∞, NaN, overflow | x = ±∞ or NaN: NaN becomes 0 |
+//! | mul_one | `1*x` ⇒ `x` | exact | — |
+//! | mul_minus_one | `-1*x` ⇒ `-x` | exact | — |
+//! | mul_pull_negation | `(-a)*b` ⇒ `-(a*b)` | exact | — |
+//! | mul_merge_constants | `c1*(c2*x)` ⇒ `(c1c2)*x`, `(c*x)*y` ⇒ `c*(x*y)` | value-changing at ±∞, NaN, overflow | one grouping overflows or underflows and the other does not |
+//! | mul_into_fraction | `a*(b/c)` ⇒ `(a*b)/c` | value-changing at ±∞, NaN, overflow | b/c or a*b overflows or underflows and the other does not |
+//! | collect_powers | `x*x` ⇒ `x^2`, `x^m*x^n` ⇒ `x^(m+n)` | exact | — |
+//! | div_one | `x/1` ⇒ `x` | exact | — |
+//! | div_minus_one | `x/-1` ⇒ `-x` | exact | — |
+//! | div_zero | `0/x` ⇒ `0` | value-changing at finite points | x = 0 or NaN: NaN becomes 0 |
+//! | div_self | `x/x` ⇒ `1` | value-changing at finite points | x = 0, ±∞ or NaN: NaN becomes 1 |
+//! | div_pull_negation | `(-a)/b` ⇒ `-(a/b)`, `a/(-b)` ⇒ `-(a/b)` | exact | — |
+//! | div_scaled_by_constant | `(c1*x)/c2` ⇒ `(c1/c2)*x` | value-changing at ±∞, NaN, overflow | c1*x or c1/c2 overflows or underflows and the other does not |
+//! | div_coefficients | `(c1*x)/(c2*y)` ⇒ `(c1/c2)*(x/y)` | value-changing at ±∞, NaN, overflow | one grouping overflows or underflows and the other does not |
+//! | div_nested | `(a/b)/c` ⇒ `a/(b*c)`, `a/(b/c)` ⇒ `(a*c)/b` | value-changing at ±∞, NaN, overflow | b*c or a*c overflows or underflows where the quotients do not |
+//! | div_cancel | `(x*y)/x` ⇒ `y`, `x^n/x` ⇒ `x^(n-1)` | value-changing at finite points | x = 0 (or ±∞, NaN): NaN becomes y or x^(n-1) |
+//! | powi_trivial | `x^0` ⇒ `1`, `x^1` ⇒ `x`, `x^-n` ⇒ `1/x^n` | exact | — |
+//! | powi_nested | `(x^m)^n` ⇒ `x^(mn)` | exact | — |
+//! | powi_neg | `(-x)^n` ⇒ `x^n` (n even) or `-(x^n)` (n odd) | exact | — |
+//! | powf_integer | `x.powf(n)` ⇒ `x^n` (n an integer from -64 to 64) | exact | — |
+//! | fun_parity | `sin(-x)` ⇒ `-sin(x)`, `cos(-x)` ⇒ `cos(x)`, … | exact | — |
+//! | abs_abs | `abs(abs(x))` ⇒ `abs(x)` | exact | — |
 // ANCHOR_END: performance_rules
 
+use crate::ir::rule::Rule;
 use crate::ir::{Fun, Fun2, Graph, Id, Node};
 
 fn finite(v: f64) -> Option<f64> {
@@ -61,28 +87,45 @@ impl Graph {
         }
     }
 
+    /// Whether `x` is a quotient by the constant 0, which no rule takes apart.
+    fn divides_by_zero(&self, x: Id) -> bool {
+        matches!(self.node(x), Node::Div(_, d) if self.is_const(d, 0.0))
+    }
+
     /// a + b.
     pub fn add(&mut self, a: Id, b: Id) -> Id {
         if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
             if let Some(v) = finite(x + y) {
-                return self.constant(v); // fold
+                self.record(Rule::Fold);
+                return self.constant(v);
             }
         }
         if self.is_const(a, 0.0) {
-            return b; // add_zero
+            self.record(Rule::AddZero);
+            return b;
         }
         if self.is_const(b, 0.0) {
-            return a; // add_zero
+            self.record(Rule::AddZero);
+            return a;
         }
         if let (Node::Neg(x), Node::Neg(y)) = (self.node(a), self.node(b)) {
+            self.record(Rule::AddNegations);
             let s = self.add(x, y);
-            return self.neg(s); // add_negations
+            return self.neg(s);
         }
         let (ca, ta) = self.split_coefficient(a);
         let (cb, tb) = self.split_coefficient(b);
         if ta == tb && self.as_const(ta).is_none() {
-            // add_inverse and collect_terms
             let c = self.constant(ca + cb);
+            if self.is_const(c, 0.0) {
+                self.record(Rule::AddInverse);
+                return c;
+            }
+            self.record(if a == b {
+                Rule::AddSame
+            } else {
+                Rule::CollectTerms
+            });
             return self.mul(c, ta);
         }
         let (a, b) = if a <= b { (a, b) } else { (b, a) };
@@ -98,13 +141,18 @@ impl Graph {
     /// −a.
     pub fn neg(&mut self, a: Id) -> Id {
         if let Some(x) = self.as_const(a) {
-            return self.constant(-x); // fold
+            self.record(Rule::Fold);
+            return self.constant(-x);
         }
         match self.node(a) {
-            Node::Neg(x) => x, // neg_neg
+            Node::Neg(x) => {
+                self.record(Rule::NegNeg);
+                x
+            }
             Node::Mul(x, y) if self.as_const(x).is_some() => {
+                self.record(Rule::NegScaled);
                 let c = self.constant(-self.as_const(x).unwrap_or(1.0));
-                self.mul(c, y) // neg_scaled
+                self.mul(c, y)
             }
             _ => self.intern(Node::Neg(a)),
         }
@@ -115,37 +163,42 @@ impl Graph {
         let (ka, kb) = (self.as_const(a), self.as_const(b));
         if let (Some(x), Some(y)) = (ka, kb) {
             if let Some(v) = finite(x * y) {
-                return self.constant(v); // fold
+                self.record(Rule::Fold);
+                return self.constant(v);
             }
         }
-        // Constants first.
+        // Constants first (the canonical order, not a rule).
         if kb.is_some() && ka.is_none() {
             return self.mul(b, a);
         }
         if let Some(c) = ka {
             if c == 0.0 {
-                return a; // mul_zero
+                self.record(Rule::MulZero);
+                return a;
             }
             if c == 1.0 {
-                return b; // mul_one
+                self.record(Rule::MulOne);
+                return b;
             }
             if c == -1.0 {
-                return self.neg(b); // mul_minus_one
+                self.record(Rule::MulMinusOne);
+                return self.neg(b);
             }
         }
-        // mul_pull_negation
         if let Node::Neg(x) = self.node(a) {
+            self.record(Rule::MulPullNegation);
             let p = self.mul(x, b);
             return self.neg(p);
         }
         if let Node::Neg(y) = self.node(b) {
+            self.record(Rule::MulPullNegation);
             let p = self.mul(a, y);
             return self.neg(p);
         }
-        // mul_merge_constants
         if let Some(c1) = ka {
             if let Node::Mul(x, y) = self.node(b) {
                 if let Some(c2) = self.as_const(x) {
+                    self.record(Rule::MulMergeConstants);
                     let c = self.constant(c1 * c2);
                     return self.mul(c, y);
                 }
@@ -154,27 +207,35 @@ impl Graph {
             let (ca, ta) = self.split_coefficient(a);
             let (cb, tb) = self.split_coefficient(b);
             if (ca != 1.0 || cb != 1.0) && (ta != a || tb != b) {
+                self.record(Rule::MulMergeConstants);
                 let c = self.constant(ca * cb);
                 let p = self.mul(ta, tb);
                 return self.mul(c, p);
             }
         }
-        // mul_into_fraction
         if ka.is_none() {
             if let Node::Div(n, d) = self.node(b) {
-                let p = self.mul(a, n);
-                return self.div(p, d);
+                if !self.is_const(d, 0.0) {
+                    self.record(Rule::MulIntoFraction);
+                    let p = self.mul(a, n);
+                    return self.div(p, d);
+                }
             }
             if let Node::Div(n, d) = self.node(a) {
-                let p = self.mul(n, b);
-                return self.div(p, d);
+                if !self.is_const(d, 0.0) {
+                    self.record(Rule::MulIntoFraction);
+                    let p = self.mul(n, b);
+                    return self.div(p, d);
+                }
             }
         }
-        // collect_powers
         let (ba, na) = self.split_power(a);
         let (bb, nb) = self.split_power(b);
         if ba == bb {
-            return self.powi(ba, na + nb);
+            if let Some(n) = na.checked_add(nb) {
+                self.record(Rule::CollectPowers);
+                return self.powi(ba, n);
+            }
         }
         let (a, b) = if ka.is_some() {
             (a, b)
@@ -184,75 +245,90 @@ impl Graph {
         self.intern(Node::Mul(a, b))
     }
 
-    /// a / b.
+    /// a / b. A quotient by the constant 0 is kept as written: the user's arithmetic gives ±∞
+    /// or NaN there, and so does the generated code.
     pub fn div(&mut self, a: Id, b: Id) -> Id {
         let (ka, kb) = (self.as_const(a), self.as_const(b));
         if let (Some(x), Some(y)) = (ka, kb) {
             if let Some(v) = finite(x / y) {
-                return self.constant(v); // fold
+                self.record(Rule::Fold);
+                return self.constant(v);
             }
         }
+        if kb == Some(0.0) {
+            return self.intern(Node::Div(a, b));
+        }
         if kb == Some(1.0) {
-            return a; // div_one
+            self.record(Rule::DivOne);
+            return a;
         }
         if kb == Some(-1.0) {
-            return self.neg(a); // div_minus_one
+            self.record(Rule::DivMinusOne);
+            return self.neg(a);
         }
-        if ka == Some(0.0) && kb != Some(0.0) {
-            return a; // div_zero
+        if ka == Some(0.0) {
+            self.record_quotient(Rule::DivZero, a, b);
+            return a;
         }
         if a == b {
-            return self.constant(1.0); // div_self
+            self.record_quotient(Rule::DivSelf, a, b);
+            return self.constant(1.0);
         }
-        // div_pull_negation
         if let Node::Neg(x) = self.node(a) {
+            self.record(Rule::DivPullNegation);
             let q = self.div(x, b);
             return self.neg(q);
         }
         if let Node::Neg(y) = self.node(b) {
+            self.record(Rule::DivPullNegation);
             let q = self.div(a, y);
             return self.neg(q);
         }
-        // div_scaled_by_constant
         if let Some(c2) = kb {
-            if c2 != 0.0 {
-                let (c1, t) = self.split_coefficient(a);
-                if c1 != 1.0 {
-                    let c = self.constant(c1 / c2);
-                    return self.mul(c, t);
-                }
+            let (c1, t) = self.split_coefficient(a);
+            if c1 != 1.0 {
+                self.record(Rule::DivScaledByConstant);
+                let c = self.constant(c1 / c2);
+                return self.mul(c, t);
             }
         }
-        // div_coefficients
         if kb.is_none() {
             let (c2, tb) = self.split_coefficient(b);
             if c2 != 1.0 && c2 != 0.0 {
+                self.record(Rule::DivCoefficients);
                 let (c1, ta) = self.split_coefficient(a);
                 let c = self.constant(c1 / c2);
                 let q = self.div(ta, tb);
                 return self.mul(c, q);
             }
         }
-        // div_nested
-        if let Node::Div(x, y) = self.node(a) {
-            let d = self.mul(y, b);
-            return self.div(x, d);
+        if !self.divides_by_zero(a) {
+            if let Node::Div(x, y) = self.node(a) {
+                self.record(Rule::DivNested);
+                let d = self.mul(y, b);
+                return self.div(x, d);
+            }
         }
-        if let Node::Div(x, y) = self.node(b) {
-            let n = self.mul(a, y);
-            return self.div(n, x);
+        if !self.divides_by_zero(b) {
+            if let Node::Div(x, y) = self.node(b) {
+                self.record(Rule::DivNested);
+                let n = self.mul(a, y);
+                return self.div(n, x);
+            }
         }
-        // div_cancel
         if let Node::Mul(x, y) = self.node(a) {
             if x == b {
+                self.record_quotient(Rule::DivCancel, a, b);
                 return y;
             }
             if y == b {
+                self.record_quotient(Rule::DivCancel, a, b);
                 return x;
             }
         }
         let (base, n) = self.split_power(a);
         if base == b && n > 1 {
+            self.record_quotient(Rule::DivCancel, a, b);
             return self.powi(base, n - 1);
         }
         self.intern(Node::Div(a, b))
@@ -261,27 +337,38 @@ impl Graph {
     /// aⁿ.
     pub fn powi(&mut self, a: Id, n: i32) -> Id {
         if n == 0 {
-            return self.constant(1.0); // powi_trivial
+            self.record(Rule::PowiTrivial);
+            return self.constant(1.0);
         }
         if n == 1 {
-            return a; // powi_trivial
+            self.record(Rule::PowiTrivial);
+            return a;
         }
         if let Some(x) = self.as_const(a) {
             if let Some(v) = finite(x.powi(n)) {
-                return self.constant(v); // fold
+                self.record(Rule::Fold);
+                return self.constant(v);
             }
         }
         if n < 0 {
+            let Some(m) = n.checked_neg() else {
+                return self.intern(Node::Powi(a, n));
+            };
+            self.record(Rule::PowiTrivial);
             let one = self.constant(1.0);
-            let p = self.powi(a, -n);
-            return self.div(one, p); // powi_trivial
+            let p = self.powi(a, m);
+            return self.div(one, p);
         }
         match self.node(a) {
             Node::Powi(x, m) => match m.checked_mul(n) {
-                Some(k) => self.powi(x, k),
+                Some(k) => {
+                    self.record(Rule::PowiNested);
+                    self.powi(x, k)
+                }
                 None => self.intern(Node::Powi(a, n)),
             },
             Node::Neg(x) => {
+                self.record(Rule::PowiNeg);
                 let p = self.powi(x, n);
                 if n % 2 == 0 {
                     p
@@ -297,11 +384,11 @@ impl Graph {
     pub fn fun(&mut self, f: Fun, a: Id) -> Id {
         if let Some(x) = self.as_const(a) {
             if let Some(v) = finite(f.apply(x)) {
-                return self.constant(v); // fold
+                self.record(Rule::Fold);
+                return self.constant(v);
             }
         }
         if let Node::Neg(x) = self.node(a) {
-            // fun_parity
             match f {
                 Fun::Sin
                 | Fun::Tan
@@ -311,15 +398,20 @@ impl Graph {
                 | Fun::Tanh
                 | Fun::Cbrt
                 | Fun::Signum => {
+                    self.record(Rule::FunParity);
                     let v = self.fun(f, x);
                     return self.neg(v);
                 }
-                Fun::Cos | Fun::Cosh | Fun::Abs => return self.fun(f, x),
+                Fun::Cos | Fun::Cosh | Fun::Abs => {
+                    self.record(Rule::FunParity);
+                    return self.fun(f, x);
+                }
                 _ => {}
             }
         }
         if f == Fun::Abs {
             if let Node::Fun(Fun::Abs, _) = self.node(a) {
+                self.record(Rule::AbsAbs);
                 return a;
             }
         }
@@ -330,12 +422,14 @@ impl Graph {
     pub fn fun2(&mut self, f: Fun2, a: Id, b: Id) -> Id {
         if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
             if let Some(v) = finite(f.apply(x, y)) {
-                return self.constant(v); // fold
+                self.record(Rule::Fold);
+                return self.constant(v);
             }
         }
         if f == Fun2::Powf {
             if let Some(n) = self.as_const(b) {
                 if n.fract() == 0.0 && n.abs() <= 64.0 {
+                    self.record(Rule::PowfInteger);
                     return self.powi(a, n as i32);
                 }
             }
@@ -543,11 +637,675 @@ mod tests {
         assert_eq!(c, cx);
     }
 
+    /// A small seeded generator (SplitMix64), for points in a range.
+    struct Points(u64);
+
+    impl Points {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^= z >> 31;
+            (z >> 11) as f64 / (1u64 << 53) as f64
+        }
+
+        /// A number in ±[0.1, 10], either sign.
+        fn ordinary(&mut self) -> f64 {
+            let m = 0.1 + 9.9 * self.next();
+            if self.next() < 0.5 {
+                -m
+            } else {
+                m
+            }
+        }
+    }
+
+    /// The constructor a case applies to its two operands.
+    #[derive(Clone, Copy)]
+    enum Op {
+        Add,
+        Neg,
+        Mul,
+        Div,
+        Powi(i32),
+        Fun(Fun),
+        Fun2(Fun2),
+    }
+
+    impl Op {
+        fn build(self, g: &mut Graph, a: Id, b: Id) -> Id {
+            match self {
+                Op::Add => g.add(a, b),
+                Op::Neg => g.neg(a),
+                Op::Mul => g.mul(a, b),
+                Op::Div => g.div(a, b),
+                Op::Powi(n) => g.powi(a, n),
+                Op::Fun(f) => g.fun(f, a),
+                Op::Fun2(f) => g.fun2(f, a, b),
+            }
+        }
+
+        /// What the user's f64 arithmetic computes.
+        fn eval(self, a: f64, b: f64) -> f64 {
+            match self {
+                Op::Add => a + b,
+                Op::Neg => -a,
+                Op::Mul => a * b,
+                Op::Div => a / b,
+                Op::Powi(n) => a.powi(n),
+                Op::Fun(f) => f.apply(a),
+                Op::Fun2(f) => f.apply(a, b),
+            }
+        }
+    }
+
+    /// One rule applied once: the operands (built from the symbols x and y), the constructor,
+    /// the expected result, and for a value-changing rule a point (x, y) where the result's
+    /// value differs from what the user's arithmetic gives.
+    struct Case {
+        rule: Rule,
+        operands: fn(&mut Graph, Id, Id) -> (Id, Id),
+        op: Op,
+        expect: fn(&mut Graph, Id, Id) -> Id,
+        witness: Option<[f64; 2]>,
+    }
+
+    fn c(g: &mut Graph, v: f64) -> Id {
+        g.constant(v)
+    }
+
+    fn cx(g: &mut Graph, k: f64, x: Id) -> Id {
+        let k = g.constant(k);
+        g.mul(k, x)
+    }
+
+    /// At least one case per rule (checked by `every_rule_has_a_case_and_fires`).
+    fn cases() -> Vec<Case> {
+        vec![
+            Case {
+                rule: Rule::Fold,
+                operands: |g, _, _| (c(g, 2.0), c(g, 3.0)),
+                op: Op::Mul,
+                expect: |g, _, _| c(g, 6.0),
+                witness: None,
+            },
+            Case {
+                rule: Rule::Fold,
+                operands: |g, _, _| (c(g, 2.0), c(g, 0.0)),
+                op: Op::Fun2(Fun2::Atan2),
+                expect: |g, _, _| c(g, std::f64::consts::FRAC_PI_2),
+                witness: None,
+            },
+            Case {
+                rule: Rule::AddZero,
+                operands: |g, x, _| (x, c(g, 0.0)),
+                op: Op::Add,
+                expect: |_, x, _| x,
+                witness: None,
+            },
+            Case {
+                rule: Rule::AddInverse,
+                operands: |g, x, _| (x, g.neg(x)),
+                op: Op::Add,
+                expect: |g, _, _| c(g, 0.0),
+                witness: Some([f64::INFINITY, 0.0]),
+            },
+            Case {
+                rule: Rule::AddInverse,
+                operands: |g, x, _| (cx(g, 3.0, x), cx(g, -3.0, x)),
+                op: Op::Add,
+                expect: |g, _, _| c(g, 0.0),
+                witness: Some([f64::NAN, 0.0]),
+            },
+            Case {
+                rule: Rule::AddNegations,
+                operands: |g, x, y| (g.neg(x), g.neg(y)),
+                op: Op::Add,
+                expect: |g, x, y| {
+                    let s = g.add(x, y);
+                    g.neg(s)
+                },
+                witness: None,
+            },
+            Case {
+                rule: Rule::AddSame,
+                operands: |_, x, _| (x, x),
+                op: Op::Add,
+                expect: |g, x, _| cx(g, 2.0, x),
+                witness: None,
+            },
+            Case {
+                rule: Rule::CollectTerms,
+                operands: |g, x, _| (cx(g, 2.0, x), g.neg(x)),
+                op: Op::Add,
+                expect: |_, x, _| x,
+                // 2x overflows, x does not.
+                witness: Some([1e308, 0.0]),
+            },
+            Case {
+                rule: Rule::NegNeg,
+                operands: |g, x, _| (g.neg(x), x),
+                op: Op::Neg,
+                expect: |_, x, _| x,
+                witness: None,
+            },
+            Case {
+                rule: Rule::NegScaled,
+                operands: |g, x, _| (cx(g, 2.0, x), x),
+                op: Op::Neg,
+                expect: |g, x, _| cx(g, -2.0, x),
+                witness: None,
+            },
+            Case {
+                rule: Rule::MulZero,
+                operands: |g, x, _| (c(g, 0.0), x),
+                op: Op::Mul,
+                expect: |g, _, _| c(g, 0.0),
+                witness: Some([f64::INFINITY, 0.0]),
+            },
+            Case {
+                rule: Rule::MulOne,
+                operands: |g, x, _| (x, c(g, 1.0)),
+                op: Op::Mul,
+                expect: |_, x, _| x,
+                witness: None,
+            },
+            Case {
+                rule: Rule::MulMinusOne,
+                operands: |g, x, _| (c(g, -1.0), x),
+                op: Op::Mul,
+                expect: |g, x, _| g.neg(x),
+                witness: None,
+            },
+            Case {
+                rule: Rule::MulPullNegation,
+                operands: |g, x, y| (g.neg(x), y),
+                op: Op::Mul,
+                expect: |g, x, y| {
+                    let p = g.mul(x, y);
+                    g.neg(p)
+                },
+                witness: None,
+            },
+            Case {
+                rule: Rule::MulMergeConstants,
+                operands: |g, x, _| (c(g, 3.0), cx(g, 2.0, x)),
+                op: Op::Mul,
+                expect: |g, x, _| cx(g, 6.0, x),
+                witness: None,
+            },
+            Case {
+                rule: Rule::MulMergeConstants,
+                operands: |g, x, y| (cx(g, 2.0, x), y),
+                op: Op::Mul,
+                expect: |g, x, y| {
+                    let p = g.mul(x, y);
+                    cx(g, 2.0, p)
+                },
+                // (2x)y overflows at 2x; 2(xy) does not.
+                witness: Some([1e308, 0.25]),
+            },
+            Case {
+                rule: Rule::MulIntoFraction,
+                operands: |g, x, y| {
+                    let one = c(g, 1.0);
+                    (x, g.div(one, y))
+                },
+                op: Op::Mul,
+                expect: |g, x, y| g.div(x, y),
+                // 1/y overflows, x/y does not.
+                witness: Some([1e-10, 1e-310]),
+            },
+            Case {
+                rule: Rule::CollectPowers,
+                operands: |g, x, _| (g.powi(x, 2), g.powi(x, 3)),
+                op: Op::Mul,
+                expect: |g, x, _| g.powi(x, 5),
+                witness: None,
+            },
+            Case {
+                rule: Rule::CollectPowers,
+                operands: |_, x, _| (x, x),
+                op: Op::Mul,
+                expect: |g, x, _| g.powi(x, 2),
+                witness: None,
+            },
+            Case {
+                rule: Rule::DivOne,
+                operands: |g, x, _| (x, c(g, 1.0)),
+                op: Op::Div,
+                expect: |_, x, _| x,
+                witness: None,
+            },
+            Case {
+                rule: Rule::DivMinusOne,
+                operands: |g, x, _| (x, c(g, -1.0)),
+                op: Op::Div,
+                expect: |g, x, _| g.neg(x),
+                witness: None,
+            },
+            Case {
+                rule: Rule::DivZero,
+                operands: |g, x, _| (c(g, 0.0), x),
+                op: Op::Div,
+                expect: |g, _, _| c(g, 0.0),
+                witness: Some([0.0, 0.0]),
+            },
+            Case {
+                rule: Rule::DivSelf,
+                operands: |g, x, y| {
+                    let d = g.sub(x, y);
+                    (d, d)
+                },
+                op: Op::Div,
+                expect: |g, _, _| c(g, 1.0),
+                witness: Some([0.5, 0.5]),
+            },
+            Case {
+                rule: Rule::DivPullNegation,
+                operands: |g, x, y| (g.neg(x), y),
+                op: Op::Div,
+                expect: |g, x, y| {
+                    let q = g.div(x, y);
+                    g.neg(q)
+                },
+                witness: None,
+            },
+            Case {
+                rule: Rule::DivPullNegation,
+                operands: |g, x, y| (x, g.neg(y)),
+                op: Op::Div,
+                expect: |g, x, y| {
+                    let q = g.div(x, y);
+                    g.neg(q)
+                },
+                witness: None,
+            },
+            Case {
+                rule: Rule::DivScaledByConstant,
+                operands: |g, x, _| (cx(g, 4.0, x), c(g, 8.0)),
+                op: Op::Div,
+                expect: |g, x, _| cx(g, 0.5, x),
+                // 4x overflows, x/2 does not.
+                witness: Some([1e308, 0.0]),
+            },
+            Case {
+                rule: Rule::DivCoefficients,
+                operands: |g, x, y| (cx(g, 2.0, x), cx(g, 2.0, y)),
+                op: Op::Div,
+                expect: |g, x, y| g.div(x, y),
+                // ∞/∞ against 1.
+                witness: Some([1e308, 1e308]),
+            },
+            Case {
+                rule: Rule::DivNested,
+                operands: |g, x, y| (g.div(x, y), y),
+                op: Op::Div,
+                expect: |g, x, y| {
+                    let y2 = g.powi(y, 2);
+                    g.div(x, y2)
+                },
+                // y² underflows to 0, x/y does not.
+                witness: Some([1e-300, 1e-200]),
+            },
+            Case {
+                rule: Rule::DivNested,
+                operands: |g, x, y| {
+                    let one = c(g, 1.0);
+                    (x, g.div(one, y))
+                },
+                op: Op::Div,
+                expect: |g, x, y| g.mul(x, y),
+                // 1/y overflows (x/∞ = 0), x*y does not.
+                witness: Some([1e10, 1e-310]),
+            },
+            Case {
+                rule: Rule::DivCancel,
+                operands: |g, x, y| (g.mul(x, y), x),
+                op: Op::Div,
+                expect: |_, _, y| y,
+                witness: Some([0.0, 2.0]),
+            },
+            Case {
+                rule: Rule::DivCancel,
+                operands: |g, x, _| (g.powi(x, 3), x),
+                op: Op::Div,
+                expect: |g, x, _| g.powi(x, 2),
+                witness: Some([0.0, 0.0]),
+            },
+            Case {
+                rule: Rule::PowiTrivial,
+                operands: |_, x, _| (x, x),
+                op: Op::Powi(0),
+                expect: |g, _, _| c(g, 1.0),
+                witness: None,
+            },
+            Case {
+                rule: Rule::PowiTrivial,
+                operands: |_, x, _| (x, x),
+                op: Op::Powi(1),
+                expect: |_, x, _| x,
+                witness: None,
+            },
+            Case {
+                rule: Rule::PowiTrivial,
+                operands: |_, x, _| (x, x),
+                op: Op::Powi(-2),
+                expect: |g, x, _| {
+                    let one = c(g, 1.0);
+                    let x2 = g.powi(x, 2);
+                    g.div(one, x2)
+                },
+                witness: None,
+            },
+            Case {
+                rule: Rule::PowiNested,
+                operands: |g, x, _| (g.powi(x, 2), x),
+                op: Op::Powi(3),
+                expect: |g, x, _| g.powi(x, 6),
+                witness: None,
+            },
+            Case {
+                rule: Rule::PowiNeg,
+                operands: |g, x, _| (g.neg(x), x),
+                op: Op::Powi(3),
+                expect: |g, x, _| {
+                    let p = g.powi(x, 3);
+                    g.neg(p)
+                },
+                witness: None,
+            },
+            Case {
+                rule: Rule::PowiNeg,
+                operands: |g, x, _| (g.neg(x), x),
+                op: Op::Powi(2),
+                expect: |g, x, _| g.powi(x, 2),
+                witness: None,
+            },
+            Case {
+                rule: Rule::PowfInteger,
+                operands: |g, x, _| (x, c(g, 3.0)),
+                op: Op::Fun2(Fun2::Powf),
+                expect: |g, x, _| g.powi(x, 3),
+                witness: None,
+            },
+            Case {
+                rule: Rule::FunParity,
+                operands: |g, x, _| (g.neg(x), x),
+                op: Op::Fun(Fun::Sin),
+                expect: |g, x, _| {
+                    let s = g.fun(Fun::Sin, x);
+                    g.neg(s)
+                },
+                witness: None,
+            },
+            Case {
+                rule: Rule::FunParity,
+                operands: |g, x, _| (g.neg(x), x),
+                op: Op::Fun(Fun::Cos),
+                expect: |g, x, _| g.fun(Fun::Cos, x),
+                witness: None,
+            },
+            Case {
+                rule: Rule::FunParity,
+                operands: |g, x, _| (g.neg(x), x),
+                op: Op::Fun(Fun::Signum),
+                expect: |g, x, _| {
+                    let s = g.fun(Fun::Signum, x);
+                    g.neg(s)
+                },
+                witness: None,
+            },
+            Case {
+                rule: Rule::AbsAbs,
+                operands: |g, x, _| (g.fun(Fun::Abs, x), x),
+                op: Op::Fun(Fun::Abs),
+                expect: |g, x, _| g.fun(Fun::Abs, x),
+                witness: None,
+            },
+        ]
+    }
+
+    /// A case's operands, its result and the user's value at (x, y) as the case computes it.
+    struct Applied {
+        g: Graph,
+        a: Id,
+        b: Id,
+        result: Id,
+    }
+
+    fn apply(case: &Case) -> Applied {
+        let (mut g, x, y) = g2();
+        let (a, b) = (case.operands)(&mut g, x, y);
+        let before = g.applied(case.rule);
+        let result = case.op.build(&mut g, a, b);
+        assert!(
+            g.applied(case.rule) > before,
+            "{}: the rule did not fire",
+            case.rule.name()
+        );
+        g.verify().unwrap();
+        Applied { g, a, b, result }
+    }
+
+    impl Applied {
+        /// (the user's value, the rewritten value) at (x, y).
+        fn values(&self, op: Op, p: [f64; 2]) -> (f64, f64) {
+            let user = op.eval(self.g.eval(self.a, &p), self.g.eval(self.b, &p));
+            (user, self.g.eval(self.result, &p))
+        }
+    }
+
+    /// The same value, up to rounding in the last places and the sign of a zero.
+    fn same(a: f64, b: f64) -> bool {
+        if a.is_nan() || b.is_nan() || a.is_infinite() || b.is_infinite() {
+            return (a.is_nan() && b.is_nan()) || a == b;
+        }
+        (a - b).abs() <= 1e-13 * a.abs().max(b.abs())
+    }
+
+    #[test]
+    fn the_doc_table_is_the_rule_table() {
+        let src = include_str!("simplify.rs");
+        let start = src
+            .find("// ANCHOR: performance_rules\n")
+            .expect("the anchor")
+            + "// ANCHOR: performance_rules\n".len();
+        let end = src
+            .find("// ANCHOR_END: performance_rules")
+            .expect("the end anchor");
+        let expected = crate::ir::rule::doc_table();
+        assert_eq!(
+            &src[start..end],
+            expected,
+            "the table in simplify.rs should read:\n{expected}"
+        );
+    }
+
+    #[test]
+    fn every_rule_has_a_case_and_fires() {
+        let cases = cases();
+        for rule in Rule::ALL {
+            assert!(
+                cases.iter().any(|c| c.rule == rule),
+                "no case for {}",
+                rule.name()
+            );
+        }
+        for case in &cases {
+            let mut a = apply(case);
+            let (_, x, y) = g2();
+            let expected = (case.expect)(&mut a.g, x, y);
+            assert_eq!(
+                a.g.node(a.result),
+                a.g.node(expected),
+                "{}: {}",
+                case.rule.name(),
+                case.rule.rewrite()
+            );
+        }
+    }
+
+    /// Every rule, exact or not, keeps the value at ordinary finite points: seeded random
+    /// x, y with 0.1 ≤ |x|, |y| ≤ 10.
+    #[test]
+    fn every_rule_keeps_the_value_at_random_finite_points() {
+        let mut pts = Points(14);
+        for case in &cases() {
+            let a = apply(case);
+            for _ in 0..200 {
+                let p = [pts.ordinary(), pts.ordinary()];
+                let (user, ours) = a.values(case.op, p);
+                assert!(
+                    same(user, ours),
+                    "{} at {p:?}: {user} became {ours}",
+                    case.rule.name()
+                );
+            }
+        }
+    }
+
+    /// An exact rule keeps the value at every pair of special points too: zeros of both
+    /// signs, ±∞, NaN, the largest and smallest magnitudes.
+    #[test]
+    fn exact_rules_keep_the_value_at_zeros_infinities_and_nan() {
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            2.5,
+            -0.3,
+            1e300,
+            -1e300,
+            1e-300,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for case in cases().iter().filter(|c| c.rule.is_exact()) {
+            assert!(case.witness.is_none(), "{}", case.rule.name());
+            let a = apply(case);
+            for x in special {
+                for y in special {
+                    let (user, ours) = a.values(case.op, [x, y]);
+                    assert!(
+                        same(user, ours),
+                        "{} at ({x}, {y}): {user} became {ours}",
+                        case.rule.name()
+                    );
+                }
+            }
+        }
+    }
+
+    /// A rule marked value-changing is one: each such rule has a case with a point where
+    /// the value changes, at a finite point for the singular ones.
+    #[test]
+    fn a_value_changing_rule_changes_the_value_at_its_witness() {
+        let cases = cases();
+        for rule in Rule::ALL.into_iter().filter(|r| !r.is_exact()) {
+            assert!(
+                cases.iter().any(|c| c.rule == rule && c.witness.is_some()),
+                "{}: no witness",
+                rule.name()
+            );
+        }
+        for case in &cases {
+            let Some(p) = case.witness else { continue };
+            assert!(!case.rule.is_exact(), "{}", case.rule.name());
+            let (user, ours) = apply(case).values(case.op, p);
+            assert!(
+                !same(user, ours),
+                "{} at {p:?}: {user} and {ours} agree",
+                case.rule.name()
+            );
+            if case.rule.exactness() == crate::ir::rule::Exactness::Singular {
+                assert!(p.iter().all(|v| v.is_finite()), "{}", case.rule.name());
+                assert!(user.is_nan() && !ours.is_nan(), "{}", case.rule.name());
+            }
+        }
+    }
+
+    #[test]
+    fn singular_rewrites_are_kept_with_their_operands() {
+        let (mut g, x, y) = g2();
+        let d = g.sub(x, y);
+        let one = g.div(d, d);
+        let zero = g.constant(0.0);
+        let z = g.div(zero, y);
+        let xy = g.mul(x, y);
+        let q = g.div(xy, x);
+        assert!(g.is_const(one, 1.0) && g.is_const(z, 0.0) && q == y);
+        let kept: Vec<(Rule, Id, Id)> = g
+            .singular_rewrites()
+            .iter()
+            .map(|r| (r.rule, r.num, r.den))
+            .collect();
+        assert_eq!(
+            kept,
+            [
+                (Rule::DivSelf, d, d),
+                (Rule::DivZero, zero, y),
+                (Rule::DivCancel, xy, x)
+            ]
+        );
+        // Exact and edge-of-range rules are counted, not kept.
+        let before = g.singular_rewrites().len();
+        let s = g.add(x, zero);
+        let p = g.mul(zero, y);
+        assert!(s == x && p == zero);
+        assert_eq!(g.singular_rewrites().len(), before);
+        assert_eq!(g.applied(Rule::AddZero), 1);
+        assert_eq!(g.applied(Rule::MulZero), 1);
+        assert_eq!(g.applied(Rule::DivSelf), 1);
+    }
+
+    /// A quotient by the constant 0 stays: `0.0 / 0.0` and `(x - x)/(y - y)` are NaN, not 1,
+    /// `x / 0.0` is ∞, and no rule takes such a quotient apart.
+    #[test]
+    fn a_division_by_constant_zero_is_kept() {
+        let (mut g, x, y) = g2();
+        let zero = g.constant(0.0);
+        let q = g.div(zero, zero);
+        assert_eq!(g.node(q), Node::Div(zero, zero));
+        let dx = g.sub(x, x);
+        let dy = g.sub(y, y);
+        assert_eq!(g.div(dx, dy), q);
+        assert!(g.eval(q, &[1.0, 2.0]).is_nan());
+        let r = g.div(x, zero);
+        assert_eq!(g.node(r), Node::Div(x, zero));
+        assert_eq!(g.eval(r, &[1.0, 2.0]), f64::INFINITY);
+        let nx = g.neg(x);
+        let r = g.div(nx, zero);
+        assert_eq!(g.node(r), Node::Div(nx, zero));
+        // Neither (x/0)/y nor y/(x/0) nor y*(x/0) is taken apart.
+        let x0 = g.div(x, zero);
+        let r = g.div(x0, y);
+        assert_eq!(g.node(r), Node::Div(x0, y));
+        let r = g.div(y, x0);
+        assert_eq!(g.node(r), Node::Div(y, x0));
+        let r = g.mul(y, x0);
+        assert_eq!(g.node(r), Node::Mul(y.min(x0), y.max(x0)));
+        for rule in [
+            Rule::DivSelf,
+            Rule::DivZero,
+            Rule::DivNested,
+            Rule::MulIntoFraction,
+        ] {
+            assert_eq!(g.applied(rule), 0, "{}", rule.name());
+        }
+        assert!(g.singular_rewrites().is_empty());
+        g.verify().unwrap();
+    }
+
     #[test]
     fn rules_preserve_value() {
-        // Every constructor's result evaluates as the plain arithmetic it stands for.
+        // Every constructor's result evaluates as the plain arithmetic it stands for, at seeded
+        // random points.
         let (mut g, x, y) = g2();
-        let vals = [0.7f64, -1.3];
         let c = g.constant(2.5);
         let nx = g.neg(x);
         let e1 = g.mul(nx, y);
@@ -556,11 +1314,24 @@ mod tests {
         let e4 = g.mul(e3, e3);
         let e5 = g.div(e4, x);
         let e6 = g.fun(Fun::Sin, e5);
-        let (vx, vy) = (vals[0], vals[1]);
-        let r1 = -vx * vy;
-        let r3 = r1 / 2.5 + r1;
-        let expect = ((r3 * r3) / vx).sin();
-        assert!((g.eval(e6, &vals) - expect).abs() < 1e-14);
+        let two = g.constant(2.0);
+        let e7 = g.mul(two, e6);
+        let e8 = g.powi(e7, -3);
+        let e9 = g.mul(y, e8);
+        let e10 = g.sub(e9, e6);
         g.verify().unwrap();
+        let mut pts = Points(7);
+        for _ in 0..500 {
+            let (vx, vy) = (pts.ordinary(), pts.ordinary());
+            let r1 = -vx * vy;
+            let r3 = r1 / 2.5 + r1;
+            let r6 = ((r3 * r3) / vx).sin();
+            let expect = vy * (2.0 * r6).powi(-3) - r6;
+            let got = g.eval(e10, &[vx, vy]);
+            assert!(
+                same(got, expect) || (got - expect).abs() < 1e-9 * (1.0 + expect.abs()),
+                "at ({vx}, {vy}): {got} vs {expect}"
+            );
+        }
     }
 }

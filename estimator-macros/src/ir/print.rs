@@ -130,6 +130,20 @@ impl<'a> Printer<'a> {
         self.expr(id, Prec::Sum)
     }
 
+    /// Print the quotient `num/den` as written, without interning it: what a rewrite rule was
+    /// given (`(a - b)/(a - b)`).
+    pub fn quotient(&self, num: Id, den: Id) -> String {
+        if self.latex {
+            format!("\\frac{{{}}}{{{}}}", self.print(num), self.print(den))
+        } else {
+            format!(
+                "{}/{}",
+                self.expr(num, Prec::Power),
+                self.expr(den, Prec::Power)
+            )
+        }
+    }
+
     fn terms(&self, id: Id, sign: bool, out: &mut Vec<(bool, Id)>) {
         match self.g.node(id) {
             Node::Add(a, b) => {
@@ -436,6 +450,25 @@ mod tests {
         let b = g.sym(1);
         let c = g.sym(2);
         (g, n, a, b, c)
+    }
+
+    #[test]
+    fn a_quotient_prints_as_written_without_being_built() {
+        let (mut g, n, a, b, c) = setup();
+        let d = g.sub(a, b);
+        let p = g.mul(b, c);
+        let before = g.len();
+        assert_eq!(
+            Printer::infix(&g, &n).quotient(d, d),
+            "(phi - v[0])/(phi - v[0])"
+        );
+        assert_eq!(Printer::infix(&g, &n).quotient(p, b), "(v[0]*dt)/v[0]");
+        assert_eq!(Printer::infix(&g, &n).quotient(a, a), "phi/phi");
+        assert_eq!(
+            Printer::latex(&g, &n).quotient(a, d),
+            "\\frac{\\phi}{\\phi - v_{0}}"
+        );
+        assert_eq!(g.len(), before);
     }
 
     #[test]

@@ -1,6 +1,12 @@
 //! Symbolic differentiation, memoised per (node, symbol): linear in the size of the graph for each
 //! symbol. Derivatives are built with the simplifying constructors, so a derivative that is
 //! identically zero is the constant 0 node — which is how structural zeros are found.
+//!
+//! A term of the product, quotient or chain rule whose derivative factor is that zero is left
+//! out (`∂(a·b) = a·∂b` when `a` does not depend on the symbol) rather than handed to `0*x ⇒ 0`
+//! or `0/x ⇒ 0`: a structural zero is the derivative of what does not depend on the symbol, not
+//! a value of the user's arithmetic. The rules that can change a value at a finite point
+//! ([`Graph::singular_rewrites`]) are traced to every derivative they went into, through the memo.
 
 use std::collections::HashMap;
 
@@ -11,6 +17,31 @@ use crate::ir::{Fun, Fun2, Graph, Id, Node};
 pub struct Differentiator {
     memo: HashMap<(Id, u32), Id>,
     deps: Vec<Vec<u32>>,
+    /// For a memoised derivative, the singular rewrites (indices into
+    /// [`Graph::singular_rewrites`]) made while it and the derivatives it used were built.
+    rewrites: HashMap<(Id, u32), Vec<usize>>,
+    /// The rewrites collected for each derivative being built, innermost last.
+    open: Vec<Vec<usize>>,
+}
+
+/// a·b, or the zero `a` or `b` is when one is (a term with a zero derivative factor).
+fn times(g: &mut Graph, a: Id, b: Id) -> Id {
+    if g.is_const(a, 0.0) {
+        a
+    } else if g.is_const(b, 0.0) {
+        b
+    } else {
+        g.mul(a, b)
+    }
+}
+
+/// a/b, or the zero `a` is when it is (a term whose derivative factor is zero).
+fn over(g: &mut Graph, a: Id, b: Id) -> Id {
+    if g.is_const(a, 0.0) {
+        a
+    } else {
+        g.div(a, b)
+    }
 }
 
 impl Differentiator {
@@ -40,16 +71,46 @@ impl Differentiator {
         self.deps[id.index()].binary_search(&sym).is_ok()
     }
 
+    /// The singular rewrites (indices into [`Graph::singular_rewrites`]) that went into
+    /// ∂id/∂sym, once it has been built: those made while building it, and those of the
+    /// memoised derivatives it reused.
+    pub fn rewrites(&self, id: Id, sym: u32) -> &[usize] {
+        self.rewrites.get(&(id, sym)).map_or(&[], Vec::as_slice)
+    }
+
     // ANCHOR: performance_diff
-    /// ∂id/∂sym.
+    /// ∂id/∂sym, and the rewrites that went into it passed on to the derivative being built.
     pub fn diff(&mut self, g: &mut Graph, id: Id, sym: u32) -> Id {
         if !self.depends(g, id, sym) {
             return g.constant(0.0);
         }
         if let Some(&d) = self.memo.get(&(id, sym)) {
+            if let (Some(used), Some(open)) = (self.rewrites.get(&(id, sym)), self.open.last_mut())
+            {
+                open.extend_from_slice(used);
+            }
             return d;
         }
-        let d = match g.node(id) {
+        let start = g.singular_rewrites().len();
+        self.open.push(Vec::new());
+        let d = self.rule(g, id, sym);
+        let mut used = self.open.pop().unwrap_or_default();
+        used.extend(start..g.singular_rewrites().len());
+        used.sort_unstable();
+        used.dedup();
+        if let Some(open) = self.open.last_mut() {
+            open.extend_from_slice(&used);
+        }
+        if !used.is_empty() {
+            self.rewrites.insert((id, sym), used);
+        }
+        self.memo.insert((id, sym), d);
+        d
+    }
+
+    /// ∂id/∂sym by the rule for the node's kind, from its children's memoised derivatives.
+    fn rule(&mut self, g: &mut Graph, id: Id, sym: u32) -> Id {
+        match g.node(id) {
             Node::Const(_) => g.constant(0.0),
             Node::Sym(s) => g.constant(if s == sym { 1.0 } else { 0.0 }),
             Node::Add(a, b) => {
@@ -64,8 +125,8 @@ impl Differentiator {
             Node::Mul(a, b) => {
                 let da = self.diff(g, a, sym);
                 let db = self.diff(g, b, sym);
-                let l = g.mul(da, b);
-                let r = g.mul(a, db);
+                let l = times(g, da, b);
+                let r = times(g, a, db);
                 g.add(l, r)
             }
             // ANCHOR_END: performance_diff
@@ -73,10 +134,10 @@ impl Differentiator {
                 // (a/b)' = a'/b − a b'/b²
                 let da = self.diff(g, a, sym);
                 let db = self.diff(g, b, sym);
-                let l = g.div(da, b);
-                let n = g.mul(a, db);
+                let l = over(g, da, b);
+                let n = times(g, a, db);
                 let b2 = g.powi(b, 2);
-                let r = g.div(n, b2);
+                let r = over(g, n, b2);
                 g.sub(l, r)
             }
             Node::Powi(a, n) => {
@@ -84,12 +145,12 @@ impl Differentiator {
                 let c = g.constant(f64::from(n));
                 let p = g.powi(a, n - 1);
                 let cp = g.mul(c, p);
-                g.mul(cp, da)
+                times(g, cp, da)
             }
             Node::Fun(f, a) => {
                 let da = self.diff(g, a, sym);
                 let outer = Self::outer(g, f, a, id);
-                g.mul(outer, da)
+                times(g, outer, da)
             }
             Node::Fun2(f, a, b) => {
                 let da = self.diff(g, a, sym);
@@ -97,35 +158,33 @@ impl Differentiator {
                 match f {
                     Fun2::Atan2 => {
                         // atan2(y, x)' = (x y' − y x') / (x² + y²)
-                        let l = g.mul(b, da);
-                        let r = g.mul(a, db);
+                        let l = times(g, b, da);
+                        let r = times(g, a, db);
                         let n = g.sub(l, r);
                         let a2 = g.powi(a, 2);
                         let b2 = g.powi(b, 2);
                         let d = g.add(b2, a2);
-                        g.div(n, d)
+                        over(g, n, d)
                     }
                     Fun2::Hypot => {
                         // hypot(a, b)' = (a a' + b b') / hypot(a, b)
-                        let l = g.mul(a, da);
-                        let r = g.mul(b, db);
+                        let l = times(g, a, da);
+                        let r = times(g, b, db);
                         let n = g.add(l, r);
-                        g.div(n, id)
+                        over(g, n, id)
                     }
                     Fun2::Powf => {
                         // (a^b)' = a^b (b' ln a + b a'/a)
                         let ln = g.fun(Fun::Ln, a);
-                        let l = g.mul(db, ln);
-                        let q = g.div(da, a);
-                        let r = g.mul(b, q);
+                        let l = times(g, db, ln);
+                        let q = over(g, da, a);
+                        let r = times(g, b, q);
                         let s = g.add(l, r);
-                        g.mul(id, s)
+                        times(g, id, s)
                     }
                 }
             }
-        };
-        self.memo.insert((id, sym), d);
-        d
+        }
     }
 
     /// f'(a), where `fa` is the node f(a).

@@ -12,6 +12,7 @@ use syn::Ident;
 use crate::check::{first_param, Checked};
 use crate::diag::Errors;
 use crate::ir::print::{Names, Printer};
+use crate::ir::rule::Rule;
 use crate::ir::{Graph, Id};
 use crate::model::Struct;
 use crate::model::{FnKind, Function, Shape, Ty};
@@ -63,6 +64,33 @@ impl JacobianIr {
     }
 }
 
+/// Where a rewrite was applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Place {
+    /// While lowering the body: the function's value (and so every Jacobian derived from it).
+    Value,
+    /// While differentiating: entry (row, col) of the Jacobian named `jacobian`.
+    Entry {
+        /// `F`, `G` or `H`.
+        jacobian: &'static str,
+        /// The output.
+        row: usize,
+        /// The component differentiated by.
+        col: usize,
+    },
+}
+
+/// An application of a rule that can change a value at a finite point, and where it was made.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RuleUse {
+    /// The rule.
+    pub rule: Rule,
+    /// The quotient it rewrote, printed (`(a - b)/(a - b)`).
+    pub input: String,
+    /// Where.
+    pub place: Place,
+}
+
 /// A model function compiled to a graph with its outputs and Jacobians.
 pub struct Lowered {
     /// The user's function.
@@ -85,6 +113,9 @@ pub struct Lowered {
     pub nx: usize,
     /// Input dimension (0 for measurements and input-less processes).
     pub nu: usize,
+    /// The applications of rules that can change a value at a finite point, each once per
+    /// place, in the order made.
+    pub rule_uses: Vec<RuleUse>,
 }
 
 impl Lowered {
@@ -235,30 +266,61 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
         Ty::Shape(s) => (0..s.len()).map(|i| format!("{}[{i}]", f.ident)).collect(),
     };
 
+    // Every rewrite made while lowering is in the value; one made while differentiating is in
+    // each entry whose derivative it went into.
+    let mut places: Vec<(usize, Place)> = (0..g.singular_rewrites().len())
+        .map(|k| (k, Place::Value))
+        .collect();
     let mut d = Differentiator::new();
-    let mut jac =
-        |name: &'static str, wrt: &'static str, range: std::ops::Range<usize>, g: &mut Graph| {
-            let rows = outputs
-                .iter()
-                .map(|&o| range.clone().map(|s| d.diff(g, o, s as u32)).collect())
-                .collect();
-            JacobianIr {
-                name,
-                wrt,
-                col_names: range.map(|s| names.infix[s].clone()).collect(),
-                rows,
+    let mut jac = |name: &'static str,
+                   wrt: &'static str,
+                   range: std::ops::Range<usize>,
+                   g: &mut Graph,
+                   places: &mut Vec<(usize, Place)>| {
+        let mut rows = Vec::with_capacity(outputs.len());
+        for (row, &o) in outputs.iter().enumerate() {
+            let mut entries = Vec::with_capacity(range.len());
+            for (col, s) in range.clone().enumerate() {
+                entries.push(d.diff(g, o, s as u32));
+                let at = Place::Entry {
+                    jacobian: name,
+                    row,
+                    col,
+                };
+                places.extend(d.rewrites(o, s as u32).iter().map(|&k| (k, at)));
             }
-        };
+            rows.push(entries);
+        }
+        JacobianIr {
+            name,
+            wrt,
+            col_names: range.map(|s| names.infix[s].clone()).collect(),
+            rows,
+        }
+    };
     let jacobians = if f.kind == FnKind::Process {
         vec![
-            jac("F", "x", 0..nx, &mut g),
-            jac("G", "u", nx..nx + nu, &mut g),
+            jac("F", "x", 0..nx, &mut g, &mut places),
+            jac("G", "u", nx..nx + nu, &mut g, &mut places),
         ]
     } else {
-        vec![jac("H", "x", 0..nx, &mut g)]
+        vec![jac("H", "x", 0..nx, &mut g, &mut places)]
     };
     if !verify(&g, "differentiation", f.ident.span(), errors) {
         return None;
+    }
+    let printer = Printer::infix(&g, &names);
+    let mut rule_uses: Vec<RuleUse> = Vec::new();
+    for (k, place) in places {
+        let r = g.singular_rewrites()[k];
+        let used = RuleUse {
+            rule: r.rule,
+            input: printer.quotient(r.num, r.den),
+            place,
+        };
+        if !rule_uses.contains(&used) {
+            rule_uses.push(used);
+        }
     }
     Some(Lowered {
         func: f.clone(),
@@ -271,5 +333,75 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
         jacobians,
         nx,
         nu,
+        rule_uses,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quote::quote;
+
+    /// Every function of a model, compiled; the model must have no errors.
+    fn compiled(module: proc_macro2::TokenStream) -> Vec<Lowered> {
+        let module: syn::ItemMod = syn::parse2(module).expect("a module");
+        let mut errors = Errors::default();
+        let model = crate::model::parse(module, &[], &mut errors).expect("the model parses");
+        let c = crate::check::check(&model, &mut errors).expect("the model checks");
+        let functions = c.process.iter().chain(&c.measurements).copied();
+        let out: Vec<Lowered> = functions
+            .filter_map(|f| compile(&c, f, &mut errors))
+            .collect();
+        assert!(errors.is_empty(), "{:?}", errors.combined());
+        out
+    }
+
+    fn uses(l: &Lowered) -> Vec<(Rule, &str, Place)> {
+        l.rule_uses
+            .iter()
+            .map(|u| (u.rule, u.input.as_str(), u.place))
+            .collect()
+    }
+
+    #[test]
+    fn value_changing_rewrites_are_recorded_with_their_place() {
+        let lowered = compiled(quote! {
+            mod m {
+                pub struct State { pub a: f64, pub b: f64 }
+                #[process]
+                pub fn step(x: &State) -> State {
+                    State { a: x.a, b: 0.5 * x.a * x.a / x.a + x.b }
+                }
+                #[measurement(std = 1.0)]
+                pub fn z(x: &State) -> f64 {
+                    (x.a - x.b) / (x.a - x.b) + x.b
+                }
+                #[measurement(std = 1.0)]
+                pub fn plain(x: &State) -> f64 {
+                    x.a / x.b
+                }
+            }
+        });
+        let [step, z, plain] = lowered.as_slice() else {
+            panic!("three functions")
+        };
+        // F[1,0] = ∂b'/∂a = a/a − (0.5 a²)/a²: both quotients rewritten, in that entry only.
+        let f10 = Place::Entry {
+            jacobian: "F",
+            row: 1,
+            col: 0,
+        };
+        assert_eq!(
+            uses(step),
+            [
+                (Rule::DivSelf, "a/a", f10),
+                (Rule::DivCancel, "(0.5*a^2)/a^2", f10)
+            ]
+        );
+        assert_eq!(uses(z), [(Rule::DivSelf, "(a - b)/(a - b)", Place::Value)]);
+        assert!(uses(plain).is_empty());
+        // The counts include every rule applied, value-changing or not.
+        assert_eq!(z.g.applied(Rule::DivSelf), 1);
+        assert!(step.g.applied(Rule::CollectPowers) >= 1);
+    }
 }

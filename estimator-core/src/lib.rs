@@ -176,7 +176,7 @@ pub mod __private {
     pub use crate::ekf::{Ekf, Innovation};
     pub use crate::error::Error;
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
-    pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, SymbolicFunction};
+    pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, Place, RuleUse, SymbolicFunction};
     pub use estimator_macros::__model_with_helpers as model_with_helpers;
     pub use nalgebra;
 }

@@ -120,6 +120,51 @@ impl fmt::Display for Jacobian {
     }
 }
 
+/// Where the macro applied a rewrite rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Place {
+    /// While building the function's value from its body: the value, and so every Jacobian
+    /// derived from it.
+    Value,
+    /// While differentiating: one entry of a Jacobian.
+    Entry {
+        /// `F`, `G` or `H`.
+        jacobian: &'static str,
+        /// Row (the output).
+        row: usize,
+        /// Column (the component differentiated by).
+        col: usize,
+    },
+}
+
+impl fmt::Display for Place {
+    /// `value` or `H[0,2]`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Place::Value => f.write_str("value"),
+            Place::Entry { jacobian, row, col } => write!(f, "{jacobian}[{row},{col}]"),
+        }
+    }
+}
+
+/// One application of a rewrite rule that changes a value at a finite point: there, the
+/// generated code gives a number where the function as written (in f64) gives NaN — `x/x ⇒ 1`
+/// at `x = 0`, `0/x ⇒ 0`, `(x*y)/x ⇒ y`. The macro lists every such application of a model
+/// function in its symbolic form, with where it was made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RuleUse {
+    /// The rule's name, e.g. `div_self`.
+    pub rule: &'static str,
+    /// The rewrite, e.g. `x/x ⇒ 1`.
+    pub rewrite: &'static str,
+    /// Where the values differ, e.g. `x = 0, ±∞ or NaN: NaN becomes 1`.
+    pub changes: &'static str,
+    /// The expression the rule rewrote, in infix, e.g. `(a - b)/(a - b)`.
+    pub input: &'static str,
+    /// Where it was applied.
+    pub place: Place,
+}
+
 /// Whether a function is the process model or a measurement model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -146,12 +191,46 @@ pub struct SymbolicFunction {
     pub jacobians: &'static [Jacobian],
     /// Floating-point operations of the generated value-and-Jacobian function, after CSE.
     pub operations: usize,
+    /// Every application of a rewrite rule that changes a value at a finite point, once per
+    /// place (empty for most models).
+    pub value_changing_rules: &'static [RuleUse],
+    /// How often each rewrite rule was applied while the value and its Jacobians were built,
+    /// by rule name, for the rules applied at least once (in the order of the macro's rule
+    /// table).
+    pub rules_applied: &'static [(&'static str, usize)],
 }
 
 impl SymbolicFunction {
     /// The Jacobian with this name (`"F"`, `"G"`, `"H"`).
     pub fn jacobian(&self, name: &str) -> Option<&Jacobian> {
         self.jacobians.iter().find(|j| j.name == name)
+    }
+
+    /// The applications of rewrite rules that change a value at a finite point
+    /// ([`RuleUse`]), once per place.
+    pub fn value_changing_rules(&self) -> &'static [RuleUse] {
+        self.value_changing_rules
+    }
+
+    /// How often the rule named `rule` was applied (0 for a rule not applied, or unknown).
+    pub fn rule_applied(&self, rule: &str) -> usize {
+        self.rules_applied
+            .iter()
+            .find(|(name, _)| *name == rule)
+            .map_or(0, |&(_, n)| n)
+    }
+
+    /// A place as a reader names it: `value`, or `H[0,2] = ∂r/∂b`.
+    pub fn describe_place(&self, place: Place) -> String {
+        match place {
+            Place::Value => "the value".to_owned(),
+            Place::Entry { jacobian, row, col } => match self.jacobian(jacobian) {
+                Some(j) if row < j.rows() && col < j.cols() => {
+                    format!("{place} = ∂{}/∂{}", j.row_names[row], j.col_names[col])
+                }
+                _ => place.to_string(),
+            },
+        }
     }
 }
 
@@ -175,6 +254,113 @@ impl fmt::Display for SymbolicFunction {
         for j in self.jacobians {
             write!(f, "{j}")?;
         }
+        if !self.value_changing_rules.is_empty() {
+            writeln!(
+                f,
+                "value-changing rewrites (the generated code gives a number where the function as written gives NaN):"
+            )?;
+            for u in self.value_changing_rules {
+                writeln!(
+                    f,
+                    "  {} ({}) on {} in {} — differs at {}",
+                    u.rule,
+                    u.rewrite,
+                    u.input,
+                    self.describe_place(u.place),
+                    u.changes
+                )?;
+            }
+        }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    static H: Jacobian = Jacobian {
+        name: "H",
+        of: "ratio(x)",
+        wrt: "x",
+        row_names: &["ratio"],
+        col_names: &["a", "b", "c"],
+        entries: &[Entry {
+            row: 0,
+            col: 2,
+            expr: Expr {
+                infix: "1",
+                latex: "1",
+            },
+            constant: true,
+            state_independent: true,
+        }],
+    };
+
+    static RATIO: SymbolicFunction = SymbolicFunction {
+        name: "ratio",
+        kind: Kind::Measurement,
+        params: &[],
+        outputs: &["ratio"],
+        values: &[Expr {
+            infix: "1 + c",
+            latex: "1 + c",
+        }],
+        jacobians: &[H],
+        operations: 1,
+        value_changing_rules: &[
+            RuleUse {
+                rule: "div_self",
+                rewrite: "x/x ⇒ 1",
+                changes: "x = 0, ±∞ or NaN: NaN becomes 1",
+                input: "(a - b)/(a - b)",
+                place: Place::Value,
+            },
+            RuleUse {
+                rule: "div_zero",
+                rewrite: "0/x ⇒ 0",
+                changes: "x = 0 or NaN: NaN becomes 0",
+                input: "0/a",
+                place: Place::Entry {
+                    jacobian: "H",
+                    row: 0,
+                    col: 1,
+                },
+            },
+        ],
+        rules_applied: &[("add_zero", 2), ("div_self", 1), ("div_zero", 1)],
+    };
+
+    #[test]
+    fn places_are_named_by_jacobian_entry_and_component() {
+        assert_eq!(Place::Value.to_string(), "value");
+        let entry = RATIO.value_changing_rules()[1].place;
+        assert_eq!(entry.to_string(), "H[0,1]");
+        assert_eq!(RATIO.describe_place(entry), "H[0,1] = ∂ratio/∂b");
+        assert_eq!(RATIO.describe_place(Place::Value), "the value");
+        // A place outside the Jacobian is shown as it is.
+        let outside = Place::Entry {
+            jacobian: "H",
+            row: 3,
+            col: 0,
+        };
+        assert_eq!(RATIO.describe_place(outside), "H[3,0]");
+    }
+
+    #[test]
+    fn the_listing_ends_with_every_value_changing_rewrite() {
+        let text = RATIO.to_string();
+        let tail = "value-changing rewrites (the generated code gives a number where the function as written gives NaN):\n  \
+             div_self (x/x ⇒ 1) on (a - b)/(a - b) in the value — differs at x = 0, ±∞ or NaN: NaN becomes 1\n  \
+             div_zero (0/x ⇒ 0) on 0/a in H[0,1] = ∂ratio/∂b — differs at x = 0 or NaN: NaN becomes 0\n";
+        assert!(text.ends_with(tail), "{text}");
+        assert_eq!(RATIO.rule_applied("div_self"), 1);
+        assert_eq!(RATIO.rule_applied("mul_zero"), 0);
+        // Without any, the listing has no such section.
+        let none = SymbolicFunction {
+            value_changing_rules: &[],
+            ..RATIO
+        };
+        assert!(!none.to_string().contains("value-changing"), "{none}");
     }
 }

@@ -3,8 +3,9 @@
 use proc_macro2::TokenStream;
 use quote::quote;
 
+use crate::ir::rule::Rule;
 use crate::model::FnKind;
-use crate::passes::Lowered;
+use crate::passes::{Lowered, Place};
 
 fn strs(v: &[String]) -> TokenStream {
     quote!(&[#(#v),*])
@@ -69,6 +70,26 @@ pub fn symbolic(l: &Lowered) -> TokenStream {
                 entries: &[#(#entries),*],
             })
         });
+    let uses = l.rule_uses.iter().map(|u| {
+        let rule = u.rule.name();
+        let rewrite = u.rule.rewrite().replace('`', "");
+        let changes = u.rule.changes();
+        let input = &u.input;
+        let place = match u.place {
+            Place::Value => quote!(#p::Place::Value),
+            Place::Entry { jacobian, row, col } => {
+                quote!(#p::Place::Entry { jacobian: #jacobian, row: #row, col: #col })
+            }
+        };
+        quote!(#p::RuleUse {
+            rule: #rule, rewrite: #rewrite, changes: #changes, input: #input, place: #place,
+        })
+    });
+    let applied = Rule::ALL
+        .iter()
+        .map(|&r| (r.name(), l.g.applied(r)))
+        .filter(|&(_, n)| n > 0)
+        .map(|(name, n)| quote!((#name, #n)));
     quote! {
         #p::SymbolicFunction {
             name: #name,
@@ -78,6 +99,8 @@ pub fn symbolic(l: &Lowered) -> TokenStream {
             values: &[#(#values),*],
             jacobians: &[#(#jacobians),*],
             operations: #operations,
+            value_changing_rules: &[#(#uses),*],
+            rules_applied: &[#(#applied),*],
         }
     }
 }

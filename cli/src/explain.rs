@@ -2,6 +2,12 @@
 //! H) with their sizes and structural zero patterns; `--latex` and `--json` forms; `--at` to
 //! evaluate the values and Jacobians at a point given in JSON.
 //!
+//! Every rewrite of the macro that changes a value at a finite point (`x/x ⇒ 1` gives 1 where
+//! the function as written gives NaN) is listed with the function and the place — the value, or
+//! a Jacobian entry such as `H[0,2]` — after that function's Jacobians in the text, and as each
+//! function's `value_changing_rules` in the JSON, which also gives `rules_applied`: how often
+//! each rewrite rule was applied to the function.
+//!
 //! The point file has exactly three objects: `state` (every state component by name), `input`
 //! (every input component; `{}` when the model has none) and `params` (every parameter of the
 //! model's functions, e.g. `dt`; a number, or an array of numbers for a vector or matrix
@@ -11,7 +17,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use estimator_core::symbolic::{Jacobian, Kind, SymbolicFunction};
+use estimator_core::symbolic::{Jacobian, Kind, Place, RuleUse, SymbolicFunction};
 use serde_json::{json, Map, Value};
 
 use crate::list::{info_json, names};
@@ -170,6 +176,28 @@ fn jacobian_json(j: &Jacobian) -> Value {
     })
 }
 
+/// A value-changing rewrite and where it was applied: `place` is `value` or an entry such as
+/// `H[0,2]`, with the Jacobian, row and column (and their names) for an entry.
+fn rule_use_json(f: &SymbolicFunction, u: &RuleUse) -> Value {
+    let mut v = json!({
+        "rule": u.rule,
+        "rewrite": u.rewrite,
+        "changes": u.changes,
+        "input": u.input,
+        "place": u.place.to_string(),
+    });
+    if let Place::Entry { jacobian, row, col } = u.place {
+        v["jacobian"] = json!(jacobian);
+        v["row"] = json!(row);
+        v["col"] = json!(col);
+        if let Some(j) = f.jacobian(jacobian) {
+            v["row_name"] = json!(j.row_names.get(row));
+            v["col_name"] = json!(j.col_names.get(col));
+        }
+    }
+    v
+}
+
 fn function_json(f: &SymbolicFunction) -> Value {
     json!({
         "name": f.name,
@@ -179,6 +207,8 @@ fn function_json(f: &SymbolicFunction) -> Value {
         "values": f.values.iter().map(|v| json!({"infix": v.infix, "latex": v.latex})).collect::<Vec<_>>(),
         "operations": f.operations,
         "jacobians": f.jacobians.iter().map(jacobian_json).collect::<Vec<_>>(),
+        "value_changing_rules": f.value_changing_rules.iter().map(|u| rule_use_json(f, u)).collect::<Vec<_>>(),
+        "rules_applied": f.rules_applied.iter().map(|&(r, n)| (r.to_string(), json!(n))).collect::<Map<String, Value>>(),
     })
 }
 
@@ -365,4 +395,107 @@ pub fn evaluate_at(model: &dyn Model, path: &Path) -> Result<Value, CliError> {
         "input": input_names,
         "functions": functions,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use estimator_core::symbolic::{Entry, Expr};
+
+    static RATIO: SymbolicFunction = SymbolicFunction {
+        name: "ratio",
+        kind: Kind::Measurement,
+        params: &[],
+        outputs: &["ratio"],
+        values: &[Expr {
+            infix: "1 + c",
+            latex: "1 + c",
+        }],
+        jacobians: &[Jacobian {
+            name: "H",
+            of: "ratio(x)",
+            wrt: "x",
+            row_names: &["ratio"],
+            col_names: &["a", "b", "c"],
+            entries: &[Entry {
+                row: 0,
+                col: 2,
+                expr: Expr {
+                    infix: "1",
+                    latex: "1",
+                },
+                constant: true,
+                state_independent: true,
+            }],
+        }],
+        operations: 1,
+        value_changing_rules: &[
+            RuleUse {
+                rule: "div_self",
+                rewrite: "x/x ⇒ 1",
+                changes: "x = 0, ±∞ or NaN: NaN becomes 1",
+                input: "(a - b)/(a - b)",
+                place: Place::Value,
+            },
+            RuleUse {
+                rule: "div_cancel",
+                rewrite: "(x*y)/x ⇒ y, x^n/x ⇒ x^(n-1)",
+                changes: "x = 0 (or ±∞, NaN): NaN becomes y or x^(n-1)",
+                input: "(a*b)/a",
+                place: Place::Entry {
+                    jacobian: "H",
+                    row: 0,
+                    col: 1,
+                },
+            },
+        ],
+        rules_applied: &[("add_zero", 2), ("div_self", 1), ("div_cancel", 1)],
+    };
+
+    #[test]
+    fn json_lists_each_value_changing_rewrite_with_its_place() {
+        let v = function_json(&RATIO);
+        assert_eq!(
+            v["value_changing_rules"],
+            json!([
+                {
+                    "rule": "div_self",
+                    "rewrite": "x/x ⇒ 1",
+                    "changes": "x = 0, ±∞ or NaN: NaN becomes 1",
+                    "input": "(a - b)/(a - b)",
+                    "place": "value",
+                },
+                {
+                    "rule": "div_cancel",
+                    "rewrite": "(x*y)/x ⇒ y, x^n/x ⇒ x^(n-1)",
+                    "changes": "x = 0 (or ±∞, NaN): NaN becomes y or x^(n-1)",
+                    "input": "(a*b)/a",
+                    "place": "H[0,1]",
+                    "jacobian": "H",
+                    "row": 0,
+                    "col": 1,
+                    "row_name": "ratio",
+                    "col_name": "b",
+                },
+            ])
+        );
+        assert_eq!(
+            v["rules_applied"],
+            json!({"add_zero": 2, "div_self": 1, "div_cancel": 1})
+        );
+    }
+
+    #[test]
+    fn text_lists_each_value_changing_rewrite_after_the_jacobians() {
+        let text = RATIO.to_string();
+        let h = text.find("H = ∂ratio(x)/∂x").unwrap();
+        let rules = text.find("value-changing rewrites").unwrap();
+        assert!(h < rules, "{text}");
+        assert!(
+            text.contains(
+                "  div_cancel ((x*y)/x ⇒ y, x^n/x ⇒ x^(n-1)) on (a*b)/a in H[0,1] = ∂ratio/∂b"
+            ),
+            "{text}"
+        );
+    }
 }

@@ -108,6 +108,46 @@ fn json_patterns_match_the_entries() {
     }
 }
 
+/// Every function of every model says which value-changing rewrites it needed (the ready-made
+/// models need none) and how often each rule was applied; the text lists such rewrites exactly
+/// when the JSON has some.
+#[test]
+fn json_lists_value_changing_rewrites_and_rule_counts() {
+    for name in model_names() {
+        let v = stdout_json(&["explain", &name, "--json"]);
+        let mut any = false;
+        for f in v["functions"].as_array().unwrap() {
+            let uses = f["value_changing_rules"].as_array().unwrap();
+            any |= !uses.is_empty();
+            for u in uses {
+                for key in ["rule", "rewrite", "changes", "input", "place"] {
+                    assert!(u[key].is_string(), "{name}: {u}");
+                }
+            }
+            let counts = f["rules_applied"].as_object().unwrap();
+            assert!(counts.values().all(|n| n.as_u64().unwrap() > 0), "{name}");
+            for rule in ["div_self", "div_zero", "div_cancel"] {
+                assert!(
+                    counts.get(rule).is_none() || !uses.is_empty(),
+                    "{name}: {rule} applied but not listed"
+                );
+            }
+        }
+        assert!(
+            !any,
+            "{name}: a ready-made model needs a value-changing rewrite"
+        );
+        let text = String::from_utf8(estimator(&["explain", &name]).stdout).unwrap();
+        assert_eq!(text.contains("value-changing rewrites"), any, "{name}");
+    }
+    // The crane's step, counted.
+    let v = stdout_json(&["explain", "crane", "--json"]);
+    assert_eq!(
+        v["functions"][0]["rules_applied"],
+        json!({"fold": 5, "add_zero": 6, "mul_one": 2, "mul_minus_one": 1})
+    );
+}
+
 /// A point of `model` with seeded random state, input and parameters (the defaults where the
 /// tuning has them).
 fn point(model: &Value, rng: &mut rand::rngs::StdRng) -> Value {

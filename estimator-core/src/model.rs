@@ -22,6 +22,8 @@ static HAND_WRITTEN_PROCESS: SymbolicFunction = SymbolicFunction {
     values: &[],
     jacobians: &[],
     operations: 0,
+    value_changing_rules: &[],
+    rules_applied: &[],
 };
 
 /// The symbolic form reported by a hand-written measurement that gives none.
@@ -33,6 +35,8 @@ static HAND_WRITTEN_MEASUREMENT: SymbolicFunction = SymbolicFunction {
     values: &[],
     jacobians: &[],
     operations: 0,
+    value_changing_rules: &[],
+    rules_applied: &[],
 };
 
 /// An angle wrapped to (−π, π].

@@ -82,8 +82,20 @@
 //! - `#[noise(std = σ)]` on an input field: white noise on that input (one σ, or `[σ1, σ2, …]`
 //!   per component). With G = ∂f/∂u, its share of Q is G diag(σ²) Gᵀ.
 //! - `#[random_walk(std = σ)]` on a state field: a random walk of intensity σ² per second
-//!   (σ in units/√s), adding σ² dt to Q's diagonal; the process needs a `dt` parameter.
+//!   (σ in units/√s), adding σ² dt to Q's diagonal; the process needs a step length: a
+//!   parameter named `dt`, or an `f64` argument of any name marked `#[dt]`.
 //! - `#[measurement(std = σ)]`: the measurement's R = diag(σ²).
+//!
+//! # Roles
+//!
+//! - `#[unit("m/s")]` on a field: the unit of its components (`UNITS`, shown by the program).
+//! - `#[angle]` on a state field or a field of a measurement's struct, or
+//!   `#[measurement(angle)]` for every component of z: angles in radians. Every filter forms
+//!   the innovation through [`Measurement::residual`], which wraps them to (−π, π], and the UKF
+//!   takes their circular mean ([`Measurement::angles`], [`Process::angles`]); no caller wraps
+//!   an angle by hand.
+//! - `#[dt]` on an argument of the process: the step length, whatever its name
+//!   ([`Process::step_length`]).
 //!
 //! [`Process::default_noise`] and [`Measurement::default_variance`] return the declared values;
 //! every value can be replaced at run time ([`Ekf::predict`] takes a [`ProcessNoise`],
@@ -107,7 +119,11 @@
 //! `predict(&Input, dt, …)` with the declared noise unless `set_noise` replaces it, one
 //! `update_<measurement>(z, …)` per measurement with a declared σ and
 //! `update_<measurement>_with(z, &R, …)` for every one (z as the measurement function returns
-//! it), and `state()` / `sigma()` as the state struct.
+//! it), `fuse_<measurement>(z, …, &Update)` with every choice of the step kernel, and
+//! `state()` / `sigma()` as the state struct.
+//!
+//! A hand-written model implements [`Process::transition`] or [`Measurement::observe`] alone;
+//! the other methods have dense defaults.
 //!
 //! # The runtime
 //!
@@ -116,12 +132,13 @@
 //!
 //! | module | what it gives |
 //! |---|---|
-//! | [`ekf`] | the extended Kalman filter: predict, update (Joseph form), sequential scalar update |
+//! | [`ekf`] | the extended Kalman filter on one step kernel ([`ekf::kernel`], pure (x, P) → (x′, P′)): noise and method (Joseph, sequential, iterated) as values, an optional gate |
+//! | [`eskf`] | the closed-loop error-state filter: a nominal state, an EKF on its error, inject and reset |
 //! | [`kf`] | the linear Kalman filter with F, G, H given as matrices |
 //! | [`lsq`] | batch weighted least squares, Gauss–Newton, sequential least squares |
 //! | [`iterated`] | the iterated EKF update, re-linearising about the updated state |
 //! | [`ukf`] | the unscented transform and the UKF, from the model's values alone |
-//! | [`smoother`] | the fixed-interval Rauch–Tung–Striebel smoother over a recorded run |
+//! | [`smoother`] | the filters' [`Observer`]s; [`Recording`] and the fixed-interval RTS smoother (extended, unscented, exact) |
 //! | [`fusion`] | time-ordered fusion of inputs and measurements from sensors at different rates |
 //! | [`gating`] | rejecting measurements whose NIS exceeds a χ² quantile, with a log of rejections |
 //! | [`check`] | F, G and H of any model against central differences, worst entries by name |

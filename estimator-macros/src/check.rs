@@ -218,8 +218,8 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
                 if !is_state {
                     errors.at(spec.site, format!("#[random_walk] declares noise driving a state, but `{}` is not the state{}", s.ident,
                         if is_input { "; for white noise on an input use #[noise(std = σ)]" } else { "" }));
-                } else if !process.is_some_and(|p| p.args.iter().any(|a| a.ident == "dt")) {
-                    errors.at(spec.site, "a random walk grows with the step length: the #[process] function needs a runtime parameter `dt: f64`");
+                } else if !process.is_some_and(|p| p.dt_arg().is_some()) {
+                    errors.at(spec.site, "a random walk grows with the step length: the #[process] function needs a runtime parameter `dt: f64` (or another f64 argument marked `#[dt]`)");
                 }
                 noise_len_ok(spec, f.shape, errors, "#[random_walk(std = …)]");
             }
@@ -242,9 +242,12 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
         }
     }
     if let Some(p) = process {
-        if let Some(dt) = p.args.iter().find(|a| a.ident == "dt") {
+        if let Some(dt) = p.dt_arg() {
             if dt.ty != Ty::Shape(Shape::Scalar) {
-                errors.at(dt.site, "`dt` is the step length: it must be `f64`");
+                errors.at(
+                    dt.site,
+                    format!("`{}` is the step length: it must be `f64`", dt.ident),
+                );
             }
         }
     }

@@ -414,3 +414,103 @@ mod log {
         State { x: s.x.ln() }
     }
 }
+
+/// A turning vehicle's heading, declared as an angle: `#[angle]` on the state field and on a
+/// field of a measurement struct, `#[measurement(angle)]` on a scalar one, and the step length
+/// given the `#[dt]` role under another name.
+#[model]
+mod turning {
+    use estimator_core::nalgebra::Vector2;
+
+    pub struct State {
+        #[angle]
+        #[random_walk(std = 0.01)]
+        pub psi: f64,
+        pub omega: f64,
+    }
+
+    pub struct Fix {
+        pub speed: f64,
+        #[angle]
+        pub course: f64,
+    }
+
+    #[process]
+    pub fn turn(x: &State, #[dt] h: f64) -> State {
+        State {
+            psi: x.psi + x.omega * h,
+            omega: x.omega,
+        }
+    }
+
+    #[measurement(std = 0.02, angle)]
+    pub fn compass(x: &State) -> f64 {
+        x.psi
+    }
+
+    #[measurement(std = [0.1, 0.05])]
+    pub fn course(x: &State) -> Fix {
+        Fix {
+            speed: x.omega,
+            course: x.psi,
+        }
+    }
+
+    #[measurement(std = [0.1, 0.1])]
+    pub fn plain(x: &State) -> Vector2<f64> {
+        Vector2::new(x.psi, x.omega)
+    }
+}
+
+/// The angle and step-length roles reach the filters: the declared angle components, the step
+/// length from the `#[dt]` argument (so its random walk is allowed), an EKF innovation taken
+/// the short way round ±π, and a UKF prediction whose sigma points straddle ±π that equals the
+/// same prediction made away from the cut, turned by 2π.
+#[test]
+fn declared_angles_and_step_length_reach_the_filters() {
+    use estimator_core::{Measurement, Process};
+    use std::f64::consts::PI;
+    assert_eq!(turning::Compass.angles(), &[0]);
+    assert_eq!(turning::Course.angles(), &[1]);
+    assert!(turning::Plain.angles().is_empty());
+    assert_eq!(turning::Turn.angles(), &[0]);
+    let params = turning::TurnParams { h: 0.1 };
+    assert_eq!(turning::Turn.step_length(&params), Some(0.1));
+    assert_eq!(turning::Turn.default_noise().random_walk[0], 1e-4);
+
+    let P0 = matrix![0.01, 0.0; 0.0, 0.04];
+    let mut ekf = Ekf::new(vector![PI - 0.01, 0.0], P0).unwrap();
+    let i = ekf
+        .update_default(&turning::Compass, &Vector1::new(-PI + 0.01), &())
+        .unwrap();
+    assert_relative_eq!(i.nu[0], 0.02, epsilon = 1e-12);
+    let i = ekf
+        .update_default(&turning::Course, &vector![0.0, -PI + 0.03], &())
+        .unwrap();
+    assert!(i.nu[1].abs() < 0.1, "course innovation {}", i.nu[1]);
+
+    // A heading at 179° turning at 20°/s for 0.5 s, its σ 0.3 rad: the sigma points fall on
+    // both sides of the cut.
+    let noise = turning::Turn.default_noise();
+    let (omega, h) = (0.35, 0.5);
+    let mut across = Ukf::new(vector![PI - 0.02, omega], matrix![0.09, 0.0; 0.0, 0.01]).unwrap();
+    across
+        .predict(
+            &turning::Turn,
+            &SVector::<f64, 0>::zeros(),
+            &turning::TurnParams { h },
+            &noise,
+        )
+        .unwrap();
+    let mut away = Ukf::new(vector![-0.02, omega], matrix![0.09, 0.0; 0.0, 0.01]).unwrap();
+    away.predict(
+        &turning::Turn,
+        &SVector::<f64, 0>::zeros(),
+        &turning::TurnParams { h },
+        &noise,
+    )
+    .unwrap();
+    let turned = estimator_core::wrap_angle(away.state()[0] + PI);
+    assert_relative_eq!(across.state()[0], turned, epsilon = 1e-12);
+    assert_relative_eq!(across.covariance(), away.covariance(), epsilon = 1e-12);
+}

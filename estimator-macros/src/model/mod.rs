@@ -78,6 +78,8 @@ pub struct Field {
     pub random_walk: Option<NoiseSpec>,
     /// `#[unit("m/s")]`: the unit of every component of the field.
     pub unit: Option<String>,
+    /// `#[angle]`: every component is an angle in radians (wrapped innovations, circular means).
+    pub angle: bool,
 }
 
 /// A struct of the module whose fields are all f64 or fixed-size matrices.
@@ -94,6 +96,20 @@ pub struct Struct {
 }
 
 impl Struct {
+    /// The flattened indices of the fields marked `#[angle]`.
+    pub fn angle_components(&self) -> Vec<usize> {
+        let mut out = Vec::new();
+        let mut offset = 0;
+        for f in &self.fields {
+            let len = f.shape.len();
+            if f.angle {
+                out.extend(offset..offset + len);
+            }
+            offset += len;
+        }
+        out
+    }
+
     /// Flattened dimension.
     pub fn dim(&self) -> usize {
         self.fields.iter().map(|f| f.shape.len()).sum()
@@ -162,6 +178,18 @@ pub struct Function {
     pub body: syn::Block,
     /// `#[measurement(std = …)]`.
     pub noise: Option<NoiseSpec>,
+    /// `#[measurement(angle)]`: every component of z is an angle in radians.
+    pub angle: bool,
+    /// The argument with the step-length role: marked `#[dt]`, else the one named `dt`.
+    pub dt: Option<Ident>,
+}
+
+impl Function {
+    /// The argument with the step-length role, if any.
+    pub fn dt_arg(&self) -> Option<&Arg> {
+        let dt = self.dt.as_ref()?;
+        self.args.iter().find(|a| a.ident == *dt)
+    }
 }
 
 /// A `const` of the module.

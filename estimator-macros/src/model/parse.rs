@@ -21,7 +21,9 @@ fn parse_noise(attr: &Attribute, errors: &mut Errors) -> Option<NoiseSpec> {
     }
     let mut spec = None;
     let res = attr.parse_nested_meta(|meta| {
-        if meta.path.is_ident("std") {
+        if name == "measurement" && meta.path.is_ident("angle") {
+            Ok(()) // read by `measurement_angle`
+        } else if meta.path.is_ident("std") {
             let value: Expr = meta.value()?.parse()?;
             let stds = match &value {
                 Expr::Array(a) => a.elems.iter().cloned().collect(),
@@ -33,8 +35,13 @@ fn parse_noise(attr: &Attribute, errors: &mut Errors) -> Option<NoiseSpec> {
             });
             Ok(())
         } else {
+            let angle = if name == "measurement" {
+                ", and `angle` for an angle measurement"
+            } else {
+                ""
+            };
             Err(meta.error(format!(
-                "unknown key in #[{name}(…)]: write `#[{name}(std = σ)]` or `#[{name}(std = [σ1, σ2, …])]`"
+                "unknown key in #[{name}(…)]: write `#[{name}(std = σ)]` or `#[{name}(std = [σ1, σ2, …])]`{angle}"
             )))
         }
     });
@@ -42,6 +49,22 @@ fn parse_noise(attr: &Attribute, errors: &mut Errors) -> Option<NoiseSpec> {
         errors.list.push(e);
     }
     spec
+}
+
+/// Whether `#[measurement(…)]` carries the `angle` flag.
+fn measurement_angle(attr: &Attribute) -> bool {
+    let mut angle = false;
+    if !matches!(attr.meta, syn::Meta::Path(_)) {
+        let _ = attr.parse_nested_meta(|meta| {
+            if meta.path.is_ident("angle") {
+                angle = true;
+            } else if meta.input.peek(syn::Token![=]) {
+                let _: Expr = meta.value()?.parse()?;
+            }
+            Ok(())
+        });
+    }
+    angle
 }
 
 fn ours(attr: &Attribute, names: &[&str]) -> bool {
@@ -249,8 +272,15 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                                     ),
                                 }
                             }
+                            let mut angle = false;
+                            for a in f.attrs.iter().filter(|a| a.path().is_ident("angle")) {
+                                if !matches!(a.meta, syn::Meta::Path(_)) {
+                                    errors.spanned(a, "#[angle] takes no arguments: the field's components are angles in radians");
+                                }
+                                angle = true;
+                            }
                             f.attrs
-                                .retain(|a| !ours(a, &["noise", "random_walk", "unit"]));
+                                .retain(|a| !ours(a, &["noise", "random_walk", "unit", "angle"]));
                             let ident =
                                 f.ident.clone().unwrap_or_else(|| Ident::new("_", f.span()));
                             if let Type::Reference(r) = &f.ty {
@@ -269,6 +299,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                                     noise,
                                     random_walk,
                                     unit,
+                                    angle,
                                 }),
                                 Ok(Ty::Struct(_)) => {}
                                 // A generic struct is reported as such, not field by field.
@@ -302,6 +333,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                 item_names.push(f.sig.ident.clone());
                 let mut kind = FnKind::Helper;
                 let mut noise = None;
+                let mut angle = false;
                 let kinds = f
                     .attrs
                     .iter()
@@ -322,9 +354,37 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                     } else if a.path().is_ident("measurement") {
                         kind = FnKind::Measurement;
                         noise = parse_noise(a, errors);
+                        angle = measurement_angle(a);
                     }
                 }
                 f.attrs.retain(|a| !ours(a, &["process", "measurement"]));
+                // `#[dt]` on an argument gives it the step-length role; taken off the signature.
+                let mut dt = None;
+                for arg in f.sig.inputs.iter_mut() {
+                    let FnArg::Typed(pt) = arg else { continue };
+                    let marked: Vec<Attribute> = pt
+                        .attrs
+                        .iter()
+                        .filter(|a| a.path().is_ident("dt"))
+                        .cloned()
+                        .collect();
+                    pt.attrs.retain(|a| !a.path().is_ident("dt"));
+                    for a in &marked {
+                        if !matches!(a.meta, syn::Meta::Path(_)) {
+                            errors.spanned(a, "#[dt] takes no arguments: it marks the step length");
+                        }
+                        if kind != FnKind::Process {
+                            errors.spanned(a, "#[dt] marks the step length of the #[process] function; a measurement has none");
+                        }
+                        match (&dt, &*pt.pat) {
+                            (Some(_), _) => {
+                                errors.spanned(a, "only one argument can be the step length #[dt]")
+                            }
+                            (None, Pat::Ident(pi)) => dt = Some(pi.ident.clone()),
+                            (None, _) => {}
+                        }
+                    }
+                }
                 // Helpers are parsed leniently: a helper the model never calls may use any Rust;
                 // its problems are reported where it is called.
                 let mut local = Errors::default();
@@ -333,7 +393,17 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                 } else {
                     &mut *errors
                 };
-                if let Some(func) = parse_function(f, kind, noise, &struct_names, &consts, sink) {
+                if let Some(mut func) = parse_function(f, kind, noise, &struct_names, &consts, sink)
+                {
+                    func.angle = angle;
+                    if kind == FnKind::Process {
+                        func.dt = dt.or_else(|| {
+                            func.args
+                                .iter()
+                                .find(|a| a.ident == "dt")
+                                .map(|a| a.ident.clone())
+                        });
+                    }
                     functions.push(func);
                 } else if kind == FnKind::Helper {
                     helper_errors.push((f.sig.ident.to_string(), local.list));
@@ -527,5 +597,7 @@ fn parse_function(
         ret_site,
         body: (*f.block).clone(),
         noise,
+        angle: false,
+        dt: None,
     })
 }

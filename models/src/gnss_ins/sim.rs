@@ -394,7 +394,7 @@ mod tests {
         }
         for days in [0, 1, 59, 365, 366, 10_000, 16_620] {
             let (y, m, d) = civil_from_days(days);
-            assert_eq!(super::super::days_since_gps_epoch(y, m, d), days);
+            assert_eq!(super::super::read::days_since_gps_epoch(y, m, d), days);
         }
     }
 

@@ -29,7 +29,7 @@ use super::{
 use crate::strapdown::ImuNoise;
 
 /// The documented template: every key with its default.
-pub const TEMPLATE: &str = include_str!("../../examples/gnss-ins.toml");
+pub const TEMPLATE: &str = include_str!("../../../examples/gnss-ins.toml");
 
 /// A value given in the settings, or estimated from the data.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -107,7 +107,9 @@
 //! `predict(&Input, dt, …)` with the declared noise unless `set_noise` replaces it, one
 //! `update_<measurement>(z, …)` per measurement with a declared σ and
 //! `update_<measurement>_with(z, &R, …)` for every one (z as the measurement function returns
-//! it), and `state()` / `sigma()` as the state struct.
+//! it), and `state()` / `sigma()` as the state struct. It also gets `Model`, the module as one
+//! value for generic code ([`spec::ModelSpec`]: its process, names, units and measurements), and
+//! every `…Params` struct implements [`spec::ParamSet`] (built from plain numbers).
 //!
 //! # The runtime
 //!
@@ -150,6 +152,7 @@ pub mod model;
 pub mod monte_carlo;
 pub mod noise;
 pub mod smoother;
+pub mod spec;
 pub mod symbolic;
 pub mod ukf;
 
@@ -180,6 +183,7 @@ pub mod __private {
     pub use crate::ekf::{Ekf, Innovation, Update, UpdateReport};
     pub use crate::error::Error;
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
+    pub use crate::spec::{MeasurementVisitor, ModelSpec, ParamSet, ParamValue};
     pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, SymbolicFunction};
     pub use estimator_macros::__model_with_helpers as model_with_helpers;
     pub use nalgebra;

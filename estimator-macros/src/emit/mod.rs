@@ -1,11 +1,13 @@
 //! Emission: the generated items appended to the user's module. One file per generated item:
 //! [`layout`] (struct layouts), [`function`] (value and Jacobians), [`covariance`] (structured
-//! covariance products), [`symbolic`] (the symbolic data), [`filter`] (the typed filter).
+//! covariance products), [`symbolic`] (the symbolic data), [`filter`] (the typed filter),
+//! [`spec`] (the model as one value for generic code).
 
 pub mod covariance;
 pub mod filter;
 pub mod function;
 pub mod layout;
+pub mod spec;
 pub mod symbolic;
 
 use proc_macro2::TokenStream;
@@ -293,6 +295,7 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
         });
     }
     out.extend(filter::filter(c, lowered));
+    out.extend(spec::spec(c, lowered));
     // The generated code evaluates the user's functions symbolically and never calls them; a
     // reference here makes them (and the helpers and consts they use) live, so a model in a
     // binary crate compiles without dead-code warnings.

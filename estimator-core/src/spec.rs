@@ -1,0 +1,118 @@
+//! A `#[model]` module as one value, for generic code over any model (the command-line program
+//! `estimator-cli` is one): [`ModelSpec`] names the process, the state and input components and
+//! the symbolic forms, and hands each measurement to a [`MeasurementVisitor`]; [`ParamSet`]
+//! builds a model function's runtime parameters from plain numbers.
+//!
+//! `#[model]` implements [`ModelSpec`] for the unit struct `Model` it adds to a module with a
+//! process, and [`ParamSet`] for every `…Params` struct.
+//!
+//! # Example
+//!
+//! ```
+//! use estimator_core::model;
+//! use estimator_core::spec::{MeasurementVisitor, ModelSpec, ParamSet};
+//! use estimator_core::Measurement;
+//!
+//! #[model]
+//! pub mod cart {
+//!     pub struct State {
+//!         pub p: f64,
+//!         pub v: f64,
+//!     }
+//!     #[process]
+//!     pub fn step(x: &State, dt: f64) -> State {
+//!         State { p: x.p + x.v * dt, v: x.v }
+//!     }
+//!     #[measurement(std = 0.5)]
+//!     pub fn position(x: &State) -> f64 {
+//!         x.p
+//!     }
+//! }
+//!
+//! struct Names(Vec<&'static str>);
+//! impl MeasurementVisitor<2> for Names {
+//!     fn visit<M, const NZ: usize>(&mut self, m: M)
+//!     where
+//!         M: Measurement<2, NZ, Params: ParamSet> + 'static,
+//!     {
+//!         self.0.push(m.symbolic().name);
+//!     }
+//! }
+//! let mut names = Names(Vec::new());
+//! cart::Model::measurements(&mut names);
+//! assert_eq!(names.0, ["position"]);
+//! assert_eq!(<cart::Model as ModelSpec<2, 0>>::STATE_NAMES, ["p", "v"]);
+//! assert_eq!(cart::StepParams::FIELDS, [("dt", 1)]);
+//! assert_eq!(cart::StepParams::from_values(&[0.1]), Some(cart::StepParams { dt: 0.1 }));
+//! ```
+
+use nalgebra::SMatrix;
+
+use crate::model::{Measurement, Process};
+use crate::symbolic::SymbolicFunction;
+
+/// A model of `NX` states and `NU` inputs: its process, names, units and measurements.
+pub trait ModelSpec<const NX: usize, const NU: usize> {
+    /// The process model.
+    type Process: Process<NX, NU, Params: ParamSet> + Default + 'static;
+    /// The module's name (`crane`).
+    const NAME: &'static str;
+    /// The state components, flattened.
+    const STATE_NAMES: &'static [&'static str];
+    /// The unit of each state component (empty where none is declared).
+    const STATE_UNITS: &'static [&'static str];
+    /// The input components, flattened (none without an input).
+    const INPUT_NAMES: &'static [&'static str];
+    /// The unit of each input component.
+    const INPUT_UNITS: &'static [&'static str];
+    /// The symbolic form of every function: the process first, then the measurements.
+    const SYMBOLIC: &'static [&'static SymbolicFunction];
+    /// Hands every measurement to `visitor`, in the module's order.
+    fn measurements<V: MeasurementVisitor<NX>>(visitor: &mut V);
+}
+
+/// Generic code run on each measurement of a [`ModelSpec`].
+pub trait MeasurementVisitor<const NX: usize> {
+    /// Called once per measurement, in the module's order.
+    fn visit<M, const NZ: usize>(&mut self, m: M)
+    where
+        M: Measurement<NX, NZ, Params: ParamSet> + 'static;
+}
+
+/// A model function's runtime parameters, built from numbers.
+pub trait ParamSet: Sized {
+    /// Each parameter's name and number of components, in argument order.
+    const FIELDS: &'static [(&'static str, usize)];
+    /// The parameters from the concatenation of their components in [`FIELDS`](Self::FIELDS)
+    /// order (a matrix row by row); `None` when `values` has the wrong length.
+    fn from_values(values: &[f64]) -> Option<Self>;
+}
+
+impl ParamSet for () {
+    const FIELDS: &'static [(&'static str, usize)] = &[];
+    fn from_values(values: &[f64]) -> Option<Self> {
+        values.is_empty().then_some(())
+    }
+}
+
+/// A runtime parameter's type: `f64` or a fixed-size nalgebra matrix.
+pub trait ParamValue: Sized {
+    /// The number of components.
+    const LEN: usize;
+    /// The value from its components (a matrix row by row); `values` has [`LEN`](Self::LEN).
+    fn from_row_slice(values: &[f64]) -> Self;
+}
+
+impl ParamValue for f64 {
+    const LEN: usize = 1;
+    fn from_row_slice(values: &[f64]) -> Self {
+        values[0]
+    }
+}
+
+impl<const R: usize, const C: usize> ParamValue for SMatrix<f64, R, C> {
+    const LEN: usize = R * C;
+    fn from_row_slice(values: &[f64]) -> Self {
+        SMatrix::<f64, R, C>::from_row_slice(values)
+    }
+}

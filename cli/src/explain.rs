@@ -15,6 +15,7 @@ use estimator_core::symbolic::{Jacobian, Kind, SymbolicFunction};
 use serde_json::{json, Map, Value};
 
 use crate::list::{info_json, names};
+use crate::entry::Entry;
 use crate::registry::{self, Model, Params};
 use crate::tuning::print_defaults;
 use crate::CliError;
@@ -37,17 +38,17 @@ pub struct ExplainArgs {
 }
 
 /// Explains a model.
-pub fn explain(args: &ExplainArgs) -> Result<(), CliError> {
-    let model = registry::find(&args.model)?;
+pub fn explain(models: &[Entry], args: &ExplainArgs) -> Result<(), CliError> {
+    let model = registry::find(models, &args.model)?;
     let text = if let Some(point) = &args.at {
-        let v = evaluate_at(model.as_ref(), point)?;
+        let v = evaluate_at(model, point)?;
         pretty(&v)?
     } else if args.json {
-        pretty(&explain_json(model.as_ref()))?
+        pretty(&explain_json(model))?
     } else if args.latex {
-        explain_latex(model.as_ref())
+        explain_latex(model)
     } else {
-        explain_text(model.as_ref())
+        explain_text(model)
     };
     crate::table::write_text(Path::new("-"), &text)
 }
@@ -90,7 +91,7 @@ fn explain_text(model: &dyn Model) -> String {
             params.join(", ")
         }
     );
-    for f in i.symbolic {
+    for f in &i.symbolic {
         let _ = writeln!(s, "{f}");
     }
     s.push_str(&print_defaults(i.name, &model.tuning()));
@@ -100,7 +101,7 @@ fn explain_text(model: &dyn Model) -> String {
 fn explain_latex(model: &dyn Model) -> String {
     let i = model.info();
     let mut s = format!("% {}: {}\n", i.name, i.description);
-    for f in i.symbolic {
+    for f in &i.symbolic {
         let prime = if f.kind == Kind::Process { "^+" } else { "" };
         let _ = writeln!(s, "% {}({})", f.name, f.params.join(", "));
         s.push_str("\\begin{aligned}\n");
@@ -346,7 +347,7 @@ pub fn evaluate_at(model: &dyn Model, path: &Path) -> Result<Value, CliError> {
     let evals = model.evaluate(&x, &u, &params)?;
     let functions: Vec<Value> = evals
         .iter()
-        .zip(i.symbolic)
+        .zip(&i.symbolic)
         .map(|(e, f)| {
             let mut o = json!({
                 "name": e.function,

@@ -1,8 +1,62 @@
-//! The library part of the `estimator` command-line program: its error type and its SVG plots,
-//! which the book's figures (crate `estimator-book`) draw with too. The program itself is
-//! `src/main.rs`.
+//! The `estimator` command-line program as a library: the program itself
+//! ([`program::estimator`], which `src/main.rs` runs), and [`main`], which gives a binary crate
+//! of its own the commands `list`, `explain`, `simulate`, `run` (with plots) for its own
+//! `#[model]` modules, one [`entry!`] each:
+//!
+//! ```ignore
+//! fn main() -> std::process::ExitCode {
+//!     estimator_cli::main(&[estimator_cli::entry!(my_model)])
+//! }
+//! ```
+//!
+//! Its error type and its SVG plots are public too: the book's figures (crate
+//! `estimator-book`) draw with them.
 
+mod ahrs;
+mod builtin;
+mod demo;
+mod entry;
 pub mod error;
+mod explain;
+mod gnss;
+mod gnss_ins;
+mod list;
 pub mod plot;
+pub mod program;
+mod progress;
+mod registry;
+mod registry_ahrs;
+mod registry_ins;
+mod registry_lever;
+mod registry_tight;
+mod run;
+mod simulate;
+mod simulate_log;
+mod table;
+mod tuning;
 
+use std::path::PathBuf;
+
+pub use entry::{main, run_with, EkfModel, Entry, ExactQ, Param, SensorSpec, Simulator};
 pub use error::CliError;
+pub use registry::{Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim, SimOptions, Var};
+pub use tuning::{Key, Tuning, Value};
+
+/// An output path argument: `-` is standard output.
+pub fn is_stdout(p: &std::path::Path) -> bool {
+    p == std::path::Path::new("-")
+}
+
+/// Writes `text` to standard output; a closed pipe (`| head`) is an error, not a panic.
+pub fn print_out(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| CliError::io(std::path::Path::new("<stdout>"), e))
+}
+
+/// Resolves a path argument that may be absent.
+pub fn path_or(p: &Option<PathBuf>, default: &str) -> PathBuf {
+    p.clone().unwrap_or_else(|| PathBuf::from(default))
+}

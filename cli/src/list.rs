@@ -5,7 +5,8 @@ use std::fmt::Write as _;
 use clap::Args;
 use serde_json::json;
 
-use crate::registry::{self, Info, Var};
+use crate::entry::Entry;
+use crate::registry::{Info, Var};
 use crate::CliError;
 
 /// Arguments of `estimator list`.
@@ -17,8 +18,7 @@ pub struct ListArgs {
 }
 
 /// Lists the ready-made models.
-pub fn list(args: &ListArgs) -> Result<(), CliError> {
-    let models = registry::all();
+pub fn list(models: &[Entry], args: &ListArgs) -> Result<(), CliError> {
     let infos: Vec<&Info> = models.iter().map(|m| m.info()).collect();
     let text = if args.json {
         let v: Vec<serde_json::Value> = infos.iter().map(|i| info_json(i)).collect();

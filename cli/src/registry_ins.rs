@@ -133,7 +133,7 @@ fn info() -> &'static Info {
                 extra: vec![],
             },
         ],
-        symbolic: es::SYMBOLIC,
+        symbolic: es::SYMBOLIC.to_vec(),
     })
 }
 

@@ -62,7 +62,7 @@ fn info() -> &'static Info {
                     extra: vec![],
                 },
             ],
-            symbolic: es::SYMBOLIC,
+            symbolic: es::SYMBOLIC.to_vec(),
         }
     })
 }

@@ -79,7 +79,7 @@ fn info() -> &'static Info {
                 columns: vars(&["pseudorange"], &["m"]),
                 extra: vars(&SAT, &["m", "m", "m", "m/s", "m/s", "m/s"]),
             }],
-            symbolic: es::SYMBOLIC,
+            symbolic: es::SYMBOLIC.to_vec(),
         }
     })
 }

@@ -27,6 +27,7 @@ use clap::Args;
 use estimator_core::consistency::{bounds, mean_bounds};
 
 use crate::plot::{Panel, Series};
+use crate::entry::Entry;
 use crate::registry::{self, Estimate, Info, Log, Model, Var};
 use crate::table::{self, Table};
 use crate::tuning::{print_defaults, Tuning};
@@ -297,8 +298,8 @@ fn build_log(info: &Info, table: &mut Table, cols: &Columns, skip: bool) -> Resu
 }
 
 /// Runs a model's filter over a log.
-pub fn run(args: &RunArgs) -> Result<(), CliError> {
-    let model = registry::find(&args.model)?;
+pub fn run(models: &[Entry], args: &RunArgs) -> Result<(), CliError> {
+    let model = registry::find(models, &args.model)?;
     let keys = model.tuning();
     if args.print_config {
         return table::write_text(Path::new("-"), &print_defaults(&args.model, &keys));
@@ -325,7 +326,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     if let Some(svg) = &args.plot {
         crate::plot::write_svg(svg, &panels(info, &log, &estimates))?;
     }
-    let summary = summary(model.as_ref(), &table, &cols, &log, &estimates)?;
+    let summary = summary(model, &table, &cols, &log, &estimates)?;
     // The summary goes to standard error when the estimates go to standard output.
     if args.output.as_deref().is_some_and(crate::is_stdout) {
         eprint!("{summary}");

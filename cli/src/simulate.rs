@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use crate::entry::Entry;
 use crate::registry::{self, SimOptions};
 use crate::CliError;
 
@@ -49,8 +50,8 @@ pub fn parse_outage(s: &str) -> Result<(f64, f64), CliError> {
 }
 
 /// Simulates a model.
-pub fn simulate(args: &SimulateArgs) -> Result<(), CliError> {
-    let model = registry::find(&args.model)?;
+pub fn simulate(models: &[Entry], args: &SimulateArgs) -> Result<(), CliError> {
+    let model = registry::find(models, &args.model)?;
     let outages = args
         .outage
         .iter()

@@ -1,0 +1,843 @@
+//! A `#[model]` module on the command line: [`entry!`](crate::entry!) makes an [`Entry`] of it
+//! (an [`EkfModel`] built from what the macro generates — the names and units of the state and
+//! input, the symbolic forms, the process and the measurements with their parameter structs),
+//! and [`main`] gives a binary crate the commands `list`, `explain`, `simulate` and `run` over
+//! its entries. The `estimator` program registers its ready-made models the same way.
+//!
+//! The filter runs over a log row by row: the process predicts from one row's time to the next
+//! with the earlier row's inputs (an input reading holds over [t, t + dt], as the simulators
+//! define it), then every sensor with cells in the row is fused in the order the entry lists
+//! them.
+#![allow(non_snake_case)]
+
+use std::marker::PhantomData;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use estimator_core::nalgebra::{SMatrix, SVector};
+use estimator_core::spec::{MeasurementVisitor, ModelSpec, ParamSet};
+use estimator_core::symbolic::SymbolicFunction;
+use estimator_core::{Ekf, Gate, Gated, Measurement, Process, ProcessNoise};
+
+use crate::registry::{
+    param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim,
+    SimOptions, Var,
+};
+use crate::tuning::{Key, Tuning, Value};
+use crate::CliError;
+
+/// An [`Entry`] for the `#[model]` module at `path`, with options given as `key = value`, each
+/// a method of [`EkfModel`] with one argument:
+///
+/// ```ignore
+/// entry!(my_model)
+/// entry!(my_model, name = "cart", x0 = [0.0, 1.0], sigma0 = [5.0, 1.0], simulate = my_sim)
+/// entry!(my_model, sensor = SensorSpec::new("range").columns(&["r"], &["m"]))
+/// ```
+#[macro_export]
+macro_rules! entry {
+    ($($m:ident)::+ $(, $key:ident = $value:expr)* $(,)?) => {
+        $crate::Entry::from($crate::EkfModel::of($($m)::+::Model)$(.$key($value))*)
+    };
+}
+
+/// A model of the command-line program.
+pub struct Entry(Box<dyn Model>);
+
+impl Entry {
+    /// A model written by hand, behind the [`Model`] trait.
+    pub fn custom(model: impl Model + 'static) -> Entry {
+        Entry(Box::new(model))
+    }
+
+    /// The model.
+    pub fn model(&self) -> &dyn Model {
+        self.0.as_ref()
+    }
+
+    /// Its names, units and symbolic functions.
+    pub fn info(&self) -> &Info {
+        self.0.info()
+    }
+}
+
+impl std::fmt::Debug for Entry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("Entry").field(&self.info().name).finish()
+    }
+}
+
+impl<S: ModelSpec<NX, NU> + 'static, const NX: usize, const NU: usize> From<EkfModel<S, NX, NU>>
+    for Entry
+{
+    fn from(mut m: EkfModel<S, NX, NU>) -> Entry {
+        m.info = m.describe();
+        Entry(Box::new(m))
+    }
+}
+
+/// How a measurement appears on the command line: its CSV columns, its σ, an angle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorSpec {
+    function: &'static str,
+    columns: Option<Vec<Var>>,
+    sigma: Option<Vec<f64>>,
+    angle: Option<usize>,
+}
+
+impl SensorSpec {
+    /// The measurement function `function` (its name in the module, `range`).
+    pub fn new(function: &'static str) -> SensorSpec {
+        SensorSpec {
+            function,
+            columns: None,
+            sigma: None,
+            angle: None,
+        }
+    }
+
+    /// The CSV column of each component of z, with its unit (by default the function's output
+    /// names, without units).
+    pub fn columns(self, names: &[&str], units: &[&'static str]) -> SensorSpec {
+        SensorSpec {
+            columns: Some(vars(names, units)),
+            ..self
+        }
+    }
+
+    /// The default σ of each component (by default the declared one, or 1).
+    pub fn sigma(self, sigma: &[f64]) -> SensorSpec {
+        SensorSpec {
+            sigma: Some(sigma.to_vec()),
+            ..self
+        }
+    }
+
+    /// Component `i` of z is an angle (rad): a reading is moved by whole turns to lie near the
+    /// prediction before it is fused.
+    pub fn angle(self, i: usize) -> SensorSpec {
+        SensorSpec {
+            angle: Some(i),
+            ..self
+        }
+    }
+}
+
+/// Where a runtime parameter of the model's functions comes from (other than `dt`, the time
+/// between rows): the tuning (a default, documented) or each row of the log (columns).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Param {
+    name: &'static str,
+    source: Source,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Source {
+    Tuning(Vec<f64>, String),
+    Row(Vec<Var>),
+}
+
+impl Param {
+    /// Parameter `name` is the tuning key `params.<name>` with this default (a matrix row by
+    /// row) and documentation. A parameter not given is a tuning key of zeros.
+    pub fn tuning(name: &'static str, default: impl Into<Vec<f64>>, doc: &str) -> Param {
+        Param {
+            name,
+            source: Source::Tuning(default.into(), doc.to_string()),
+        }
+    }
+
+    /// Parameter `name` is read from these columns of each row that has the measurement.
+    pub fn row(name: &'static str, columns: &[&str], units: &[&'static str]) -> Param {
+        Param {
+            name,
+            source: Source::Row(vars(columns, units)),
+        }
+    }
+}
+
+/// A simulator: a log with truth (columns `t`, inputs, measurements, `true_<state>`).
+pub type Simulator = fn(&SimOptions) -> Result<Sim, CliError>;
+
+/// The exact discrete Q over dt from the random-walk σ.
+pub type ExactQ<const NX: usize> = fn(f64, &[f64]) -> SMatrix<f64, NX, NX>;
+
+/// The EKF of a `#[model]` module on the command line, with the defaults of its tuning, its
+/// simulator and how its measurements and parameters map to CSV columns. Made by
+/// [`EkfModel::of`] (or [`entry!`](crate::entry!)) with the defaults; each method replaces one.
+pub struct EkfModel<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> {
+    info: Info,
+    name: &'static str,
+    description: &'static str,
+    process: S::Process,
+    /// Every measurement of the module, in its order, with how it appears.
+    sensors: Vec<(Box<dyn DynSensor<NX>>, SensorSpec)>,
+    /// The measurements used, by name, in this order (`None`: all).
+    selected: Option<Vec<&'static str>>,
+    params: Vec<Param>,
+    x0: [f64; NX],
+    sigma0: [f64; NX],
+    /// σ of the white noise on each input; `None`: the model's declared value.
+    q: Option<[f64; NU]>,
+    /// σ of each state's random walk per √s; `None`: the model's declared value.
+    random_walk: Option<[f64; NX]>,
+    exact_q: Option<ExactQ<NX>>,
+    simulate: Option<Simulator>,
+    state_units: Option<&'static [&'static str]>,
+    input_units: Option<&'static [&'static str]>,
+    spec: PhantomData<S>,
+}
+
+impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU> {
+    /// The model `spec` (a module's generated `Model`) with the defaults: named after its
+    /// module, every measurement with its output names as columns, x₀ = 0, σ₀ = 1, the
+    /// declared Q and R (σ = 1 where the model declares none), every parameter a tuning key of
+    /// zeros, no simulator.
+    pub fn of(spec: S) -> Self {
+        let _ = spec;
+        let mut collect = Collect(Vec::new());
+        S::measurements(&mut collect);
+        let sensors = collect
+            .0
+            .into_iter()
+            .map(|s| {
+                let spec = SensorSpec::new(s.symbolic().name);
+                (s, spec)
+            })
+            .collect();
+        EkfModel {
+            info: Info {
+                name: S::NAME,
+                description: "",
+                states: Vec::new(),
+                inputs: Vec::new(),
+                sensors: Vec::new(),
+                symbolic: Vec::new(),
+            },
+            name: S::NAME,
+            description: "",
+            process: S::Process::default(),
+            sensors,
+            selected: None,
+            params: Vec::new(),
+            x0: [0.0; NX],
+            sigma0: [1.0; NX],
+            q: None,
+            random_walk: None,
+            exact_q: None,
+            simulate: None,
+            state_units: None,
+            input_units: None,
+            spec: PhantomData,
+        }
+    }
+
+    /// The name on the command line (by default the module's).
+    pub fn name(self, name: &'static str) -> Self {
+        EkfModel { name, ..self }
+    }
+
+    /// One line for `list` and `explain`.
+    pub fn description(self, description: &'static str) -> Self {
+        EkfModel {
+            description,
+            ..self
+        }
+    }
+
+    /// The default initial state x₀.
+    pub fn x0(self, x0: [f64; NX]) -> Self {
+        EkfModel { x0, ..self }
+    }
+
+    /// The default initial σ of each state (P₀ = diag σ²).
+    pub fn sigma0(self, sigma0: [f64; NX]) -> Self {
+        EkfModel { sigma0, ..self }
+    }
+
+    /// The default σ of the white noise on each input (instead of the declared one).
+    pub fn q(self, q: [f64; NU]) -> Self {
+        EkfModel { q: Some(q), ..self }
+    }
+
+    /// The default random-walk σ of each state per √s (instead of the declared one).
+    pub fn random_walk(self, random_walk: [f64; NX]) -> Self {
+        EkfModel {
+            random_walk: Some(random_walk),
+            ..self
+        }
+    }
+
+    /// Q over dt from the random-walk σ, where the model has an exact discrete form (the cross
+    /// terms a diagonal random walk leaves out).
+    pub fn exact_q(self, exact_q: ExactQ<NX>) -> Self {
+        EkfModel {
+            exact_q: Some(exact_q),
+            ..self
+        }
+    }
+
+    /// The simulator of `simulate`.
+    pub fn simulate(self, simulate: Simulator) -> Self {
+        EkfModel {
+            simulate: Some(simulate),
+            ..self
+        }
+    }
+
+    /// The measurements used, in this order (by default every one of the module).
+    pub fn sensors(self, functions: &[&'static str]) -> Self {
+        EkfModel {
+            selected: Some(functions.to_vec()),
+            ..self
+        }
+    }
+
+    /// How one measurement appears (its columns, σ, angle).
+    pub fn sensor(mut self, spec: SensorSpec) -> Self {
+        if let Some(s) = self.sensors.iter_mut().find(|s| s.1.function == spec.function) {
+            s.1 = spec;
+        }
+        self
+    }
+
+    /// Where one runtime parameter comes from.
+    pub fn param(mut self, param: Param) -> Self {
+        self.params.retain(|p| p.name != param.name);
+        self.params.push(param);
+        self
+    }
+
+    /// The units of the state components (by default the model's `#[unit]`s).
+    pub fn state_units(self, units: &'static [&'static str]) -> Self {
+        EkfModel {
+            state_units: Some(units),
+            ..self
+        }
+    }
+
+    /// The units of the input components (by default the model's `#[unit]`s).
+    pub fn input_units(self, units: &'static [&'static str]) -> Self {
+        EkfModel {
+            input_units: Some(units),
+            ..self
+        }
+    }
+
+    /// The measurements used, in order.
+    fn used(&self) -> Vec<&(Box<dyn DynSensor<NX>>, SensorSpec)> {
+        match &self.selected {
+            None => self.sensors.iter().collect(),
+            Some(names) => names
+                .iter()
+                .filter_map(|n| self.sensors.iter().find(|s| s.1.function == *n))
+                .collect(),
+        }
+    }
+
+    fn row_param(&self, name: &str) -> Option<&[Var]> {
+        self.params.iter().find_map(|p| match &p.source {
+            Source::Row(c) if p.name == name => Some(c.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// Names, units, columns and symbolic forms, from the module and the options.
+    fn describe(&self) -> Info {
+        let sensors = self
+            .used()
+            .iter()
+            .map(|(s, spec)| SensorInfo {
+                function: s.symbolic().name,
+                columns: spec
+                    .columns
+                    .clone()
+                    .unwrap_or_else(|| vars(s.symbolic().outputs, &[])),
+                extra: s
+                    .fields()
+                    .iter()
+                    .filter_map(|(name, _)| self.row_param(name))
+                    .flat_map(|c| c.iter().cloned())
+                    .collect(),
+            })
+            .collect();
+        let mut symbolic = vec![self.process.symbolic()];
+        symbolic.extend(self.used().iter().map(|s| s.0.symbolic()));
+        Info {
+            name: self.name,
+            description: self.description,
+            states: vars(S::STATE_NAMES, self.state_units.unwrap_or(S::STATE_UNITS)),
+            inputs: vars(S::INPUT_NAMES, self.input_units.unwrap_or(S::INPUT_UNITS)),
+            sensors,
+            symbolic,
+        }
+    }
+
+    /// Every runtime parameter of the functions used, with its size, in order of first use.
+    fn fields(&self) -> Vec<(&'static str, usize)> {
+        let mut all: Vec<(&'static str, usize)> = Vec::new();
+        let used = self.used();
+        let lists = std::iter::once(<S::Process as Process<NX, NU>>::Params::FIELDS)
+            .chain(used.iter().map(|s| s.0.fields()));
+        for f in lists.flatten() {
+            if !all.iter().any(|a| a.0 == f.0) {
+                all.push(*f);
+            }
+        }
+        all
+    }
+
+    /// The parameters that are tuning keys: (name, default, doc).
+    fn tuning_params(&self) -> Vec<(&'static str, Vec<f64>, String)> {
+        self.fields()
+            .into_iter()
+            .filter(|(name, _)| *name != "dt" && self.row_param(name).is_none())
+            .map(|(name, n)| {
+                match self.params.iter().find_map(|p| match &p.source {
+                    Source::Tuning(d, doc) if p.name == name => Some((d.clone(), doc.clone())),
+                    _ => None,
+                }) {
+                    Some((d, doc)) => (name, d, doc),
+                    None => (
+                        name,
+                        vec![0.0; n],
+                        format!("parameter `{name}` of the model's functions"),
+                    ),
+                }
+            })
+            .collect()
+    }
+
+    /// The defaults of Q: (input σ, random-walk σ).
+    fn default_q(&self) -> (Vec<f64>, Vec<f64>) {
+        let declared = self.process.default_noise();
+        let q = match self.q {
+            Some(q) => q.to_vec(),
+            None => declared.input_variance.iter().map(|v| v.sqrt()).collect(),
+        };
+        let rw = match self.random_walk {
+            Some(r) => r.to_vec(),
+            None => declared.random_walk.iter().map(|v| v.sqrt()).collect(),
+        };
+        (q, rw)
+    }
+
+    fn params_of(&self, tuning: &Tuning) -> Result<Params, CliError> {
+        let mut p = Params::new();
+        for (name, default, _) in self.tuning_params() {
+            let v = if default.len() == 1 {
+                vec![tuning.num(&format!("params.{name}"))?]
+            } else {
+                tuning.array(&format!("params.{name}"))?.to_vec()
+            };
+            p.insert(name.to_string(), v);
+        }
+        Ok(p)
+    }
+}
+
+/// The values of `fields` in order, each from `get(name, size)`.
+fn values(fields: &[(&str, usize)], mut get: impl FnMut(&str, usize) -> Vec<f64>) -> Vec<f64> {
+    fields.iter().flat_map(|&(n, len)| get(n, len)).collect()
+}
+
+/// A parameter struct from its values.
+fn build<P: ParamSet>(v: &[f64]) -> Result<P, CliError> {
+    P::from_values(v).ok_or_else(|| {
+        CliError::Run(format!(
+            "internal: {} parameter values where {} are needed",
+            v.len(),
+            P::FIELDS.iter().map(|f| f.1).sum::<usize>()
+        ))
+    })
+}
+
+impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<S, NX, NU> {
+    fn info(&self) -> &Info {
+        &self.info
+    }
+
+    fn tuning(&self) -> Vec<Key> {
+        let i = &self.info;
+        let mut k = vec![Key::num(
+            "gate",
+            0.9999,
+            "probability of the χ² gate on every update (1: no gating)",
+        )];
+        for (s, v) in i.states.iter().zip(self.x0) {
+            k.push(Key::num(
+                format!("x0.{}", s.name),
+                v,
+                format!("initial {} ({})", s.name, s.unit),
+            ));
+        }
+        for (s, v) in i.states.iter().zip(self.sigma0) {
+            k.push(Key::num(
+                format!("sigma0.{}", s.name),
+                v,
+                format!("initial σ of {} ({}); P₀ = diag(σ²)", s.name, s.unit),
+            ));
+        }
+        let (q, rw) = self.default_q();
+        for (s, v) in i.inputs.iter().zip(q) {
+            k.push(Key::num(
+                format!("q.{}", s.name),
+                v,
+                format!("white-noise σ of input {} ({})", s.name, s.unit),
+            ));
+        }
+        for (s, v) in i.states.iter().zip(rw) {
+            k.push(Key::num(
+                format!("random_walk.{}", s.name),
+                v,
+                format!("random-walk σ of {} ({}/√s)", s.name, s.unit),
+            ));
+        }
+        for (sensor, (s, spec)) in i.sensors.iter().zip(self.used()) {
+            let declared = s.default_sigma();
+            for (c, col) in sensor.columns.iter().enumerate() {
+                let v = spec
+                    .sigma
+                    .as_ref()
+                    .or(declared.as_ref())
+                    .and_then(|s| s.get(c).copied())
+                    .unwrap_or(1.0);
+                k.push(Key::num(
+                    format!("r.{}", col.name),
+                    v,
+                    format!("measurement σ of {} ({})", col.name, col.unit),
+                ));
+            }
+        }
+        for (name, default, doc) in self.tuning_params() {
+            k.push(Key {
+                key: format!("params.{name}"),
+                default: if default.len() == 1 {
+                    Value::Num(default[0])
+                } else {
+                    Value::Array(default)
+                },
+                doc,
+            });
+        }
+        k
+    }
+
+    fn param_len(&self, name: &str) -> usize {
+        self.fields()
+            .iter()
+            .find(|f| f.0 == name)
+            .map_or(1, |f| f.1)
+    }
+
+    fn evaluate(&self, x: &[f64], u: &[f64], params: &Params) -> Result<Vec<Evaluation>, CliError> {
+        let xv = vector::<NX>(x)?;
+        let uv = vector::<NU>(u)?;
+        let dt = params
+            .get("dt")
+            .and_then(|v| v.first().copied())
+            .unwrap_or(0.0);
+        let fields = <S::Process as Process<NX, NU>>::Params::FIELDS;
+        let sp = build(&values(fields, |n, len| match n {
+            "dt" => vec![dt],
+            _ => param(params, n, len),
+        }))?;
+        let tr = self.process.transition(&xv, &uv, &sp);
+        let symbolic = &self.info.symbolic;
+        let mut out = vec![Evaluation {
+            function: symbolic.first().map_or("step", |s| s.name),
+            values: tr.x.iter().copied().collect(),
+            jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
+        }];
+        for (s, f) in self.used().iter().zip(&symbolic[1..]) {
+            let v = values(s.0.fields(), |n, len| param(params, n, len));
+            let (z, H) = s.0.evaluate(&xv, &v)?;
+            out.push(Evaluation {
+                function: f.name,
+                values: z,
+                jacobians: vec![("H", H)],
+            });
+        }
+        Ok(out)
+    }
+
+    fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
+        match self.simulate {
+            Some(simulate) => simulate(opts),
+            None => Err(CliError::Usage(format!(
+                "model `{}` has no simulator",
+                self.info.name
+            ))),
+        }
+    }
+
+    fn run(
+        &self,
+        log: &Log,
+        tuning: &Tuning,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Vec<Estimate>, CliError> {
+        let i = &self.info;
+        let get = |prefix: &str, names: &mut dyn Iterator<Item = &Var>| {
+            names
+                .map(|v| tuning.num(&format!("{prefix}.{}", v.name)))
+                .collect::<Result<Vec<f64>, CliError>>()
+        };
+        let x0 = get("x0", &mut i.states.iter())?;
+        let s0 = get("sigma0", &mut i.states.iter())?;
+        let q = get("q", &mut i.inputs.iter())?;
+        let rw = get("random_walk", &mut i.states.iter())?;
+        let r: Vec<Vec<f64>> = i
+            .sensors
+            .iter()
+            .map(|s| get("r", &mut s.columns.iter()))
+            .collect::<Result<_, _>>()?;
+        let params = self.params_of(tuning)?;
+        let gate = tuning.gate()?;
+        let noise = ProcessNoise {
+            input_variance: vector::<NU>(&q)?.map(|s| s * s),
+            random_walk: vector::<NX>(&rw)?.map(|s| s * s),
+        };
+        let sensors = self.used();
+        let P0 = SMatrix::<f64, NX, NX>::from_diagonal(&vector::<NX>(&s0)?.map(|s| s * s));
+        let mut ekf = Ekf::new(vector::<NX>(&x0)?, P0)?;
+        let step_fields = <S::Process as Process<NX, NU>>::Params::FIELDS;
+        // ANCHOR: cli_run_loop
+        let mut out = Vec::with_capacity(log.t.len());
+        let at = |k: usize, e: CliError| match e {
+            CliError::Run(m) => CliError::Run(format!("at t = {} s: {m}", log.t[k])),
+            e => e,
+        };
+        for k in 0..log.t.len() {
+            progress(k);
+            if k > 0 {
+                let dt = log.t[k] - log.t[k - 1];
+                if dt > 0.0 {
+                    let u = vector::<NU>(&log.u[k - 1])?;
+                    let sp = build(&values(step_fields, |n, len| match n {
+                        "dt" => vec![dt],
+                        _ => param(&params, n, len),
+                    }))?;
+                    match self.exact_q {
+                        None => ekf.predict(&self.process, &u, &sp, &noise),
+                        Some(q) => ekf.predict_with_q(&self.process, &u, &sp, &q(dt, &rw)),
+                    }
+                    .map_err(|e| at(k, e.into()))?;
+                }
+            }
+            let mut nis = Vec::with_capacity(sensors.len());
+            for (j, (s, spec)) in sensors.iter().enumerate() {
+                nis.push(match &log.z[k][j] {
+                    None => None,
+                    Some(z) => {
+                        // z, then the cells of the parameters read from the row.
+                        let (z, mut extra) = z.split_at(i.sensors[j].columns.len().min(z.len()));
+                        let p = values(s.fields(), |n, len| {
+                            if self.row_param(n).is_none() {
+                                return param(&params, n, len);
+                            }
+                            let (v, rest) = extra.split_at(len.min(extra.len()));
+                            extra = rest;
+                            v.to_vec()
+                        });
+                        Some(
+                            s.update(&mut ekf, z, &p, &r[j], gate.as_ref(), spec.angle)
+                                .map_err(|e| at(k, e))?,
+                        )
+                    }
+                });
+            }
+            let nees = match &log.truth {
+                None => None,
+                Some(truth) => Some(
+                    estimator_core::consistency::nees(
+                        &vector::<NX>(&truth[k])?,
+                        ekf.state(),
+                        ekf.covariance(),
+                    )
+                    .map_err(|e| at(k, e.into()))?,
+                ),
+            };
+            out.push(Estimate {
+                x: ekf.state().iter().copied().collect(),
+                sigma: ekf.standard_deviations().iter().copied().collect(),
+                nis,
+                nees,
+            });
+        }
+        // ANCHOR_END: cli_run_loop
+        Ok(out)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// A measurement, type-erased over its dimension.
+
+/// A measurement function behind a trait object of the state dimension alone; its parameters
+/// are given as the values of [`ParamSet::FIELDS`] in order.
+trait DynSensor<const NX: usize> {
+    /// Its symbolic form (name, outputs, parameters).
+    fn symbolic(&self) -> &'static SymbolicFunction;
+    /// Its runtime parameters with their sizes.
+    fn fields(&self) -> &'static [(&'static str, usize)];
+    /// h(x) and H at `x`.
+    fn evaluate(
+        &self,
+        x: &SVector<f64, NX>,
+        params: &[f64],
+    ) -> Result<(Vec<f64>, Vec<Vec<f64>>), CliError>;
+    /// The declared σ of each component, if declared.
+    fn default_sigma(&self) -> Option<Vec<f64>>;
+    /// A (gated) update with `z` and R = diag(σ²): the NIS and whether it was rejected.
+    /// Component `angle` of z is moved by whole turns to lie near h(x).
+    fn update(
+        &self,
+        ekf: &mut Ekf<NX>,
+        z: &[f64],
+        params: &[f64],
+        sigma: &[f64],
+        gate: Option<&Gate>,
+        angle: Option<usize>,
+    ) -> Result<(f64, bool), CliError>;
+}
+
+/// A generated measurement model.
+struct Sensor<M, const NX: usize, const NZ: usize>(M);
+
+/// Collects a module's measurements.
+struct Collect<const NX: usize>(Vec<Box<dyn DynSensor<NX>>>);
+
+impl<const NX: usize> MeasurementVisitor<NX> for Collect<NX> {
+    fn visit<M, const NZ: usize>(&mut self, m: M)
+    where
+        M: Measurement<NX, NZ, Params: ParamSet> + 'static,
+    {
+        self.0.push(Box::new(Sensor::<M, NX, NZ>(m)));
+    }
+}
+
+/// An angle reading moved by whole turns to lie near the prediction.
+fn near(reading: f64, predicted: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    reading + tau * ((predicted - reading) / tau).round()
+}
+
+impl<M, const NX: usize, const NZ: usize> DynSensor<NX> for Sensor<M, NX, NZ>
+where
+    M: Measurement<NX, NZ, Params: ParamSet>,
+{
+    fn symbolic(&self) -> &'static SymbolicFunction {
+        self.0.symbolic()
+    }
+
+    fn fields(&self) -> &'static [(&'static str, usize)] {
+        M::Params::FIELDS
+    }
+
+    fn evaluate(
+        &self,
+        x: &SVector<f64, NX>,
+        params: &[f64],
+    ) -> Result<(Vec<f64>, Vec<Vec<f64>>), CliError> {
+        let o = self.0.observe(x, &build(params)?);
+        Ok((o.z.iter().copied().collect(), rows(&o.H)))
+    }
+
+    fn default_sigma(&self) -> Option<Vec<f64>> {
+        self.0
+            .default_variance()
+            .map(|v| v.iter().map(|v| v.sqrt()).collect())
+    }
+
+    fn update(
+        &self,
+        ekf: &mut Ekf<NX>,
+        z: &[f64],
+        params: &[f64],
+        sigma: &[f64],
+        gate: Option<&Gate>,
+        angle: Option<usize>,
+    ) -> Result<(f64, bool), CliError> {
+        let params = build(params)?;
+        let mut z = vector::<NZ>(z)?;
+        if let Some(i) = angle.filter(|&i| i < NZ) {
+            let zhat = self.0.value(ekf.state(), &params);
+            z[i] = near(z[i], zhat[i]);
+        }
+        let R = SMatrix::<f64, NZ, NZ>::from_diagonal(&vector::<NZ>(sigma)?.map(|s| s * s));
+        match gate {
+            None => {
+                let nu = ekf.update(&self.0, &z, &params, &R)?;
+                Ok((nu.nis, false))
+            }
+            Some(g) => match ekf.update_gated(&self.0, &z, &params, &R, g)? {
+                Gated::Accepted(nu) => Ok((nu.nis, false)),
+                Gated::Rejected { innovation, .. } => Ok((innovation.nis, true)),
+            },
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The program for a binary crate's own models.
+
+/// The commands for a binary crate's own models.
+#[derive(Debug, Parser)]
+#[command(version, about = "State estimation over this program's own models.", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The models, with their states, inputs and measurements.
+    List(crate::list::ListArgs),
+    /// A model's states, inputs, equations and symbolic Jacobians (F, G, each H).
+    Explain(crate::explain::ExplainArgs),
+    /// Truth and noisy sensor data of a model as CSV (a model with a simulator).
+    Simulate(crate::simulate::SimulateArgs),
+    /// Runs a model's filter over a CSV log.
+    Run(crate::run::RunArgs),
+}
+
+/// The command-line program over `models`: `list`, `explain`, `simulate`, `run` (with
+/// `--plot`), parsed from the process's arguments; the exit code is 0 on success, 1 on a
+/// failure at run time (including bad input data), 2 on bad usage.
+///
+/// ```ignore
+/// fn main() -> std::process::ExitCode {
+///     estimator_cli::main(&[estimator_cli::entry!(my_model)])
+/// }
+/// ```
+pub fn main(models: &[Entry]) -> ExitCode {
+    run_with(models, std::env::args_os())
+}
+
+/// [`main`] with the arguments given (the first is the program's name).
+pub fn run_with<I, T>(models: &[Entry], args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let result = match cli.command {
+        Command::List(a) => crate::list::list(models, &a),
+        Command::Explain(a) => crate::explain::explain(models, &a),
+        Command::Simulate(a) => crate::simulate::simulate(models, &a),
+        Command::Run(a) => crate::run::run(models, &a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -2,12 +2,13 @@
 //! [`entry!`](crate::entry!) as a user's own model would be, with its simulator, default x₀,
 //! P₀ and tuning: the crane (four models), the car (four) and the GNSS receiver `gnss-pv`.
 
+use estimator_core::nalgebra::SMatrix;
 use estimator_core::{Layout, Process};
 use estimator_models::gnss::pseudorange::{self as pr, pv};
 use estimator_models::{car, crane};
 
-use crate::entry::{Entry, Param, SensorSpec};
 use crate::entry;
+use crate::entry::{Entry, Param, SensorSpec};
 use crate::registry::{columns, steps, Sim, SimOptions};
 use crate::CliError;
 
@@ -105,7 +106,9 @@ fn ranges() -> SensorSpec {
 }
 
 fn heading() -> SensorSpec {
-    SensorSpec::new("heading").columns(&["heading"], &["rad"]).angle(0)
+    SensorSpec::new("heading")
+        .columns(&["heading"], &["rad"])
+        .angle(0)
 }
 
 fn stations() -> Param {
@@ -159,7 +162,10 @@ fn car_mounted() -> Entry {
         state_units = CAR7_UNITS,
         input_units = ACCEL_UNITS,
         sensor = SensorSpec::new("ranges_and_heading")
-            .columns(&["d1", "d2", "d3", "d4", "heading"], &["m", "m", "m", "m", "rad"])
+            .columns(
+                &["d1", "d2", "d3", "d4", "heading"],
+                &["m", "m", "m", "m", "rad"]
+            )
             .angle(4),
         param = Param::tuning(
             "alpha",
@@ -246,16 +252,32 @@ fn gnss_pv() -> Entry {
             n.s_b.sqrt(),
             n.s_d.sqrt(),
         ],
-        exact_q = |dt, rw| {
-            let d = pr::ProcessNoiseDensities {
-                q_v: rw.get(3).map_or(0.0, |s| s * s),
-                s_b: rw.get(6).map_or(0.0, |s| s * s),
-                s_d: rw.get(7).map_or(0.0, |s| s * s),
-            };
-            pr::discrete_q(dt, &d)
-        },
+        exact_q = gnss_pv_q,
         simulate = sim_gnss_pv,
     )
+}
+
+/// The exact discrete Q of `gnss-pv` over dt from every random-walk σ: per axis i the
+/// velocity's density σ(v[i])² in [`pr::discrete_q`]'s closed form, plus the position's own
+/// random walk σ(p[i])² dt, and the clock's (b, d) block as there.
+#[allow(non_snake_case)]
+fn gnss_pv_q(dt: f64, rw: &[f64]) -> SMatrix<f64, 8, 8> {
+    let s2 = |i: usize| rw.get(i).map_or(0.0, |s| s * s);
+    let clock = pr::ProcessNoiseDensities {
+        q_v: 0.0,
+        s_b: s2(6),
+        s_d: s2(7),
+    };
+    let mut Q = pr::discrete_q(dt, &clock);
+    let (dt2, dt3) = (dt * dt, dt * dt * dt);
+    for i in 0..3 {
+        let q = s2(i + 3);
+        Q[(i, i)] = q * dt3 / 3.0 + s2(i) * dt;
+        Q[(i, i + 3)] = q * dt2 / 2.0;
+        Q[(i + 3, i)] = q * dt2 / 2.0;
+        Q[(i + 3, i + 3)] = q * dt;
+    }
+    Q
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -350,208 +372,207 @@ fn car_truth8(t: &car::Truth) -> Vec<f64> {
     vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy, t.bg]
 }
 
-
 fn sim_crane_accelerating(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use crane::crane as m;
-        let cfg = crane::SimConfig::default();
-        let rows = crane_sim(opts)?
-            .iter()
-            .map(|s| {
-                let range = s.range.filter(|_| !opts.out(s.t));
-                vec![
-                    Some(s.t),
-                    Some(s.accel),
-                    range,
-                    Some(s.d),
-                    Some(s.v),
-                    Some(cfg.accel_bias),
-                ]
-            })
-            .collect();
-        Ok(Sim {
-            columns: columns(&["t", "f", "range"], <m::State as Layout>::NAMES),
-            rows,
+    let cfg = crane::SimConfig::default();
+    let rows = crane_sim(opts)?
+        .iter()
+        .map(|s| {
+            let range = s.range.filter(|_| !opts.out(s.t));
+            vec![
+                Some(s.t),
+                Some(s.accel),
+                range,
+                Some(s.d),
+                Some(s.v),
+                Some(cfg.accel_bias),
+            ]
         })
-    }
+        .collect();
+    Ok(Sim {
+        columns: columns(&["t", "f", "range"], <m::State as Layout>::NAMES),
+        rows,
+    })
+}
 
 fn sim_crane_four_state(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use crane::four_state as m;
-        let cfg = crane::SimConfig::default();
-        let rows = crane_sim(opts)?
-            .iter()
-            .map(|s| {
-                let range = s.range.filter(|_| !opts.out(s.t));
-                vec![
-                    Some(s.t),
-                    range,
-                    Some(s.accel),
-                    Some(s.d),
-                    Some(s.v),
-                    Some(s.a),
-                    Some(cfg.accel_bias),
-                ]
-            })
-            .collect();
-        Ok(Sim {
-            columns: columns(&["t", "range", "f"], <m::State as Layout>::NAMES),
-            rows,
+    let cfg = crane::SimConfig::default();
+    let rows = crane_sim(opts)?
+        .iter()
+        .map(|s| {
+            let range = s.range.filter(|_| !opts.out(s.t));
+            vec![
+                Some(s.t),
+                range,
+                Some(s.accel),
+                Some(s.d),
+                Some(s.v),
+                Some(s.a),
+                Some(cfg.accel_bias),
+            ]
         })
-    }
+        .collect();
+    Ok(Sim {
+        columns: columns(&["t", "range", "f"], <m::State as Layout>::NAMES),
+        rows,
+    })
+}
 
 fn sim_crane_stationary(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use crane::stationary as m;
-        let rows = crane_sim_stationary(opts)?
-            .iter()
-            .map(|s| vec![Some(s.t), s.range.filter(|_| !opts.out(s.t)), Some(s.d)])
-            .collect();
-        Ok(Sim {
-            columns: columns(&["t", "range"], <m::State as Layout>::NAMES),
-            rows,
-        })
-    }
+    let rows = crane_sim_stationary(opts)?
+        .iter()
+        .map(|s| vec![Some(s.t), s.range.filter(|_| !opts.out(s.t)), Some(s.d)])
+        .collect();
+    Ok(Sim {
+        columns: columns(&["t", "range"], <m::State as Layout>::NAMES),
+        rows,
+    })
+}
 
 fn sim_crane_constant_velocity(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use crane::constant_velocity as m;
-        use rand::{Rng, SeedableRng};
-        use rand_distr::StandardNormal;
-        // The model's own process: the speed a random walk of the declared σ, which a
-        // truth of exactly constant speed would leave the filter overcautious about.
-        let cfg = crane::SimConfig::default();
-        let walk = m::Step.default_noise().random_walk[1].sqrt();
-        let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
-        let mut gauss = |sigma: f64| sigma * rng.sample::<f64, _>(StandardNormal);
-        let every = cfg.range_every.max(1);
-        let mut x = m::State {
-            d: cfg.d0,
-            v: cfg.v0,
-        };
-        let n = steps(opts.duration, cfg.dt)?;
-        let mut rows = Vec::with_capacity(n);
-        for k in 0..n {
-            let t = k as f64 * cfg.dt;
-            let range = (k % every == 0).then(|| x.d + gauss(cfg.range_std));
-            rows.push(vec![
-                Some(t),
-                range.filter(|_| !opts.out(t)),
-                Some(x.d),
-                Some(x.v),
-            ]);
-            x = m::step(&x, cfg.dt);
-            x.v += gauss(walk * cfg.dt.sqrt());
-        }
-        Ok(Sim {
-            columns: columns(&["t", "range"], <m::State as Layout>::NAMES),
-            rows,
-        })
+    use rand::{Rng, SeedableRng};
+    use rand_distr::StandardNormal;
+    // The model's own process: the speed a random walk of the declared σ, which a
+    // truth of exactly constant speed would leave the filter overcautious about.
+    let cfg = crane::SimConfig::default();
+    let walk = m::Step.default_noise().random_walk[1].sqrt();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
+    let mut gauss = |sigma: f64| sigma * rng.sample::<f64, _>(StandardNormal);
+    let every = cfg.range_every.max(1);
+    let mut x = m::State {
+        d: cfg.d0,
+        v: cfg.v0,
+    };
+    let n = steps(opts.duration, cfg.dt)?;
+    let mut rows = Vec::with_capacity(n);
+    for k in 0..n {
+        let t = k as f64 * cfg.dt;
+        let range = (k % every == 0).then(|| x.d + gauss(cfg.range_std));
+        rows.push(vec![
+            Some(t),
+            range.filter(|_| !opts.out(t)),
+            Some(x.d),
+            Some(x.v),
+        ]);
+        x = m::step(&x, cfg.dt);
+        x.v += gauss(walk * cfg.dt.sqrt());
     }
+    Ok(Sim {
+        columns: columns(&["t", "range"], <m::State as Layout>::NAMES),
+        rows,
+    })
+}
 
 fn sim_car_compass(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use car::compass as m;
-        let t = |t: &car::Truth| vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy];
-        Ok(Sim {
-            columns: columns(
-                &["t", "a1", "a2", "d1", "d2", "d3", "d4", "heading"],
-                <car::compass::State as Layout>::NAMES,
-            ),
-            rows: car_rows(opts, false, true, t)?,
-        })
-    }
+    let t = |t: &car::Truth| vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy];
+    Ok(Sim {
+        columns: columns(
+            &["t", "a1", "a2", "d1", "d2", "d3", "d4", "heading"],
+            <car::compass::State as Layout>::NAMES,
+        ),
+        rows: car_rows(opts, false, true, t)?,
+    })
+}
 
 fn sim_car_mounted(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use car::mounted as m;
-        let cfg = car_mounted_config(opts)?;
-        let rows = car::simulate(&cfg, opts.seed)
-            .iter()
-            .map(|s| {
-                let z = s.ranges.zip(s.compass).filter(|_| !opts.out(s.t));
-                let mut r = vec![Some(s.t), Some(s.accel[0]), Some(s.accel[1])];
-                for i in 0..4 {
-                    r.push(z.map(|(d, _)| d[i]));
-                }
-                r.push(z.map(|(_, h)| h));
-                let t = &s.truth;
-                r.extend([t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy].map(Some));
-                r
-            })
-            .collect();
-        Ok(Sim {
-            columns: columns(
-                &["t", "a1", "a2", "d1", "d2", "d3", "d4", "heading"],
-                <m::State as Layout>::NAMES,
-            ),
-            rows,
+    let cfg = car_mounted_config(opts)?;
+    let rows = car::simulate(&cfg, opts.seed)
+        .iter()
+        .map(|s| {
+            let z = s.ranges.zip(s.compass).filter(|_| !opts.out(s.t));
+            let mut r = vec![Some(s.t), Some(s.accel[0]), Some(s.accel[1])];
+            for i in 0..4 {
+                r.push(z.map(|(d, _)| d[i]));
+            }
+            r.push(z.map(|(_, h)| h));
+            let t = &s.truth;
+            r.extend([t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy].map(Some));
+            r
         })
-    }
+        .collect();
+    Ok(Sim {
+        columns: columns(
+            &["t", "a1", "a2", "d1", "d2", "d3", "d4", "heading"],
+            <m::State as Layout>::NAMES,
+        ),
+        rows,
+    })
+}
 
 fn sim_car_gyro(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use car::gyro as m;
-        Ok(Sim {
-            columns: columns(
-                &["t", "a1", "a2", "w", "d1", "d2", "d3", "d4"],
-                <car::gyro::State as Layout>::NAMES,
-            ),
-            rows: car_rows(opts, true, false, car_truth8)?,
-        })
-    }
+    Ok(Sim {
+        columns: columns(
+            &["t", "a1", "a2", "w", "d1", "d2", "d3", "d4"],
+            <car::gyro::State as Layout>::NAMES,
+        ),
+        rows: car_rows(opts, true, false, car_truth8)?,
+    })
+}
 
 fn sim_car_both(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use car::both as m;
-        Ok(Sim {
-            columns: columns(
-                &["t", "a1", "a2", "w", "d1", "d2", "d3", "d4", "heading"],
-                <car::both::State as Layout>::NAMES,
-            ),
-            rows: car_rows(opts, true, true, car_truth8)?,
-        })
-    }
+    Ok(Sim {
+        columns: columns(
+            &["t", "a1", "a2", "w", "d1", "d2", "d3", "d4", "heading"],
+            <car::both::State as Layout>::NAMES,
+        ),
+        rows: car_rows(opts, true, true, car_truth8)?,
+    })
+}
 
 fn sim_gnss_pv(opts: &SimOptions) -> Result<Sim, CliError> {
     #[allow(unused_imports)]
     use pv as m;
-        use rand::SeedableRng;
-        let mut cfg = pr::SimConfig::default();
-        cfg.steps = steps(opts.duration, cfg.dt)?;
-        let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
-        let mut rows = Vec::new();
-        for e in pr::simulate(&cfg, &mut rng) {
-            let truth = e.x.iter().map(|&v| Some(v));
-            if opts.out(e.t) || e.observations.is_empty() {
-                let mut r = vec![Some(e.t)];
-                r.extend(std::iter::repeat_n(None, 8));
-                r.extend(truth);
-                rows.push(r);
-                continue;
-            }
-            for o in &e.observations {
-                let mut r = vec![Some(e.t), Some(o.pseudorange), Some(o.range_rate)];
-                r.extend(o.position.iter().chain(o.velocity.iter()).map(|&v| Some(v)));
-                r.extend(truth.clone());
-                rows.push(r);
-            }
+    use rand::SeedableRng;
+    let mut cfg = pr::SimConfig::default();
+    cfg.steps = steps(opts.duration, cfg.dt)?;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
+    let mut rows = Vec::new();
+    for e in pr::simulate(&cfg, &mut rng) {
+        let truth = e.x.iter().map(|&v| Some(v));
+        if opts.out(e.t) || e.observations.is_empty() {
+            let mut r = vec![Some(e.t)];
+            r.extend(std::iter::repeat_n(None, 8));
+            r.extend(truth);
+            rows.push(r);
+            continue;
         }
-        Ok(Sim {
-            columns: columns(
-                &[
-                    "t",
-                    "pseudorange",
-                    "range_rate",
-                    "sat_x",
-                    "sat_y",
-                    "sat_z",
-                    "sat_vx",
-                    "sat_vy",
-                    "sat_vz",
-                ],
-                <pv::State as Layout>::NAMES,
-            ),
-            rows,
-        })
+        for o in &e.observations {
+            let mut r = vec![Some(e.t), Some(o.pseudorange), Some(o.range_rate)];
+            r.extend(o.position.iter().chain(o.velocity.iter()).map(|&v| Some(v)));
+            r.extend(truth.clone());
+            rows.push(r);
+        }
     }
+    Ok(Sim {
+        columns: columns(
+            &[
+                "t",
+                "pseudorange",
+                "range_rate",
+                "sat_x",
+                "sat_y",
+                "sat_z",
+                "sat_vx",
+                "sat_vy",
+                "sat_vz",
+            ],
+            <pv::State as Layout>::NAMES,
+        ),
+        rows,
+    })
+}

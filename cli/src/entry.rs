@@ -295,7 +295,11 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU>
 
     /// How one measurement appears (its columns, σ, angle).
     pub fn sensor(mut self, spec: SensorSpec) -> Self {
-        if let Some(s) = self.sensors.iter_mut().find(|s| s.1.function == spec.function) {
+        if let Some(s) = self
+            .sensors
+            .iter_mut()
+            .find(|s| s.1.function == spec.function)
+        {
             s.1 = spec;
         }
         self

@@ -14,8 +14,8 @@ use clap::Args;
 use estimator_core::symbolic::{Jacobian, Kind, SymbolicFunction};
 use serde_json::{json, Map, Value};
 
-use crate::list::{info_json, names};
 use crate::entry::Entry;
+use crate::list::{info_json, names};
 use crate::registry::{self, Model, Params};
 use crate::tuning::print_defaults;
 use crate::CliError;

@@ -39,7 +39,9 @@ use std::path::PathBuf;
 
 pub use entry::{main, run_with, EkfModel, Entry, ExactQ, Param, SensorSpec, Simulator};
 pub use error::CliError;
-pub use registry::{Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim, SimOptions, Var};
+pub use registry::{
+    Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim, SimOptions, Var,
+};
 pub use tuning::{Key, Tuning, Value};
 
 /// An output path argument: `-` is standard output.

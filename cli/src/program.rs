@@ -14,7 +14,6 @@
 //!
 //! Exit codes: 0 success, 1 failure at run time (including bad input data), 2 bad usage.
 
-
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};

@@ -243,7 +243,6 @@ pub(crate) fn param(p: &Params, name: &str, n: usize) -> Vec<f64> {
     v
 }
 
-
 /// The state, input and measurement names of a generated function, with units.
 pub(crate) fn vars(names: &[&str], units: &[&'static str]) -> Vec<Var> {
     names
@@ -255,8 +254,6 @@ pub(crate) fn vars(names: &[&str], units: &[&'static str]) -> Vec<Var> {
         })
         .collect()
 }
-
-
 
 /// The number of steps of length `dt` in `duration`, or a usage error.
 pub(crate) fn steps(duration: f64, dt: f64) -> Result<usize, CliError> {

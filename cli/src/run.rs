@@ -26,8 +26,8 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use estimator_core::consistency::{bounds, mean_bounds};
 
-use crate::plot::{Panel, Series};
 use crate::entry::Entry;
+use crate::plot::{Panel, Series};
 use crate::registry::{self, Estimate, Info, Log, Model, Var};
 use crate::table::{self, Table};
 use crate::tuning::{print_defaults, Tuning};

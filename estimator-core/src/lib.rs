@@ -120,7 +120,9 @@
 //! `update_<measurement>(z, …)` per measurement with a declared σ and
 //! `update_<measurement>_with(z, &R, …)` for every one (z as the measurement function returns
 //! it), `fuse_<measurement>(z, …, &Update)` with every choice of the step kernel, and
-//! `state()` / `sigma()` as the state struct.
+//! `state()` / `sigma()` as the state struct. It also gets `Model`, the module as one value for
+//! generic code ([`spec::ModelSpec`]: its process, names, units and measurements), and every
+//! `…Params` struct implements [`spec::ParamSet`] (built from plain numbers).
 //!
 //! A hand-written model implements [`Process::transition`] or [`Measurement::observe`] alone;
 //! the other methods have dense defaults.
@@ -167,6 +169,7 @@ pub mod model;
 pub mod monte_carlo;
 pub mod noise;
 pub mod smoother;
+pub mod spec;
 pub mod symbolic;
 pub mod ukf;
 
@@ -197,6 +200,7 @@ pub mod __private {
     pub use crate::ekf::{Ekf, Innovation, Update, UpdateReport};
     pub use crate::error::Error;
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
+    pub use crate::spec::{MeasurementVisitor, ModelSpec, ParamSet, ParamValue};
     pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, Place, RuleUse, SymbolicFunction};
     pub use estimator_macros::__model_with_helpers as model_with_helpers;
     pub use nalgebra;

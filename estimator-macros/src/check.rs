@@ -218,7 +218,7 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
                 if !is_state {
                     errors.at(spec.site, format!("#[random_walk] declares noise driving a state, but `{}` is not the state{}", s.ident,
                         if is_input { "; for white noise on an input use #[noise(std = σ)]" } else { "" }));
-                } else if !process.is_some_and(|p| p.dt_arg().is_some()) {
+                } else if process.is_none_or(|p| p.dt_arg().is_none()) {
                     errors.at(spec.site, "a random walk grows with the step length: the #[process] function needs a runtime parameter `dt: f64` (or another f64 argument marked `#[dt]`)");
                 }
                 noise_len_ok(spec, f.shape, errors, "#[random_walk(std = …)]");

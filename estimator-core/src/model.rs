@@ -166,6 +166,14 @@ pub trait Process<const NX: usize, const NU: usize> {
         None
     }
 
+    /// The parameters of a step of length `dt`, for a process whose only runtime parameter is
+    /// its step length (generated for such a model); `None` where the parameters need more
+    /// than dt. By default none.
+    fn params_for_step(&self, dt: f64) -> Option<Self::Params> {
+        let _ = dt;
+        None
+    }
+
     /// The state components that are angles (radians), marked `#[angle]` in a generated model:
     /// the UKF takes their circular mean and wraps them to (−π, π]. By default none.
     fn angles(&self) -> &'static [usize] {

@@ -205,6 +205,41 @@ impl<const NX: usize, const NU: usize> fmt::Debug for Fusion<NX, NU> {
 }
 
 impl<const NX: usize, const NU: usize> Fusion<NX, NU> {
+    /// A runner for a process whose only runtime parameter is its step length (the `dt` role):
+    /// the parameters of each step are built from its length by the model itself
+    /// ([`Process::params_for_step`]), so no closure is given and none is checked.
+    ///
+    /// Fails with [`Error::InvalidArgument`] for a process whose parameters need more than dt
+    /// (use [`Fusion::new`] with a closure), and if `t0` is not finite.
+    pub fn for_step<P>(
+        ekf: Ekf<NX>,
+        t0: f64,
+        process: P,
+        noise: impl Into<StepNoise<NX, NU>>,
+    ) -> Result<Self>
+    where
+        P: Process<NX, NU> + 'static,
+    {
+        if process.params_for_step(0.0).is_none() {
+            return Err(Error::InvalidArgument {
+                what: "process",
+                reason: "its parameters are more than the step length; give them with Fusion::new",
+            });
+        }
+        let noise = noise.into();
+        let predictor = move |ekf: &mut Ekf<NX>, u: &SVector<f64, NU>, dt: f64| -> Result<()> {
+            let p = process.params_for_step(dt).ok_or(Error::InvalidArgument {
+                what: "process",
+                reason: "it gave no parameters for this step length",
+            })?;
+            match &noise {
+                StepNoise::Diagonal(n) => ekf.predict(&process, u, &p, n),
+                StepNoise::Full(Q) => ekf.predict_with_q(&process, u, &p, &Q(dt)),
+            }
+        };
+        Self::with_predictor(ekf, t0, Box::new(predictor))
+    }
+
     /// A runner with the filter `ekf` at time `t0`, the process model `process`, the closure
     /// building its parameters from a step length dt (e.g. `|dt| StepParams { dt }`), and the
     /// process noise of a step ([`ProcessNoise`] such as `process.default_noise()`, or
@@ -256,11 +291,22 @@ impl<const NX: usize, const NU: usize> Fusion<NX, NU> {
                 StepNoise::Full(Q) => ekf.predict_with_q(&process, u, &p, &Q(dt)),
             }
         };
+        Self::with_predictor(ekf, t0, Box::new(predictor))
+    }
+
+    /// A runner at `t0` around a predictor; `t0` is checked by the constructors.
+    fn with_predictor(ekf: Ekf<NX>, t0: f64, predictor: Predictor<NX, NU>) -> Result<Self> {
+        if !t0.is_finite() {
+            return Err(Error::NonFinite {
+                what: "start time t0",
+                index: 0,
+            });
+        }
         Ok(Fusion {
             ekf,
             t: t0,
             u: (NU == 0).then(SVector::zeros),
-            predictor: Box::new(predictor),
+            predictor,
             sensors: Vec::new(),
             input_stats: SensorStats::default(),
             queue: BinaryHeap::new(),

@@ -171,3 +171,66 @@ fn an_absurd_gap_is_an_error_not_a_hang() {
     assert_eq!(f.ekf().state()[0], 0.0);
     assert_eq!(f.stats(id).unwrap().errors, 1);
 }
+
+#[allow(dead_code)] // only the generated items are used
+#[estimator_macros::model]
+mod drift {
+    pub struct State {
+        #[random_walk(std = 0.1)]
+        pub p: f64,
+    }
+    /// The step length under another name, and a second parameter.
+    #[process]
+    pub fn step(x: &State, #[dt] h: f64, rate: f64) -> State {
+        State { p: x.p + rate * h }
+    }
+}
+
+/// A process whose only parameter is its step length runs without a closure and gives the same
+/// run as one given the closure; a process with more parameters is refused.
+#[test]
+fn the_step_length_role_builds_the_parameters() {
+    use crate::model::Process;
+    assert_eq!(
+        walk::Step.params_for_step(0.25),
+        Some(walk::StepParams { dt: 0.25 })
+    );
+    assert_eq!(drift::Step.params_for_step(0.25), None);
+    assert_eq!(
+        drift::Step.step_length(&drift::StepParams { h: 0.5, rate: 2.0 }),
+        Some(0.5)
+    );
+    let ekf = Ekf::new(Vector1::new(0.0), Matrix1::new(1.0)).unwrap();
+    let noise = walk::Step.default_noise();
+    let mut a = Fusion::for_step(ekf.clone(), 0.0, walk::Step, noise.clone()).unwrap();
+    let mut b = Fusion::new(
+        ekf.clone(),
+        0.0,
+        walk::Step,
+        |dt| walk::StepParams { dt },
+        noise,
+    )
+    .unwrap();
+    let (sa, sb) = (
+        a.add_sensor("position", walk::Position, (), Matrix1::new(0.25), None)
+            .unwrap(),
+        b.add_sensor("position", walk::Position, (), Matrix1::new(0.25), None)
+            .unwrap(),
+    );
+    for k in 1..=20 {
+        let t = 0.3 * k as f64;
+        a.push_measurement(t, sa, &[0.1 * t]).unwrap();
+        b.push_measurement(t, sb, &[0.1 * t]).unwrap();
+    }
+    a.run().unwrap();
+    b.run().unwrap();
+    assert_eq!(a.ekf(), b.ekf());
+    assert_eq!(a.time(), b.time());
+    assert!(matches!(
+        Fusion::for_step(ekf, 0.0, drift::Step, drift::Step.default_noise()),
+        Err(Error::InvalidArgument {
+            what: "process",
+            ..
+        })
+    ));
+}

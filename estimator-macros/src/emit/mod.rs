@@ -116,14 +116,26 @@ fn process_impl(c: &Checked<'_>, l: &Lowered) -> TokenStream {
     let propagate = covariance::propagate(l);
     let input_noise = covariance::input_noise(l);
     // The step length is the argument with the `dt` role (`#[dt]`, or the one named `dt`).
-    let step = match l
+    let dt = l
         .func
         .dt
         .as_ref()
-        .filter(|dt| l.params.iter().any(|p| p.ident == **dt))
-    {
+        .filter(|dt| l.params.iter().any(|p| p.ident == **dt));
+    let step = match dt {
         Some(dt) => quote!(Some(__params.#dt)),
         None => quote!(None),
+    };
+    // A process whose only parameter is the step length builds its parameters from it.
+    let for_step = match (dt, l.params.len()) {
+        (Some(dt), 1) => {
+            let (_, pty) = params_struct(l);
+            quote! {
+                fn params_for_step(&self, __dt: f64) -> Option<Self::Params> {
+                    Some(#pty { #dt: __dt })
+                }
+            }
+        }
+        _ => TokenStream::new(),
     };
     let input_var = match c.input {
         Some(s) => variances(s, |f| f.noise.as_ref()),
@@ -185,6 +197,8 @@ fn process_impl(c: &Checked<'_>, l: &Lowered) -> TokenStream {
             fn step_length(&self, __params: &Self::Params) -> Option<f64> {
                 #step
             }
+
+            #for_step
 
             fn default_noise(&self) -> ::estimator_core::__private::ProcessNoise<#nx, #nu> {
                 ::estimator_core::__private::ProcessNoise {

@@ -23,7 +23,7 @@ use crate::registry::{
     param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim,
     SimOptions, Var,
 };
-use crate::tuning::{Key, Tuning, Value};
+use crate::tuning::{Tuning, Value};
 use crate::CliError;
 
 /// An [`Entry`] for the `#[model]` module at `path`, with options given as `key = value`, each
@@ -429,15 +429,20 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU>
     fn params_of(&self, tuning: &Tuning) -> Result<Params, CliError> {
         let mut p = Params::new();
         for (name, default, _) in self.tuning_params() {
-            let v = if default.len() == 1 {
-                vec![tuning.num(&format!("params.{name}"))?]
-            } else {
-                tuning.array(&format!("params.{name}"))?.to_vec()
+            let v = match tuning.params.get(name) {
+                Some(Value::Num(v)) if default.len() == 1 => vec![*v],
+                Some(Value::Array(a)) if a.len() == default.len() => a.clone(),
+                _ => return Err(CliError::Run(format!("tuning: no `params.{name}`"))),
             };
             p.insert(name.to_string(), v);
         }
         Ok(p)
     }
+}
+
+/// The names of `vars`, in order.
+fn names(vars: &[Var]) -> impl Iterator<Item = &str> {
+    vars.iter().map(|v| v.name.as_str())
 }
 
 /// The values of `fields` in order, each from `get(name, size)`.
@@ -461,41 +466,42 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
         &self.info
     }
 
-    fn tuning(&self) -> Vec<Key> {
+    /// The tuning, built once from the model's names: each state, input, measurement column
+    /// and parameter a key of its section, with the entry's default and the name's unit.
+    fn tuning(&self) -> Tuning {
         let i = &self.info;
-        let mut k = vec![Key::num(
-            "gate",
+        let mut t = Tuning::new(
             0.9999,
             "probability of the χ² gate on every update (1: no gating)",
-        )];
+        );
         for (s, v) in i.states.iter().zip(self.x0) {
-            k.push(Key::num(
-                format!("x0.{}", s.name),
-                v,
+            t.x0.push(
+                &s.name,
+                Value::Num(v),
                 format!("initial {} ({})", s.name, s.unit),
-            ));
+            );
         }
         for (s, v) in i.states.iter().zip(self.sigma0) {
-            k.push(Key::num(
-                format!("sigma0.{}", s.name),
-                v,
+            t.sigma0.push(
+                &s.name,
+                Value::Num(v),
                 format!("initial σ of {} ({}); P₀ = diag(σ²)", s.name, s.unit),
-            ));
+            );
         }
         let (q, rw) = self.default_q();
         for (s, v) in i.inputs.iter().zip(q) {
-            k.push(Key::num(
-                format!("q.{}", s.name),
-                v,
+            t.q.push(
+                &s.name,
+                Value::Num(v),
                 format!("white-noise σ of input {} ({})", s.name, s.unit),
-            ));
+            );
         }
         for (s, v) in i.states.iter().zip(rw) {
-            k.push(Key::num(
-                format!("random_walk.{}", s.name),
-                v,
+            t.random_walk.push(
+                &s.name,
+                Value::Num(v),
                 format!("random-walk σ of {} ({}/√s)", s.name, s.unit),
-            ));
+            );
         }
         for (sensor, (s, spec)) in i.sensors.iter().zip(self.used()) {
             let declared = s.default_sigma();
@@ -506,25 +512,22 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
                     .or(declared.as_ref())
                     .and_then(|s| s.get(c).copied())
                     .unwrap_or(1.0);
-                k.push(Key::num(
-                    format!("r.{}", col.name),
-                    v,
+                t.r.push(
+                    &col.name,
+                    Value::Num(v),
                     format!("measurement σ of {} ({})", col.name, col.unit),
-                ));
+                );
             }
         }
         for (name, default, doc) in self.tuning_params() {
-            k.push(Key {
-                key: format!("params.{name}"),
-                default: if default.len() == 1 {
-                    Value::Num(default[0])
-                } else {
-                    Value::Array(default)
-                },
-                doc,
-            });
+            let default = if default.len() == 1 {
+                Value::Num(default[0])
+            } else {
+                Value::Array(default)
+            };
+            t.params.push(name, default, doc);
         }
-        k
+        t
     }
 
     fn param_len(&self, name: &str) -> usize {
@@ -582,19 +585,16 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
         progress: &mut dyn FnMut(usize),
     ) -> Result<Vec<Estimate>, CliError> {
         let i = &self.info;
-        let get = |prefix: &str, names: &mut dyn Iterator<Item = &Var>| {
-            names
-                .map(|v| tuning.num(&format!("{prefix}.{}", v.name)))
-                .collect::<Result<Vec<f64>, CliError>>()
-        };
-        let x0 = get("x0", &mut i.states.iter())?;
-        let s0 = get("sigma0", &mut i.states.iter())?;
-        let q = get("q", &mut i.inputs.iter())?;
-        let rw = get("random_walk", &mut i.states.iter())?;
+        let x0 = tuning.x0.numbers("x0", names(&i.states))?;
+        let s0 = tuning.sigma0.numbers("sigma0", names(&i.states))?;
+        let q = tuning.q.numbers("q", names(&i.inputs))?;
+        let rw = tuning
+            .random_walk
+            .numbers("random_walk", names(&i.states))?;
         let r: Vec<Vec<f64>> = i
             .sensors
             .iter()
-            .map(|s| get("r", &mut s.columns.iter()))
+            .map(|s| tuning.r.numbers("r", names(&s.columns)))
             .collect::<Result<_, _>>()?;
         let params = self.params_of(tuning)?;
         let gate = tuning.gate()?;

@@ -228,6 +228,7 @@ fn explain_json(model: &dyn Model) -> Value {
     v["functions"] = i.symbolic.iter().map(|f| function_json(f)).collect();
     v["tuning"] = model
         .tuning()
+        .keys()
         .iter()
         .map(|k| {
             let default = match &k.default {

@@ -42,7 +42,7 @@ pub use error::CliError;
 pub use registry::{
     Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim, SimOptions, Var,
 };
-pub use tuning::{Key, Tuning, Value};
+pub use tuning::{Item, Key, Overrides, Section, Tuning, Value};
 
 /// An output path argument: `-` is standard output.
 pub fn is_stdout(p: &std::path::Path) -> bool {

@@ -12,7 +12,7 @@ use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::Layout;
 
 use crate::entry::Entry;
-use crate::tuning::{Key, Tuning};
+use crate::tuning::Tuning;
 use crate::CliError;
 
 /// A named quantity with its unit.
@@ -154,8 +154,8 @@ pub struct Estimate {
 pub trait Model {
     /// Names, units, symbolic functions.
     fn info(&self) -> &Info;
-    /// The tuning keys with their defaults.
-    fn tuning(&self) -> Vec<Key>;
+    /// The tuning with its defaults: every key documented, the names the model's own.
+    fn tuning(&self) -> Tuning;
     /// The size of each parameter of [`Info::params`] (1 for a number).
     fn param_len(&self, name: &str) -> usize;
     /// Evaluates every function at state `x`, input `u` and `params`.

@@ -69,10 +69,10 @@ impl Model for Ahrs {
         info()
     }
 
-    fn tuning(&self) -> Vec<Key> {
+    fn tuning(&self) -> Tuning {
         let f = sim_config().filter_config();
         let sim = sim_config();
-        vec![
+        Tuning::from_keys(vec![
             Key::num(
                 "gate",
                 f.mag_gate.unwrap_or(1.0),
@@ -117,7 +117,7 @@ impl Model for Ahrs {
                       reference"
                     .into(),
             },
-        ]
+        ])
     }
 
     fn param_len(&self, name: &str) -> usize {

@@ -308,10 +308,10 @@ impl Model for Strapdown {
         info()
     }
 
-    fn tuning(&self) -> Vec<Key> {
+    fn tuning(&self) -> Tuning {
         let mut k = keys();
         k.push(lever_key());
-        k
+        Tuning::from_keys(k)
     }
 
     fn param_len(&self, name: &str) -> usize {

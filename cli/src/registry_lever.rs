@@ -72,7 +72,7 @@ impl Model for LeverArm {
         info()
     }
 
-    fn tuning(&self) -> Vec<Key> {
+    fn tuning(&self) -> Tuning {
         let lever = strapdown::SimConfig::default().lever;
         let mut k = keys();
         // The lever arm's keys go with their sections' (the file is printed by section).
@@ -115,7 +115,7 @@ impl Model for LeverArm {
                  walk only keeps the filter from locking on its first estimate",
             ),
         );
-        k
+        Tuning::from_keys(k)
     }
 
     fn param_len(&self, name: &str) -> usize {

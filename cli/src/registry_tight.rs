@@ -89,7 +89,7 @@ impl Model for Tight {
         info()
     }
 
-    fn tuning(&self) -> Vec<Key> {
+    fn tuning(&self) -> Tuning {
         let sim = PseudorangeSim::default();
         // The fixes' σ are not this filter's; the pseudorange's σ is.
         let mut k: Vec<Key> = keys()
@@ -137,7 +137,7 @@ impl Model for Tight {
             ),
         );
         k.push(lever_key());
-        k
+        Tuning::from_keys(k)
     }
 
     fn param_len(&self, name: &str) -> usize {

@@ -30,7 +30,7 @@ use crate::entry::Entry;
 use crate::plot::{Panel, Series};
 use crate::registry::{self, Estimate, Info, Log, Model, Var};
 use crate::table::{self, Table};
-use crate::tuning::{print_defaults, Tuning};
+use crate::tuning::print_defaults;
 use crate::CliError;
 
 /// Arguments of `estimator run`.
@@ -300,11 +300,11 @@ fn build_log(info: &Info, table: &mut Table, cols: &Columns, skip: bool) -> Resu
 /// Runs a model's filter over a log.
 pub fn run(models: &[Entry], args: &RunArgs) -> Result<(), CliError> {
     let model = registry::find(models, &args.model)?;
-    let keys = model.tuning();
+    let defaults = model.tuning();
     if args.print_config {
-        return table::write_text(Path::new("-"), &print_defaults(&args.model, &keys));
+        return table::write_text(Path::new("-"), &print_defaults(&args.model, &defaults));
     }
-    let tuning = Tuning::load(&keys, args.config.as_deref(), &args.set, args.gate)?;
+    let tuning = defaults.load(args.config.as_deref(), &args.set, args.gate)?;
     let input = args
         .input
         .as_deref()

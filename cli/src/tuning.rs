@@ -1,7 +1,10 @@
 //! Filter tuning: Q, R, the initial state and P, the gate, from a TOML file and flags.
 //!
-//! Every model documents its keys with defaults ([`Key`]); a file and `--set key=value` flags
-//! override them. The keys are `section.name`:
+//! A model's tuning is one typed value, [`Tuning`]: the gate and six sections, each holding the
+//! model's own names in its order with a value, a default and a doc line (the meaning and
+//! unit). A file is read into the serde-derived [`Overrides`] (`deny_unknown_fields`), then
+//! each name is checked against the model's; `--set key=value` flags go through the same path.
+//! The keys are `section.name`:
 //!
 //! - `gate`: the probability of the χ² gate on every update (1 switches gating off);
 //! - `x0.<state>`, `sigma0.<state>`: the initial state and its σ (P₀ = diag σ²);
@@ -10,11 +13,16 @@
 //! - `r.<measurement>`: the σ of a measurement component (R = diag(σ²));
 //! - `params.<name>`: a model parameter (a number or an array of numbers).
 //!
-//! A key the model does not have is an error naming it (and its line in the file).
+//! A key the model does not have, at the top or inside a section, is an error naming it, its
+//! line and column in the file and the valid names; so is a value of the wrong type.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
+use std::ops::Range;
 use std::path::Path;
+
+use serde::Deserialize;
+use toml::Spanned;
 
 use crate::CliError;
 
@@ -49,7 +57,8 @@ fn fmt_num(v: f64) -> String {
     }
 }
 
-/// A documented tuning key with its default.
+/// A documented tuning key with its default, `section.name` (or `gate`): how a model written
+/// by hand lists its tuning ([`Tuning::from_keys`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Key {
     /// `section.name`, or `gate`.
@@ -71,166 +80,395 @@ impl Key {
     }
 }
 
-/// The tuning of one run: every key of the model with its value.
+/// One key of the tuning: its name, value and what it is.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Tuning {
-    values: BTreeMap<String, Value>,
+pub struct Item {
+    /// The name in its section (a state, input, measurement or parameter name), or `gate`.
+    pub name: String,
+    /// The value: the default until a file or a flag sets it.
+    pub value: Value,
+    /// What it is, with its unit.
+    pub doc: String,
 }
 
-impl Tuning {
-    /// The defaults alone.
-    pub fn defaults(keys: &[Key]) -> Tuning {
-        Tuning {
-            values: keys
-                .iter()
-                .map(|k| (k.key.clone(), k.default.clone()))
-                .collect(),
+/// A section of the tuning: the model's names in its order, each with its value.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Section {
+    items: Vec<Item>,
+}
+
+impl Section {
+    /// Adds the key `name` with its default and doc (a name already there keeps its first).
+    pub fn push(&mut self, name: impl Into<String>, default: Value, doc: impl Into<String>) {
+        let name = name.into();
+        if self.get(&name).is_none() {
+            self.items.push(Item {
+                name,
+                value: default,
+                doc: doc.into(),
+            });
         }
     }
 
+    /// The keys, in order.
+    pub fn items(&self) -> &[Item] {
+        &self.items
+    }
+
+    /// The value of `name`.
+    pub fn get(&self, name: &str) -> Option<&Value> {
+        self.items.iter().find(|i| i.name == name).map(|i| &i.value)
+    }
+
+    /// The numbers of `names`, in their order.
+    pub fn numbers<'a>(
+        &self,
+        section: &str,
+        names: impl IntoIterator<Item = &'a str>,
+    ) -> Result<Vec<f64>, CliError> {
+        names
+            .into_iter()
+            .map(|n| match self.get(n) {
+                Some(Value::Num(v)) => Ok(*v),
+                _ => Err(CliError::Run(format!("tuning: no number `{section}.{n}`"))),
+            })
+            .collect()
+    }
+
+    /// The valid names, for an error message.
+    fn names(&self) -> String {
+        let names: Vec<&str> = self.items.iter().map(|i| i.name.as_str()).collect();
+        if names.is_empty() {
+            "(none in this model)".into()
+        } else {
+            names.join(", ")
+        }
+    }
+}
+
+/// The tuning of one run: the gate and every section of the model, each key with its value.
+/// [`Model::tuning`](crate::Model::tuning) gives the defaults; [`Tuning::load`] overrides them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tuning {
+    /// The probability of the χ² gate (1: no gating).
+    pub gate: Item,
+    /// The initial state, by state name.
+    pub x0: Section,
+    /// The initial σ of each state (P₀ = diag σ²).
+    pub sigma0: Section,
+    /// The white-noise σ of each input.
+    pub q: Section,
+    /// The random-walk σ of each state per √s.
+    pub random_walk: Section,
+    /// The σ of each measurement component.
+    pub r: Section,
+    /// The model's parameters.
+    pub params: Section,
+}
+
+/// A section's table as written in a file: each name and value with its place.
+type Table = BTreeMap<Spanned<String>, Spanned<toml::Value>>;
+
+/// A tuning file as written: every key optional, a top-level key that is not one of these an
+/// error naming the valid ones (serde's `deny_unknown_fields`). The names inside a section are
+/// the model's, checked by [`Tuning::apply`].
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Overrides {
+    /// The probability of the χ² gate on every update, in (0, 1].
+    gate: Option<Spanned<toml::Value>>,
+    /// `[x0]`: the initial state, by state name.
+    #[serde(default)]
+    x0: Table,
+    /// `[sigma0]`: the initial σ of each state.
+    #[serde(default)]
+    sigma0: Table,
+    /// `[q]`: the white-noise σ of each input.
+    #[serde(default)]
+    q: Table,
+    /// `[random_walk]`: the random-walk σ of each state per √s.
+    #[serde(default)]
+    random_walk: Table,
+    /// `[r]`: the σ of each measurement component.
+    #[serde(default)]
+    r: Table,
+    /// `[params]`: the model's parameters.
+    #[serde(default)]
+    params: Table,
+}
+
+/// An error at a place in a tuning text (`None`: the whole text).
+type Located = (Option<Range<usize>>, String);
+
+impl Tuning {
+    /// A tuning with only the gate; the sections are filled with [`Section::push`].
+    pub fn new(gate: f64, doc: impl Into<String>) -> Tuning {
+        Tuning {
+            gate: Item {
+                name: "gate".into(),
+                value: Value::Num(gate),
+                doc: doc.into(),
+            },
+            x0: Section::default(),
+            sigma0: Section::default(),
+            q: Section::default(),
+            random_walk: Section::default(),
+            r: Section::default(),
+            params: Section::default(),
+        }
+    }
+
+    /// The sections by name, in the order they are printed.
+    pub fn sections(&self) -> [(&'static str, &Section); 6] {
+        [
+            ("x0", &self.x0),
+            ("sigma0", &self.sigma0),
+            ("q", &self.q),
+            ("random_walk", &self.random_walk),
+            ("r", &self.r),
+            ("params", &self.params),
+        ]
+    }
+
+    fn section_mut(&mut self, name: &str) -> Option<&mut Section> {
+        Some(match name {
+            "x0" => &mut self.x0,
+            "sigma0" => &mut self.sigma0,
+            "q" => &mut self.q,
+            "random_walk" => &mut self.random_walk,
+            "r" => &mut self.r,
+            "params" => &mut self.params,
+            _ => return None,
+        })
+    }
+
+    /// The tuning of a model written by hand, from its keys in order (`gate` and
+    /// `section.name`; a key of no section is left out, which the tests of every model catch).
+    pub fn from_keys(keys: Vec<Key>) -> Tuning {
+        let mut t = Tuning::new(1.0, "");
+        for k in keys {
+            if k.key == "gate" {
+                t.gate.value = k.default;
+                t.gate.doc = k.doc;
+                continue;
+            }
+            let section = k.key.split_once('.');
+            match section.and_then(|(s, n)| Some((t.section_mut(s)?, n))) {
+                Some((s, n)) => s.push(n, k.default, k.doc),
+                None => debug_assert!(false, "tuning key `{}` of no section", k.key),
+            }
+        }
+        t
+    }
+
+    /// Every key in order as `section.name` (the gate first) with its value and doc.
+    pub fn keys(&self) -> Vec<Key> {
+        let mut k = vec![Key {
+            key: "gate".into(),
+            default: self.gate.value.clone(),
+            doc: self.gate.doc.clone(),
+        }];
+        for (name, s) in self.sections() {
+            k.extend(s.items.iter().map(|i| Key {
+                key: format!("{name}.{}", i.name),
+                default: i.value.clone(),
+                doc: i.doc.clone(),
+            }));
+        }
+        k
+    }
+
     // ANCHOR: cli_tuning_load
-    /// The defaults, overridden by the file `config` (if any), then by `sets` (`key=value`), then
-    /// by `gate`.
+    /// The defaults `self`, overridden by the file `config` (if any), then by `sets`
+    /// (`key=value`), then by `gate`.
     pub fn load(
-        keys: &[Key],
+        mut self,
         config: Option<&Path>,
         sets: &[String],
         gate: Option<f64>,
     ) -> Result<Tuning, CliError> {
-        let mut t = Tuning::defaults(keys);
         if let Some(path) = config {
             let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
-            t.apply_toml(path, &text)?;
+            self.apply_toml(path, &text)?;
         }
         for s in sets {
-            let Some((k, v)) = s.split_once('=') else {
-                return Err(CliError::Usage(format!(
-                    "--set {s}: expected key=value, e.g. --set r.range=0.1"
-                )));
-            };
-            let (k, v) = (k.trim(), v.trim());
-            let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {v}"))
-                .ok()
-                .and_then(|mut tb| tb.remove("v"))
-                .ok_or_else(|| {
-                    CliError::Usage(format!("--set {s}: `{v}` is not a number or an array"))
-                })?;
-            t.set(k, &parsed)
+            self.apply_set(s)
                 .map_err(|m| CliError::Usage(format!("--set {s}: {m}")))?;
         }
         if let Some(g) = gate {
-            t.set("gate", &toml::Value::Float(g))
-                .map_err(|m| CliError::Usage(format!("--gate: {m}")))?;
+            self.gate.value = Value::Num(g);
         }
-        let g = t.num("gate")?;
-        if !(g > 0.0 && g <= 1.0) {
-            return Err(CliError::Usage(format!(
-                "gate = {g}: a probability in (0, 1], 1 switching gating off"
-            )));
-        }
-        Ok(t)
+        self.gate()?;
+        Ok(self)
     }
     // ANCHOR_END: cli_tuning_load
 
-    /// Applies a TOML file's values.
+    /// Applies a TOML file's values; an error names the file, line and column.
     fn apply_toml(&mut self, path: &Path, text: &str) -> Result<(), CliError> {
-        let table: toml::Table = toml::from_str(text).map_err(|e| {
-            let line = e.span().map_or(0, |s| {
-                text[..s.start.min(text.len())].lines().count().max(1)
-            });
-            CliError::input(path, line, 0, e.message().trim().to_string())
+        self.apply_text(text).map_err(|(span, m)| {
+            let (line, column) = span.map_or((0, 0), |s| line_column(text, s.start));
+            // The line leads, as in every error of a file; the column follows the message.
+            let m = match (column, m.split_once("; ")) {
+                (0, _) => m,
+                (c, Some((what, valid))) => format!("{what} (column {c}); {valid}"),
+                (c, None) => format!("{m} (column {c})"),
+            };
+            CliError::input(path, line, 0, m)
+        })
+    }
+
+    /// Applies one `key=value` flag, through the same path as a file.
+    fn apply_set(&mut self, s: &str) -> Result<(), String> {
+        let Some((k, v)) = s.split_once('=') else {
+            return Err("expected key=value, e.g. --set r.range=0.1".into());
+        };
+        let (k, v) = (k.trim(), v.trim());
+        if toml::from_str::<toml::Table>(&format!("v = {v}")).is_err() {
+            return Err(format!("`{v}` is not a number or an array"));
+        }
+        let quote = |s: &str| toml::Value::String(s.to_string()).to_string();
+        let key = match k.split_once('.') {
+            Some((section, name)) => format!("{}.{}", quote(section), quote(name)),
+            None => quote(k),
+        };
+        self.apply_text(&format!("{key} = {v}\n"))
+            .map_err(|(_, m)| m)
+    }
+
+    /// Applies a TOML text's values: the file's form checked by [`Overrides`], each name
+    /// against the model's, each value against its default's shape.
+    fn apply_text(&mut self, text: &str) -> Result<(), Located> {
+        let o: Overrides = toml::from_str(text).map_err(|e| {
+            let m = e.message().trim();
+            let span = e.span();
+            let m = match (unknown_field(m), &span) {
+                (Some((key, expected)), _) => format!(
+                    "unknown key `{key}`; the keys are: {}",
+                    expected.replace('`', "")
+                ),
+                (None, Some(s)) => match key_at(text, s.start) {
+                    Some(key) => format!("`{key}`: {m}"),
+                    None => m.to_string(),
+                },
+                (None, None) => m.to_string(),
+            };
+            (span, m)
         })?;
-        for (k, v) in &table {
-            match v {
-                toml::Value::Table(inner) => {
-                    for (k2, v2) in inner {
-                        let key = format!("{k}.{k2}");
-                        self.set(&key, v2)
-                            .map_err(|m| CliError::input(path, line_of(text, Some(k), k2), 0, m))?;
-                    }
-                }
-                _ => {
-                    self.set(k, v)
-                        .map_err(|m| CliError::input(path, line_of(text, None, k), 0, m))?;
-                }
-            }
+        if let Some(g) = &o.gate {
+            self.gate.value = value_like(&self.gate.value, "gate", g.get_ref(), false)
+                .map_err(|m| (Some(g.span()), m))?;
         }
-        Ok(())
-    }
-
-    /// Sets `key` to `v`, checking the key exists and the value has the default's shape.
-    fn set(&mut self, key: &str, v: &toml::Value) -> Result<(), String> {
-        let Some(old) = self.values.get(key) else {
-            return Err(format!(
-                "unknown key `{key}` (see `--print-config` for the keys of this model)"
-            ));
-        };
-        let num = |v: &toml::Value| match v {
-            toml::Value::Float(f) => Some(*f),
-            toml::Value::Integer(i) => Some(*i as f64),
-            _ => None,
-        };
-        let new = match old {
-            Value::Num(_) => {
-                Value::Num(num(v).ok_or_else(|| format!("`{key}` must be a number, not `{v}`"))?)
-            }
-            Value::Array(a) => {
-                let mut flat = Vec::new();
-                flatten(v, &mut flat, &num)
-                    .ok_or_else(|| format!("`{key}` must be an array of numbers, not `{v}`"))?;
-                if flat.len() != a.len() {
-                    return Err(format!(
-                        "`{key}` must have {} numbers, not {}",
-                        a.len(),
-                        flat.len()
+        let sections = [
+            ("x0", o.x0),
+            ("sigma0", o.sigma0),
+            ("q", o.q),
+            ("random_walk", o.random_walk),
+            ("r", o.r),
+            ("params", o.params),
+        ];
+        for (name, table) in sections {
+            let sigma = !matches!(name, "x0" | "params");
+            let Some(section) = self.section_mut(name) else {
+                continue;
+            };
+            for (k, v) in table {
+                let key = format!("{name}.{}", k.get_ref());
+                let valid = section.names();
+                let Some(item) = section.items.iter_mut().find(|i| i.name == *k.get_ref()) else {
+                    return Err((
+                        Some(k.span()),
+                        format!("unknown key `{key}`; the keys of [{name}] are: {valid}"),
                     ));
-                }
-                Value::Array(flat)
+                };
+                item.value = value_like(&item.value, &key, v.get_ref(), sigma)
+                    .map_err(|m| (Some(v.span()), m))?;
             }
-        };
-        let finite = match &new {
-            Value::Num(v) => v.is_finite(),
-            Value::Array(a) => a.iter().all(|v| v.is_finite()),
-        };
-        if !finite {
-            return Err(format!("`{key}` must be finite"));
         }
-        let is_sigma = ["sigma0.", "q.", "random_walk.", "r."]
-            .iter()
-            .any(|p| key.starts_with(p));
-        if is_sigma && matches!(new, Value::Num(s) if s < 0.0) {
-            return Err(format!(
-                "`{key}` is a standard deviation: it cannot be negative"
-            ));
-        }
-        self.values.insert(key.to_string(), new);
         Ok(())
     }
 
-    /// The number at `key` (a key the model declared).
+    /// The number at `section.name` or `gate` (a key the model declared).
     pub fn num(&self, key: &str) -> Result<f64, CliError> {
-        match self.values.get(key) {
+        match self.value(key) {
             Some(Value::Num(v)) => Ok(*v),
             _ => Err(CliError::Run(format!("tuning: no number `{key}`"))),
         }
     }
 
-    /// The array at `key` (a key the model declared).
+    /// The array at `section.name` (a key the model declared).
     pub fn array(&self, key: &str) -> Result<&[f64], CliError> {
-        match self.values.get(key) {
+        match self.value(key) {
             Some(Value::Array(a)) => Ok(a),
             _ => Err(CliError::Run(format!("tuning: no array `{key}`"))),
         }
     }
 
-    /// The gate probability, `None` when gating is off (1).
+    fn value(&self, key: &str) -> Option<&Value> {
+        if key == "gate" {
+            return Some(&self.gate.value);
+        }
+        let (s, n) = key.split_once('.')?;
+        self.sections()
+            .into_iter()
+            .find(|(name, _)| *name == s)
+            .and_then(|(_, sec)| sec.get(n))
+    }
+
+    /// The gate probability, `None` when gating is off (1); a value outside (0, 1] is bad
+    /// usage.
     pub fn gate(&self) -> Result<Option<estimator_core::Gate>, CliError> {
         let g = self.num("gate")?;
+        if !(g > 0.0 && g <= 1.0) {
+            return Err(CliError::Usage(format!(
+                "gate = {g}: a probability in (0, 1], 1 switching gating off"
+            )));
+        }
         if g >= 1.0 {
             return Ok(None);
         }
         Ok(Some(estimator_core::Gate::new(g)?))
     }
+}
+
+/// `v` as a value of the default's shape: a number, or an array of as many numbers (nested
+/// arrays flattened row by row), finite, and not negative for a σ (`sigma`).
+fn value_like(old: &Value, key: &str, v: &toml::Value, sigma: bool) -> Result<Value, String> {
+    let num = |v: &toml::Value| match v {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    };
+    let new = match old {
+        Value::Num(_) => {
+            Value::Num(num(v).ok_or_else(|| format!("`{key}` must be a number, not `{v}`"))?)
+        }
+        Value::Array(a) => {
+            let mut flat = Vec::new();
+            flatten(v, &mut flat, &num)
+                .ok_or_else(|| format!("`{key}` must be an array of numbers, not `{v}`"))?;
+            if flat.len() != a.len() {
+                return Err(format!(
+                    "`{key}` must have {} numbers, not {}",
+                    a.len(),
+                    flat.len()
+                ));
+            }
+            Value::Array(flat)
+        }
+    };
+    let finite = match &new {
+        Value::Num(v) => v.is_finite(),
+        Value::Array(a) => a.iter().all(|v| v.is_finite()),
+    };
+    if !finite {
+        return Err(format!("`{key}` must be finite"));
+    }
+    if sigma && matches!(new, Value::Num(s) if s < 0.0) {
+        return Err(format!(
+            "`{key}` is a standard deviation: it cannot be negative"
+        ));
+    }
+    Ok(new)
 }
 
 /// Flattens a number or nested array of numbers.
@@ -253,58 +491,83 @@ fn flatten(
     }
 }
 
-/// The line (from 1) where `key` is set in `section` (top level: `None`), or 0 if not found.
-fn line_of(text: &str, section: Option<&str>, key: &str) -> usize {
-    let mut current: Option<String> = None;
-    for (i, raw) in text.lines().enumerate() {
-        let line = raw.trim();
-        if let Some(rest) = line.strip_prefix('[') {
-            current = Some(rest.trim_end_matches(']').trim().to_string());
-            // An inline dotted header `[a.b]` is not one of ours; leave it.
-            continue;
-        }
-        let Some((k, _)) = line.split_once('=') else {
-            continue;
-        };
-        let k = k.trim().trim_matches('"');
-        if current.as_deref() == section && k == key {
-            return i + 1;
-        }
-        if current.is_none() && section.is_some_and(|s| k == format!("{s}.{key}")) {
-            return i + 1;
-        }
-    }
-    0
+/// The key and the list of valid keys of serde's `unknown field `k`, expected one of …`.
+fn unknown_field(message: &str) -> Option<(&str, &str)> {
+    let rest = message.strip_prefix("unknown field `")?;
+    let (key, rest) = rest.split_once('`')?;
+    let expected = rest
+        .trim_start_matches(',')
+        .trim()
+        .trim_start_matches("expected")
+        .trim()
+        .trim_start_matches("one of")
+        .trim();
+    Some((key, expected))
 }
 
-/// The defaults as a documented TOML file, one section per kind of key.
-pub fn print_defaults(model: &str, keys: &[Key]) -> String {
+/// The line and column (from 1) of byte `offset` in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..floor_char(text, offset)];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// The largest char boundary at or below `offset`.
+fn floor_char(text: &str, offset: usize) -> usize {
+    let mut i = offset.min(text.len());
+    while !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// The key (`section.name` under a `[section]` header) whose value is at byte `offset`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = floor_char(text, offset);
+    let start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let (key, _) = text[start..offset].split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    let header = text[..start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        l.strip_prefix('[')
+            .map(|h| h.trim_end_matches(']').trim().to_string())
+    });
+    Some(match header {
+        Some(h) => format!("{h}.{key}"),
+        None => key.to_string(),
+    })
+}
+
+/// The tuning as a documented TOML file, one section per kind of key: the defaults when
+/// `tuning` is a model's, and a file that reads back to `tuning` in any case.
+pub fn print_defaults(model: &str, tuning: &Tuning) -> String {
     let mut s = format!(
         "# Tuning of `{model}` and its defaults. Pass a file like this one with --config,\n\
          # or single keys with --set section.key=value (and --gate P).\n\n"
     );
-    let mut last_section: Option<&str> = None;
-    for k in keys {
-        let (section, name) = match k.key.split_once('.') {
-            Some((s, n)) => (Some(s), n),
-            None => (None, k.key.as_str()),
-        };
-        if section != last_section {
-            if let Some(sec) = section {
-                let _ = writeln!(s, "\n[{sec}]");
-            }
-            last_section = section;
-        }
-        let _ = writeln!(s, "# {}", k.doc);
-        let bare = name
+    let item = |s: &mut String, i: &Item| {
+        let _ = writeln!(s, "# {}", i.doc);
+        let bare = i
+            .name
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
         let name = if bare {
-            name.to_string()
+            i.name.clone()
         } else {
-            format!("\"{name}\"")
+            toml::Value::String(i.name.clone()).to_string()
         };
-        let _ = writeln!(s, "{name} = {}", k.default.to_toml());
+        let _ = writeln!(s, "{name} = {}", i.value.to_toml());
+    };
+    item(&mut s, &tuning.gate);
+    for (name, section) in tuning.sections() {
+        if section.items.is_empty() {
+            continue;
+        }
+        let _ = writeln!(s, "\n[{name}]");
+        for i in &section.items {
+            item(&mut s, i);
+        }
     }
     s
 }
@@ -313,41 +576,99 @@ pub fn print_defaults(model: &str, keys: &[Key]) -> String {
 mod tests {
     use super::*;
 
-    fn keys() -> Vec<Key> {
-        vec![
+    fn defaults() -> Tuning {
+        Tuning::from_keys(vec![
             Key::num("gate", 0.999, "gate"),
             Key::num("r.range", 0.05, "laser σ (m)"),
             Key::num("q.f", 0.02, "accelerometer σ"),
             Key::num("x0.p[0]", 1.5, "a vector's component"),
-        ]
+            Key {
+                key: "params.w".into(),
+                default: Value::Array(vec![0.0; 4]),
+                doc: "a 2×2 matrix".into(),
+            },
+        ])
+    }
+
+    fn apply(text: &str) -> Result<Tuning, String> {
+        let mut t = defaults();
+        t.apply_toml(Path::new("t.toml"), text)
+            .map_err(|e| e.to_string())?;
+        Ok(t)
     }
 
     #[test]
     fn file_overrides_defaults_and_flags_override_the_file() {
-        let mut t = Tuning::defaults(&keys());
-        t.apply_toml(Path::new("t.toml"), "gate = 0.99\n[r]\nrange = 0.1\n")
-            .unwrap();
+        let t = apply("gate = 0.99\n[r]\nrange = 0.1\n[params]\nw = [[1, 2], [3, 4]]\n").unwrap();
         assert_eq!(t.num("r.range").unwrap(), 0.1);
         assert_eq!(t.num("gate").unwrap(), 0.99);
         assert_eq!(t.num("q.f").unwrap(), 0.02);
+        assert_eq!(t.array("params.w").unwrap(), [1.0, 2.0, 3.0, 4.0]);
+        let t = t.load(None, &["r.range=0.3".into()], None).unwrap();
+        assert_eq!(t.num("r.range").unwrap(), 0.3);
     }
 
     #[test]
-    fn unknown_key_names_key_and_line() {
-        let mut t = Tuning::defaults(&keys());
-        let e = t
-            .apply_toml(Path::new("t.toml"), "gate = 0.99\n\n[r]\nrnage = 0.1\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.starts_with("t.toml:4: unknown key `r.rnage`"), "{e}");
+    fn unknown_key_in_a_section_names_key_line_column_and_valid_names() {
+        let e = apply("gate = 0.99\n\n[r]\n  rnage = 0.1\n").unwrap_err();
+        assert_eq!(
+            e,
+            "t.toml:4: unknown key `r.rnage` (column 3); the keys of [r] are: range"
+        );
+    }
+
+    #[test]
+    fn unknown_top_level_key_names_the_valid_sections() {
+        let e = apply("gate = 0.99\nsigma = 1\n").unwrap_err();
+        assert!(
+            e.starts_with("t.toml:2: unknown key `sigma` (column 1); the keys are: "),
+            "{e}"
+        );
+        // serde's list of the file's keys is the list of sections `Tuning` prints.
+        for (name, _) in defaults().sections() {
+            assert!(
+                e.contains(&format!(" {name},")) || e.ends_with(name),
+                "{name}: {e}"
+            );
+        }
+        assert!(e.contains("are: gate, "), "{e}");
+    }
+
+    #[test]
+    fn wrong_types_name_the_key() {
+        let e = apply("[q]\nf = \"loud\"\n").unwrap_err();
+        assert!(e.starts_with("t.toml:2: `q.f` must be a number"), "{e}");
+        let e = apply("r = 5\n").unwrap_err();
+        assert!(e.starts_with("t.toml:1: `r`: invalid type"), "{e}");
+        let e = apply("[params]\nw = [1, 2]\n").unwrap_err();
+        assert!(e.contains("`params.w` must have 4 numbers, not 2"), "{e}");
+        let e = apply("gate = [1]\n").unwrap_err();
+        assert!(e.starts_with("t.toml:1: `gate` must be a number"), "{e}");
+    }
+
+    #[test]
+    fn set_flags_go_through_the_same_checks() {
+        let set = |s: &str| defaults().load(None, &[s.to_string()], None);
+        assert_eq!(set("x0.p[0]=2").unwrap().num("x0.p[0]").unwrap(), 2.0);
+        let e = set("r.rnage=1").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "--set r.rnage=1: unknown key `r.rnage`; the keys of [r] are: range"
+        );
+        let e = set("sigma.d=1").unwrap_err().to_string();
+        assert!(e.contains("unknown key `sigma`"), "{e}");
+        let e = set("r.range=-1").unwrap_err().to_string();
+        assert!(e.contains("cannot be negative"), "{e}");
     }
 
     #[test]
     fn printed_defaults_read_back_to_the_defaults() {
-        let text = print_defaults("m", &keys());
-        let mut t = Tuning::defaults(&keys());
-        t.values.insert("r.range".into(), Value::Num(9.0));
+        let text = print_defaults("m", &defaults());
+        let mut t = defaults();
+        t.r.items[0].value = Value::Num(9.0);
+        t.params.items[0].value = Value::Array(vec![1.0; 4]);
         t.apply_toml(Path::new("d.toml"), &text).unwrap();
-        assert_eq!(t, Tuning::defaults(&keys()));
+        assert_eq!(t, defaults());
+        assert_eq!(Tuning::from_keys(defaults().keys()), defaults());
     }
 }

@@ -21,11 +21,59 @@ use crate::registry::{
     layout_names, param, rows, steps, vars, vector, Estimate, Evaluation, Info, Log, Model, Params,
     SensorInfo, Sim, SimOptions, Var,
 };
-use crate::tuning::{Key, Tuning, Value};
+use crate::tuning::{typed_tuning, Tuning};
 use crate::CliError;
 
 /// The AHRS model.
 pub struct Ahrs;
+
+typed_tuning! {
+    /// The AHRS's tuning, each key declared once.
+    #[derive(Debug, Clone, PartialEq)]
+    struct AhrsTuning {
+        /// probability of the χ² gate on the magnetometer (1: no gating)
+        gate: f64 = "gate",
+        /// initial σ of each attitude-error axis (rad)
+        attitude0: f64 = "sigma0.attitude",
+        /// initial σ of each gyro-bias axis (rad/s); the bias starts at zero
+        bias0: f64 = "sigma0.bias",
+        /// gyro angle random walk N (rad/√s); one reading has σ = N/√dt
+        gyro: f64 = "q.gyro",
+        /// gyro-bias random walk (rad/s/√s)
+        bias_walk: f64 = "random_walk.bias",
+        /// accelerometer σ per axis (m/s²), with any allowance for motion
+        accelerometer: f64 = "r.accelerometer",
+        /// magnetometer σ per axis (µT)
+        magnetometer: f64 = "r.magnetometer",
+        /// magnetic declination (rad, east positive) of the frame's north
+        declination: f64 = "params.declination",
+        /// gravity g (m/s²)
+        gravity: f64 = "params.gravity",
+        /// the Earth's magnetic field in the frame (ENU, µT), the magnetometer's
+        /// reference
+        field: [f64; 3] = "params.field",
+    }
+}
+
+impl Default for AhrsTuning {
+    /// The library's filter configuration for the simulator's sensors.
+    fn default() -> AhrsTuning {
+        let f = sim_config().filter_config();
+        let sim = sim_config();
+        AhrsTuning {
+            gate: f.mag_gate.unwrap_or(1.0),
+            attitude0: f.initial_attitude_std,
+            bias0: f.initial_bias_std,
+            gyro: f.gyro_arw,
+            bias_walk: f.gyro_bias_rw,
+            accelerometer: f.accel_std,
+            magnetometer: f.mag_std,
+            declination: sim.declination,
+            gravity: f.gravity,
+            field: sim.field().into(),
+        }
+    }
+}
 
 fn info() -> &'static Info {
     static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
@@ -70,54 +118,7 @@ impl Model for Ahrs {
     }
 
     fn tuning(&self) -> Tuning {
-        let f = sim_config().filter_config();
-        let sim = sim_config();
-        Tuning::from_keys(vec![
-            Key::num(
-                "gate",
-                f.mag_gate.unwrap_or(1.0),
-                "probability of the χ² gate on the magnetometer (1: no gating)",
-            ),
-            Key::num(
-                "sigma0.attitude",
-                f.initial_attitude_std,
-                "initial σ of each attitude-error axis (rad)",
-            ),
-            Key::num(
-                "sigma0.bias",
-                f.initial_bias_std,
-                "initial σ of each gyro-bias axis (rad/s); the bias starts at zero",
-            ),
-            Key::num(
-                "q.gyro",
-                f.gyro_arw,
-                "gyro angle random walk N (rad/√s); one reading has σ = N/√dt",
-            ),
-            Key::num(
-                "random_walk.bias",
-                f.gyro_bias_rw,
-                "gyro-bias random walk (rad/s/√s)",
-            ),
-            Key::num(
-                "r.accelerometer",
-                f.accel_std,
-                "accelerometer σ per axis (m/s²), with any allowance for motion",
-            ),
-            Key::num("r.magnetometer", f.mag_std, "magnetometer σ per axis (µT)"),
-            Key::num(
-                "params.declination",
-                sim.declination,
-                "magnetic declination (rad, east positive) of the frame's north",
-            ),
-            Key::num("params.gravity", f.gravity, "gravity g (m/s²)"),
-            Key {
-                key: "params.field".into(),
-                default: Value::Array(sim.field().iter().copied().collect()),
-                doc: "the Earth's magnetic field in the frame (ENU, µT), the magnetometer's \
-                      reference"
-                    .into(),
-            },
-        ])
+        AhrsTuning::default().to_tuning()
     }
 
     fn param_len(&self, name: &str) -> usize {
@@ -206,17 +207,17 @@ impl Model for Ahrs {
         tuning: &Tuning,
         progress: &mut dyn FnMut(usize),
     ) -> Result<Vec<Estimate>, CliError> {
-        let gate = tuning.num("gate")?;
+        let t = AhrsTuning::from_tuning(tuning)?;
         let cfg = ahrs::AhrsConfig {
-            gyro_arw: tuning.num("q.gyro")?,
-            gyro_bias_rw: tuning.num("random_walk.bias")?,
-            accel_std: tuning.num("r.accelerometer")?,
-            mag_std: tuning.num("r.magnetometer")?,
-            gravity: tuning.num("params.gravity")?,
-            declination: tuning.num("params.declination")?,
-            mag_gate: (gate < 1.0).then_some(gate),
-            initial_attitude_std: tuning.num("sigma0.attitude")?,
-            initial_bias_std: tuning.num("sigma0.bias")?,
+            gyro_arw: t.gyro,
+            gyro_bias_rw: t.bias_walk,
+            accel_std: t.accelerometer,
+            mag_std: t.magnetometer,
+            gravity: t.gravity,
+            declination: t.declination,
+            mag_gate: (t.gate < 1.0).then_some(t.gate),
+            initial_attitude_std: t.attitude0,
+            initial_bias_std: t.bias0,
             ..ahrs::AhrsConfig::plain()
         };
         let (Some(f0), Some(m0)) = (&log.z[0][0], &log.z[0][1]) else {
@@ -229,7 +230,7 @@ impl Model for Ahrs {
         let at = |k: usize, e: estimator_core::Error| {
             CliError::Run(format!("ahrs at t = {} s: {e}", log.t[k]))
         };
-        let field = Vector3::from_column_slice(tuning.array("params.field")?);
+        let field = Vector3::from(t.field);
         let q0 = ahrs::attitude_from_acc_mag(
             &Vector3::from_column_slice(f0),
             &Vector3::from_column_slice(m0),

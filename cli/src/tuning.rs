@@ -430,6 +430,79 @@ impl Tuning {
     }
 }
 
+/// A field type of a [`typed_tuning!`] struct: a number or an array of numbers.
+pub(crate) trait TuningValue: Sized {
+    /// As a tuning value.
+    fn to_value(&self) -> Value;
+    /// The value at `key` of `t`.
+    fn from_tuning(t: &Tuning, key: &str) -> Result<Self, CliError>;
+}
+
+impl TuningValue for f64 {
+    fn to_value(&self) -> Value {
+        Value::Num(*self)
+    }
+
+    fn from_tuning(t: &Tuning, key: &str) -> Result<f64, CliError> {
+        t.num(key)
+    }
+}
+
+impl<const N: usize> TuningValue for [f64; N] {
+    fn to_value(&self) -> Value {
+        Value::Array(self.to_vec())
+    }
+
+    fn from_tuning(t: &Tuning, key: &str) -> Result<[f64; N], CliError> {
+        t.array(key)?
+            .try_into()
+            .map_err(|_| CliError::Run(format!("tuning: `{key}` is not {N} numbers")))
+    }
+}
+
+/// A model's tuning as a struct whose every field is one key, declared once: its doc (the
+/// meaning and unit, printed by `--print-config`), its name and type, and its key
+/// `section.name` (or `gate`). The struct converts to a [`Tuning`] (`to_tuning`: the keys in
+/// the order declared, with the struct's values as defaults) and back (`from_tuning`).
+macro_rules! typed_tuning {
+    (
+        $(#[$meta:meta])*
+        $vis:vis struct $name:ident {
+            $( $(#[doc = $doc:literal])+ $field:ident: $ty:ty = $key:literal, )*
+        }
+    ) => {
+        $(#[$meta])*
+        $vis struct $name {
+            $( $(#[doc = $doc])+ pub $field: $ty, )*
+        }
+
+        impl $name {
+            /// The tuning with these values, each key documented.
+            pub fn to_tuning(&self) -> $crate::tuning::Tuning {
+                use $crate::tuning::TuningValue as _;
+                $crate::tuning::Tuning::from_keys(vec![$(
+                    $crate::tuning::Key {
+                        key: $key.into(),
+                        default: self.$field.to_value(),
+                        doc: concat!($($doc),+).trim().into(),
+                    },
+                )*])
+            }
+
+            /// The values of `t`'s keys.
+            pub fn from_tuning(
+                t: &$crate::tuning::Tuning,
+            ) -> Result<$name, $crate::CliError> {
+                use $crate::tuning::TuningValue;
+                Ok($name {
+                    $( $field: <$ty as TuningValue>::from_tuning(t, $key)?, )*
+                })
+            }
+        }
+    };
+}
+pub(crate) use typed_tuning;
+
 /// `v` as a value of the default's shape: a number, or an array of as many numbers (nested
 /// arrays flattened row by row), finite, and not negative for a σ (`sigma`).
 fn value_like(old: &Value, key: &str, v: &toml::Value, sigma: bool) -> Result<Value, String> {

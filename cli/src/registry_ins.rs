@@ -19,7 +19,7 @@ use crate::registry::{
     layout_names, param, rows, steps, vars, vector, Estimate, Evaluation, Info, Log, Model, Params,
     SensorInfo, Sim, SimOptions,
 };
-use crate::tuning::{Key, Tuning, Value};
+use crate::tuning::{typed_tuning, Tuning};
 use crate::CliError;
 
 /// The strapdown INS model.
@@ -173,134 +173,186 @@ pub(crate) fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
 }
 
 /// The origin of n, e, d.
-pub(crate) fn origin(t: &Tuning) -> Result<Nominal, CliError> {
-    let o = t.array("params.origin")?;
-    Ok(Nominal::at_rest(o[0], o[1], o[2]))
+pub(crate) fn origin(t: &InsTuning) -> Nominal {
+    let o = t.origin;
+    Nominal::at_rest(o[0], o[1], o[2])
 }
 
 /// The start point.
-pub(crate) fn start(t: &Tuning) -> Result<Nominal, CliError> {
-    let q =
-        UnitQuaternion::from_euler_angles(t.num("x0.roll")?, t.num("x0.pitch")?, t.num("x0.yaw")?);
-    Ok(Nominal {
-        v: Vector3::new(t.num("x0.vn")?, t.num("x0.ve")?, t.num("x0.vd")?),
+pub(crate) fn start(t: &InsTuning) -> Nominal {
+    let q = UnitQuaternion::from_euler_angles(t.roll, t.pitch, t.yaw);
+    Nominal {
+        v: Vector3::new(t.vn, t.ve, t.vd),
         q,
-        ..Nominal::at_rest(t.num("x0.lat")?, t.num("x0.lon")?, t.num("x0.h")?)
-    })
+        ..Nominal::at_rest(t.lat, t.lon, t.h)
+    }
 }
 
-pub(crate) fn imu_noise(t: &Tuning) -> Result<ImuNoise, CliError> {
-    let tau = t.num("params.bias_tau")?;
+pub(crate) fn imu_noise(t: &InsTuning) -> Result<ImuNoise, CliError> {
+    let tau = t.bias_tau;
     let bad = |e: estimator_core::Error| CliError::Usage(format!("IMU noise tuning: {e}"));
     Ok(ImuNoise {
-        vrw: VelocityRandomWalk::mps_per_sqrt_hour(t.num("q.vrw")?).map_err(bad)?,
-        arw: AngleRandomWalk::deg_per_sqrt_hour(t.num("q.arw")?).map_err(bad)?,
-        accel_bias: GaussMarkov::accel_bias_micro_g(t.num("random_walk.accel_bias")?, tau)
-            .map_err(bad)?,
-        gyro_bias: GaussMarkov::gyro_bias_deg_per_hour(t.num("random_walk.gyro_bias")?, tau)
+        vrw: VelocityRandomWalk::mps_per_sqrt_hour(t.vrw).map_err(bad)?,
+        arw: AngleRandomWalk::deg_per_sqrt_hour(t.arw).map_err(bad)?,
+        accel_bias: GaussMarkov::accel_bias_micro_g(t.accel_bias_instability, tau).map_err(bad)?,
+        gyro_bias: GaussMarkov::gyro_bias_deg_per_hour(t.gyro_bias_instability, tau)
             .map_err(bad)?,
     })
 }
 
-/// The tuning key of the known lever arm from the IMU to the GNSS antenna (`params.lever`),
-/// defaulting to the simulator's; the strapdown and tight models both take it.
-pub(crate) fn lever_key() -> Key {
-    Key {
-        key: "params.lever".into(),
-        default: Value::Array(
-            strapdown::SimConfig::default()
-                .lever
-                .iter()
-                .copied()
-                .collect(),
-        ),
-        doc: "lever arm from the IMU to the GNSS antenna, body frame (m)".into(),
+/// The initial σ of the 15 error states.
+pub(crate) fn initial_sigmas(t: &InsTuning) -> SVector<f64, 15> {
+    strapdown::Ins::initial_sigmas(
+        t.sigma_position,
+        t.sigma_velocity,
+        t.sigma_tilt,
+        t.sigma_heading,
+        t.sigma_accel_bias,
+        t.sigma_gyro_bias,
+    )
+}
+
+typed_tuning! {
+    /// The tuning the strapdown INS, the lever-arm INS and the tight INS share: the start, the
+    /// initial σ of the 15 error states, the IMU noise, the origin.
+    #[derive(Debug, Clone, PartialEq)]
+    pub(crate) struct InsTuning {
+        /// probability of the χ² gate on every GNSS update (1: no gating)
+        gate: f64 = "gate",
+        /// initial latitude (rad); the origin of n, e, d
+        lat: f64 = "x0.lat",
+        /// initial longitude (rad)
+        lon: f64 = "x0.lon",
+        /// initial ellipsoidal height (m)
+        h: f64 = "x0.h",
+        /// initial north velocity (m/s)
+        vn: f64 = "x0.vn",
+        /// initial east velocity (m/s)
+        ve: f64 = "x0.ve",
+        /// initial down velocity (m/s)
+        vd: f64 = "x0.vd",
+        /// initial roll (rad)
+        roll: f64 = "x0.roll",
+        /// initial pitch (rad)
+        pitch: f64 = "x0.pitch",
+        /// initial yaw (rad)
+        yaw: f64 = "x0.yaw",
+        /// initial position σ per axis (m)
+        sigma_position: f64 = "sigma0.position",
+        /// initial velocity σ per axis (m/s)
+        sigma_velocity: f64 = "sigma0.velocity",
+        /// initial roll and pitch σ (rad)
+        sigma_tilt: f64 = "sigma0.tilt",
+        /// initial heading σ (rad)
+        sigma_heading: f64 = "sigma0.heading",
+        /// initial accelerometer-bias σ (m/s²); the biases start at zero
+        sigma_accel_bias: f64 = "sigma0.accel_bias",
+        /// initial gyro-bias σ (rad/s)
+        sigma_gyro_bias: f64 = "sigma0.gyro_bias",
+        /// accelerometer velocity random walk (m/s/√h)
+        vrw: f64 = "q.vrw",
+        /// gyro angle random walk (deg/√h)
+        arw: f64 = "q.arw",
+        /// accelerometer bias instability (µg), a Gauss–Markov process of time constant
+        /// params.bias_tau
+        accel_bias_instability: f64 = "random_walk.accel_bias",
+        /// gyro bias instability (deg/h), Gauss–Markov
+        gyro_bias_instability: f64 = "random_walk.gyro_bias",
+        /// time constant of the Gauss–Markov biases (s)
+        bias_tau: f64 = "params.bias_tau",
+        /// the origin of n, e, d: latitude, longitude (rad), height (m)
+        origin: [f64; 3] = "params.origin",
     }
 }
 
-/// The tuning keys the strapdown INS and the lever-arm INS share (all but the lever arm's).
-pub(crate) fn keys() -> Vec<Key> {
-    let cfg = strapdown::SimConfig::default();
-    let n = ImuNoise::tactical();
-    let mut k = vec![Key::num(
-        "gate",
-        0.9999,
-        "probability of the χ² gate on every GNSS update (1: no gating)",
-    )];
-    let x0 = [
-        (
-            "lat",
-            cfg.start.x,
-            "initial latitude (rad); the origin of n, e, d",
-        ),
-        ("lon", cfg.start.y, "initial longitude (rad)"),
-        ("h", cfg.start.z, "initial ellipsoidal height (m)"),
-        ("vn", 0.0, "initial north velocity (m/s)"),
-        ("ve", 0.0, "initial east velocity (m/s)"),
-        ("vd", 0.0, "initial down velocity (m/s)"),
-        ("roll", cfg.attitude.x, "initial roll (rad)"),
-        ("pitch", cfg.attitude.y, "initial pitch (rad)"),
-        ("yaw", cfg.attitude.z, "initial yaw (rad)"),
-    ];
-    for (name, v, doc) in x0 {
-        k.push(Key::num(format!("x0.{name}"), v, doc));
+impl Default for InsTuning {
+    /// The simulator's start and a tactical-grade IMU.
+    fn default() -> InsTuning {
+        let cfg = strapdown::SimConfig::default();
+        let n = ImuNoise::tactical();
+        InsTuning {
+            gate: 0.9999,
+            lat: cfg.start.x,
+            lon: cfg.start.y,
+            h: cfg.start.z,
+            vn: 0.0,
+            ve: 0.0,
+            vd: 0.0,
+            roll: cfg.attitude.x,
+            pitch: cfg.attitude.y,
+            yaw: cfg.attitude.z,
+            sigma_position: 0.5,
+            sigma_velocity: 0.05,
+            sigma_tilt: 0.005,
+            sigma_heading: 0.01,
+            sigma_accel_bias: n.accel_bias.sigma(),
+            sigma_gyro_bias: n.gyro_bias.sigma(),
+            vrw: 0.05,
+            arw: 0.1,
+            accel_bias_instability: 100.0,
+            gyro_bias_instability: 2.0,
+            bias_tau: 3600.0,
+            origin: cfg.start.into(),
+        }
     }
-    let s0 = [
-        ("position", 0.5, "initial position σ per axis (m)"),
-        ("velocity", 0.05, "initial velocity σ per axis (m/s)"),
-        ("tilt", 0.005, "initial roll and pitch σ (rad)"),
-        ("heading", 0.01, "initial heading σ (rad)"),
-        (
-            "accel_bias",
-            n.accel_bias.sigma(),
-            "initial accelerometer-bias σ (m/s²); the biases start at zero",
-        ),
-        (
-            "gyro_bias",
-            n.gyro_bias.sigma(),
-            "initial gyro-bias σ (rad/s)",
-        ),
-    ];
-    for (name, v, doc) in s0 {
-        k.push(Key::num(format!("sigma0.{name}"), v, doc));
+}
+
+typed_tuning! {
+    /// The σ of the GNSS fixes (the loosely coupled filters).
+    #[derive(Debug, Clone, PartialEq)]
+    pub(crate) struct FixTuning {
+        /// GNSS position σ north (m)
+        position_n: f64 = "r.position_n",
+        /// GNSS position σ east (m)
+        position_e: f64 = "r.position_e",
+        /// GNSS position σ down (m)
+        position_d: f64 = "r.position_d",
+        /// GNSS velocity σ per axis (m/s)
+        velocity: f64 = "r.velocity",
     }
-    k.push(Key::num(
-        "q.vrw",
-        0.05,
-        "accelerometer velocity random walk (m/s/√h)",
-    ));
-    k.push(Key::num("q.arw", 0.1, "gyro angle random walk (deg/√h)"));
-    k.push(Key::num(
-        "random_walk.accel_bias",
-        100.0,
-        "accelerometer bias instability (µg), a Gauss–Markov process of time constant \
-             params.bias_tau",
-    ));
-    k.push(Key::num(
-        "random_walk.gyro_bias",
-        2.0,
-        "gyro bias instability (deg/h), Gauss–Markov",
-    ));
-    let p = cfg.gnss_position_std;
-    k.push(Key::num("r.position_n", p.x, "GNSS position σ north (m)"));
-    k.push(Key::num("r.position_e", p.y, "GNSS position σ east (m)"));
-    k.push(Key::num("r.position_d", p.z, "GNSS position σ down (m)"));
-    k.push(Key::num(
-        "r.velocity",
-        cfg.gnss_velocity_std,
-        "GNSS velocity σ per axis (m/s)",
-    ));
-    k.push(Key::num(
-        "params.bias_tau",
-        3600.0,
-        "time constant of the Gauss–Markov biases (s)",
-    ));
-    k.push(Key {
-        key: "params.origin".into(),
-        default: Value::Array(cfg.start.iter().copied().collect()),
-        doc: "the origin of n, e, d: latitude, longitude (rad), height (m)".into(),
-    });
-    k
+}
+
+impl Default for FixTuning {
+    /// The simulator's.
+    fn default() -> FixTuning {
+        let cfg = strapdown::SimConfig::default();
+        let p = cfg.gnss_position_std;
+        FixTuning {
+            position_n: p.x,
+            position_e: p.y,
+            position_d: p.z,
+            velocity: cfg.gnss_velocity_std,
+        }
+    }
+}
+
+impl FixTuning {
+    /// R of a position fix and of a velocity fix.
+    pub(crate) fn r(&self) -> (Matrix3<f64>, Matrix3<f64>) {
+        let sp = Vector3::new(self.position_n, self.position_e, self.position_d);
+        (
+            Matrix3::from_diagonal(&sp.component_mul(&sp)),
+            Matrix3::identity() * self.velocity.powi(2),
+        )
+    }
+}
+
+typed_tuning! {
+    /// The known lever arm from the IMU to the GNSS antenna (the strapdown and tight models).
+    #[derive(Debug, Clone, PartialEq)]
+    pub(crate) struct LeverTuning {
+        /// lever arm from the IMU to the GNSS antenna, body frame (m)
+        lever: [f64; 3] = "params.lever",
+    }
+}
+
+impl Default for LeverTuning {
+    /// The simulator's.
+    fn default() -> LeverTuning {
+        LeverTuning {
+            lever: strapdown::SimConfig::default().lever.into(),
+        }
+    }
 }
 
 impl Model for Strapdown {
@@ -309,9 +361,14 @@ impl Model for Strapdown {
     }
 
     fn tuning(&self) -> Tuning {
-        let mut k = keys();
-        k.push(lever_key());
-        Tuning::from_keys(k)
+        Tuning::from_keys(
+            [
+                InsTuning::default().keys(),
+                FixTuning::default().keys(),
+                LeverTuning::default().keys(),
+            ]
+            .concat(),
+        )
     }
 
     fn param_len(&self, name: &str) -> usize {
@@ -340,25 +397,11 @@ impl Model for Strapdown {
         tuning: &Tuning,
         progress: &mut dyn FnMut(usize),
     ) -> Result<Vec<Estimate>, CliError> {
-        let o = origin(tuning)?;
-        let x0 = start(tuning)?;
-        let noise = imu_noise(tuning)?;
-        let sigmas = strapdown::Ins::initial_sigmas(
-            tuning.num("sigma0.position")?,
-            tuning.num("sigma0.velocity")?,
-            tuning.num("sigma0.tilt")?,
-            tuning.num("sigma0.heading")?,
-            tuning.num("sigma0.accel_bias")?,
-            tuning.num("sigma0.gyro_bias")?,
-        );
-        let lever = Vector3::from_column_slice(tuning.array("params.lever")?);
-        let sp = Vector3::new(
-            tuning.num("r.position_n")?,
-            tuning.num("r.position_e")?,
-            tuning.num("r.position_d")?,
-        );
-        let Rp = Matrix3::from_diagonal(&sp.component_mul(&sp));
-        let Rv = Matrix3::identity() * tuning.num("r.velocity")?.powi(2);
+        let t = InsTuning::from_tuning(tuning)?;
+        let (o, x0, noise) = (origin(&t), start(&t), imu_noise(&t)?);
+        let sigmas = initial_sigmas(&t);
+        let lever = Vector3::from(LeverTuning::from_tuning(tuning)?.lever);
+        let (Rp, Rv) = FixTuning::from_tuning(tuning)?.r();
         let gate = tuning.gate()?;
         let at = |k: usize, e: estimator_core::Error| {
             CliError::Run(format!("strapdown at t = {} s: {e}", log.t[k]))

@@ -20,13 +20,46 @@ use crate::registry::{
     SensorInfo, Sim, SimOptions,
 };
 use crate::registry_ins::{
-    euler_jacobian, imu_noise, keys, nominal_of, origin, start, truth_row, LEVER, STATES,
+    euler_jacobian, imu_noise, initial_sigmas, nominal_of, origin, start, truth_row, FixTuning,
+    InsTuning, LEVER, STATES,
 };
-use crate::tuning::{Key, Tuning};
+use crate::tuning::{typed_tuning, Tuning};
 use crate::CliError;
 
 /// The lever-arm INS model.
 pub struct LeverArm;
+
+typed_tuning! {
+    /// The lever arm's keys (the others are the strapdown's).
+    #[derive(Debug, Clone, PartialEq)]
+    struct LeverArmTuning {
+        /// initial lever arm estimate from the IMU to the GNSS antenna, body axis x (m)
+        lx: f64 = "x0.lx",
+        /// initial lever arm estimate from the IMU to the GNSS antenna, body axis y (m)
+        ly: f64 = "x0.ly",
+        /// initial lever arm estimate from the IMU to the GNSS antenna, body axis z (m)
+        lz: f64 = "x0.lz",
+        /// initial σ of each lever arm component (m)
+        sigma: f64 = "sigma0.lever",
+        /// random walk of each lever arm component (m/√s); the lever arm is constant, the
+        /// walk only keeps the filter from locking on its first estimate
+        walk: f64 = "random_walk.lever",
+    }
+}
+
+impl Default for LeverArmTuning {
+    /// The simulator's lever arm, known to 0.3 m.
+    fn default() -> LeverArmTuning {
+        let lever = strapdown::SimConfig::default().lever;
+        LeverArmTuning {
+            lx: lever[0],
+            ly: lever[1],
+            lz: lever[2],
+            sigma: 0.3,
+            walk: 1e-5,
+        }
+    }
+}
 
 fn info() -> &'static Info {
     static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
@@ -73,49 +106,14 @@ impl Model for LeverArm {
     }
 
     fn tuning(&self) -> Tuning {
-        let lever = strapdown::SimConfig::default().lever;
-        let mut k = keys();
-        // The lever arm's keys go with their sections' (the file is printed by section).
-        let at = |k: &[Key], prefix: &str| {
-            k.iter()
-                .rposition(|key| key.key.starts_with(prefix))
-                .map_or(k.len(), |i| i + 1)
-        };
-        for (i, name) in LEVER.iter().enumerate() {
-            let i0 = at(&k, "x0.");
-            k.insert(
-                i0,
-                Key::num(
-                    format!("x0.{name}"),
-                    lever[i],
-                    format!(
-                        "initial lever arm estimate from the IMU to the GNSS antenna, body \
-                         axis {} (m)",
-                        ["x", "y", "z"][i]
-                    ),
-                ),
-            );
-        }
-        let i = at(&k, "sigma0.");
-        k.insert(
-            i,
-            Key::num(
-                "sigma0.lever",
-                0.3,
-                "initial σ of each lever arm component (m)",
-            ),
-        );
-        let i = at(&k, "random_walk.");
-        k.insert(
-            i,
-            Key::num(
-                "random_walk.lever",
-                1e-5,
-                "random walk of each lever arm component (m/√s); the lever arm is constant, the \
-                 walk only keeps the filter from locking on its first estimate",
-            ),
-        );
-        Tuning::from_keys(k)
+        Tuning::from_keys(
+            [
+                InsTuning::default().keys(),
+                LeverArmTuning::default().keys(),
+                FixTuning::default().keys(),
+            ]
+            .concat(),
+        )
     }
 
     fn param_len(&self, name: &str) -> usize {
@@ -144,38 +142,18 @@ impl Model for LeverArm {
         tuning: &Tuning,
         progress: &mut dyn FnMut(usize),
     ) -> Result<Vec<Estimate>, CliError> {
-        let o = origin(tuning)?;
-        let x0 = start(tuning)?;
-        let noise = imu_noise(tuning)?;
-        let sigmas = lever_arm::Ins::initial_sigmas(
-            &strapdown::Ins::initial_sigmas(
-                tuning.num("sigma0.position")?,
-                tuning.num("sigma0.velocity")?,
-                tuning.num("sigma0.tilt")?,
-                tuning.num("sigma0.heading")?,
-                tuning.num("sigma0.accel_bias")?,
-                tuning.num("sigma0.gyro_bias")?,
-            ),
-            tuning.num("sigma0.lever")?,
-        );
-        let lever0 = Vector3::new(
-            tuning.num("x0.lx")?,
-            tuning.num("x0.ly")?,
-            tuning.num("x0.lz")?,
-        );
-        let walk = tuning.num("random_walk.lever")?;
+        let t = InsTuning::from_tuning(tuning)?;
+        let l = LeverArmTuning::from_tuning(tuning)?;
+        let (o, x0, noise) = (origin(&t), start(&t), imu_noise(&t)?);
+        let sigmas = lever_arm::Ins::initial_sigmas(&initial_sigmas(&t), l.sigma);
+        let lever0 = Vector3::new(l.lx, l.ly, l.lz);
+        let walk = l.walk;
         if !(walk.is_finite() && walk >= 0.0) {
             return Err(CliError::Usage(format!(
                 "random_walk.lever = {walk}: a σ (m/√s), finite and not negative"
             )));
         }
-        let sp = Vector3::new(
-            tuning.num("r.position_n")?,
-            tuning.num("r.position_e")?,
-            tuning.num("r.position_d")?,
-        );
-        let Rp = Matrix3::from_diagonal(&sp.component_mul(&sp));
-        let Rv = Matrix3::identity() * tuning.num("r.velocity")?.powi(2);
+        let (Rp, Rv) = FixTuning::from_tuning(tuning)?.r();
         let gate = tuning.gate()?;
         let at = |k: usize, e: estimator_core::Error| {
             CliError::Run(format!("lever-arm at t = {} s: {e}", log.t[k]))

@@ -33,14 +33,45 @@ use crate::registry::{
     SensorInfo, Sim, SimOptions,
 };
 use crate::registry_ins::{
-    euler_jacobian, imu_noise, keys, lever_key, nominal_of, origin, sim_config, start, truth_row,
-    STATES,
+    euler_jacobian, imu_noise, initial_sigmas, nominal_of, origin, sim_config, start, truth_row,
+    InsTuning, LeverTuning, STATES,
 };
-use crate::tuning::{Key, Tuning};
+use crate::tuning::{typed_tuning, Tuning};
 use crate::CliError;
 
 /// The tightly coupled GNSS/INS model.
 pub struct Tight;
+
+typed_tuning! {
+    /// The receiver clock's keys and the pseudorange's σ (the others are the strapdown's).
+    #[derive(Debug, Clone, PartialEq)]
+    struct ClockTuning {
+        /// initial receiver clock bias c·δt (m)
+        b: f64 = "x0.clock_b",
+        /// initial receiver clock drift c·δṫ (m/s)
+        d: f64 = "x0.clock_d",
+        /// initial σ of the clock bias (m)
+        sigma_b: f64 = "sigma0.clock_b",
+        /// initial σ of the clock drift (m/s)
+        sigma_d: f64 = "sigma0.clock_d",
+        /// pseudorange σ (m); the clock's noise is the library's TCXO densities (fixed)
+        pseudorange: f64 = "r.pseudorange",
+    }
+}
+
+impl Default for ClockTuning {
+    /// The simulator's clock and pseudorange σ.
+    fn default() -> ClockTuning {
+        let sim = PseudorangeSim::default();
+        ClockTuning {
+            b: sim.clock0.0,
+            d: sim.clock0.1,
+            sigma_b: 30.0,
+            sigma_d: 1.0,
+            pseudorange: sim.sigma,
+        }
+    }
+}
 
 /// The clock's components as states.
 const CLOCK: [&str; 2] = ["clock_b", "clock_d"];
@@ -90,54 +121,15 @@ impl Model for Tight {
     }
 
     fn tuning(&self) -> Tuning {
-        let sim = PseudorangeSim::default();
         // The fixes' σ are not this filter's; the pseudorange's σ is.
-        let mut k: Vec<Key> = keys()
-            .into_iter()
-            .filter(|key| !key.key.starts_with("r."))
-            .collect();
-        let at = |k: &[Key], prefix: &str| {
-            k.iter()
-                .rposition(|key| key.key.starts_with(prefix))
-                .map_or(k.len(), |i| i + 1)
-        };
-        let i = at(&k, "x0.");
-        k.insert(
-            i,
-            Key::num(
-                "x0.clock_d",
-                sim.clock0.1,
-                "initial receiver clock drift c·δṫ (m/s)",
-            ),
-        );
-        k.insert(
-            i,
-            Key::num(
-                "x0.clock_b",
-                sim.clock0.0,
-                "initial receiver clock bias c·δt (m)",
-            ),
-        );
-        let i = at(&k, "sigma0.");
-        k.insert(
-            i,
-            Key::num("sigma0.clock_d", 1.0, "initial σ of the clock drift (m/s)"),
-        );
-        k.insert(
-            i,
-            Key::num("sigma0.clock_b", 30.0, "initial σ of the clock bias (m)"),
-        );
-        let i = at(&k, "random_walk.");
-        k.insert(
-            i,
-            Key::num(
-                "r.pseudorange",
-                sim.sigma,
-                "pseudorange σ (m); the clock's noise is the library's TCXO densities (fixed)",
-            ),
-        );
-        k.push(lever_key());
-        Tuning::from_keys(k)
+        Tuning::from_keys(
+            [
+                InsTuning::default().keys(),
+                ClockTuning::default().keys(),
+                LeverTuning::default().keys(),
+            ]
+            .concat(),
+        )
     }
 
     fn param_len(&self, name: &str) -> usize {
@@ -240,24 +232,13 @@ impl Model for Tight {
         tuning: &Tuning,
         progress: &mut dyn FnMut(usize),
     ) -> Result<Vec<Estimate>, CliError> {
-        let o = origin(tuning)?;
-        let x0 = start(tuning)?;
-        let noise = imu_noise(tuning)?;
-        let sigmas = TightIns::initial_sigmas(
-            &strapdown::Ins::initial_sigmas(
-                tuning.num("sigma0.position")?,
-                tuning.num("sigma0.velocity")?,
-                tuning.num("sigma0.tilt")?,
-                tuning.num("sigma0.heading")?,
-                tuning.num("sigma0.accel_bias")?,
-                tuning.num("sigma0.gyro_bias")?,
-            ),
-            tuning.num("sigma0.clock_b")?,
-            tuning.num("sigma0.clock_d")?,
-        );
-        let clock0 = (tuning.num("x0.clock_b")?, tuning.num("x0.clock_d")?);
-        let lever = Vector3::from_column_slice(tuning.array("params.lever")?);
-        let sigma = tuning.num("r.pseudorange")?;
+        let t = InsTuning::from_tuning(tuning)?;
+        let c = ClockTuning::from_tuning(tuning)?;
+        let (o, x0, noise) = (origin(&t), start(&t), imu_noise(&t)?);
+        let sigmas = TightIns::initial_sigmas(&initial_sigmas(&t), c.sigma_b, c.sigma_d);
+        let clock0 = (c.b, c.d);
+        let lever = Vector3::from(LeverTuning::from_tuning(tuning)?.lever);
+        let sigma = c.pseudorange;
         if !(sigma.is_finite() && sigma > 0.0) {
             return Err(CliError::Usage(format!(
                 "r.pseudorange = {sigma}: a σ (m), finite and positive"

@@ -462,8 +462,9 @@ impl<const N: usize> TuningValue for [f64; N] {
 
 /// A model's tuning as a struct whose every field is one key, declared once: its doc (the
 /// meaning and unit, printed by `--print-config`), its name and type, and its key
-/// `section.name` (or `gate`). The struct converts to a [`Tuning`] (`to_tuning`: the keys in
-/// the order declared, with the struct's values as defaults) and back (`from_tuning`).
+/// `section.name` (or `gate`). The struct converts to its keys (`keys`, in the order declared,
+/// with the struct's values as defaults; several structs' keys make one model's tuning), to a
+/// [`Tuning`] (`to_tuning`) and back (`from_tuning`).
 macro_rules! typed_tuning {
     (
         $(#[$meta:meta])*
@@ -477,16 +478,22 @@ macro_rules! typed_tuning {
         }
 
         impl $name {
-            /// The tuning with these values, each key documented.
-            pub fn to_tuning(&self) -> $crate::tuning::Tuning {
+            /// The keys in the order declared, with these values as defaults.
+            pub fn keys(&self) -> Vec<$crate::tuning::Key> {
                 use $crate::tuning::TuningValue as _;
-                $crate::tuning::Tuning::from_keys(vec![$(
+                vec![$(
                     $crate::tuning::Key {
                         key: $key.into(),
                         default: self.$field.to_value(),
                         doc: concat!($($doc),+).trim().into(),
                     },
-                )*])
+                )*]
+            }
+
+            /// The tuning with these values, each key documented.
+            #[allow(dead_code)]
+            pub fn to_tuning(&self) -> $crate::tuning::Tuning {
+                $crate::tuning::Tuning::from_keys(self.keys())
             }
 
             /// The values of `t`'s keys.
@@ -732,6 +739,21 @@ mod tests {
         assert!(e.contains("unknown key `sigma`"), "{e}");
         let e = set("r.range=-1").unwrap_err().to_string();
         assert!(e.contains("cannot be negative"), "{e}");
+    }
+
+    #[test]
+    fn every_model_s_tuning_is_in_its_sections_and_its_print_reads_back() {
+        for e in crate::registry::all() {
+            let (name, t) = (e.info().name, e.model().tuning());
+            let keys = t.keys();
+            assert!(keys.len() > 1, "{name}");
+            assert_eq!(Tuning::from_keys(keys), t, "{name}");
+            let mut back = t.clone();
+            back.gate.value = Value::Num(0.5);
+            back.apply_toml(Path::new("p.toml"), &print_defaults(name, &t))
+                .unwrap();
+            assert_eq!(back, t, "{name}");
+        }
     }
 
     #[test]

@@ -171,7 +171,7 @@ type Table = BTreeMap<Spanned<String>, Spanned<toml::Value>>;
 
 /// A tuning file as written: every key optional, a top-level key that is not one of these an
 /// error naming the valid ones (serde's `deny_unknown_fields`). The names inside a section are
-/// the model's, checked by [`Tuning::apply`].
+/// the model's, checked when they are applied.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Overrides {

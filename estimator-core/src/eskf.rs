@@ -4,8 +4,9 @@
 //! The error-state (indirect) Kalman filter of the course: the nominal state x̂ is propagated
 //! by its own (nonlinear, often hand-written) mechanisation, and the EKF carries only the
 //! error δx with its covariance P, through an error model linearised about x̂. After an
-//! update the estimate δx̂ is *injected*, x̂ ← x̂ ⊕ δx̂, and *reset*, δx̂ ← 0 (with P kept: the
-//! reset Jacobian is the identity to first order for the error models of this project).
+//! update the estimate δx̂ is *injected*, x̂ ← x̂ ⊕ δx̂, and *reset*, δx̂ ← 0, with P kept (the
+//! reset Jacobian taken as the identity, to first order) unless the nominal state gives its
+//! reset Jacobian G, and then P ← G P Gᵀ ([`Inject::reset_jacobian`]; the AHRS does).
 //!
 //! [`Eskf`] is that loop once, for any nominal state that knows how to take an error
 //! ([`Inject`]). A model's filter (the INS, its lever-arm and tightly-coupled extensions, the
@@ -83,6 +84,14 @@ use crate::Ekf;
 pub trait Inject<const N: usize> {
     /// Moves the nominal state by the error estimate `dx`.
     fn inject(&mut self, dx: &SVector<f64, N>);
+
+    /// The Jacobian G = ∂δx⁺/∂δx of the reset that follows the injection of `dx` (asked of the
+    /// nominal state before the injection): the error covariance becomes G P Gᵀ, symmetrised.
+    /// `None`, the default, takes G as the identity and keeps P.
+    fn reset_jacobian(&self, dx: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        let _ = dx;
+        None
+    }
 }
 
 /// A closed-loop error-state filter: a nominal state and an [`Ekf`] on its error (see the
@@ -166,9 +175,25 @@ impl<Nom: Inject<N>, const N: usize, O: Observer<N>> Eskf<Nom, N, O> {
         params: &M::Params,
         update: &Update<'_, NZ>,
     ) -> Result<UpdateReport<NZ>> {
+        self.fuse_adjusted(model, z, params, update, |_, _| ())
+    }
+
+    /// [`fuse`](Eskf::fuse), with the accepted error estimate passed through `adjust` (given
+    /// the nominal state) before it is injected: for a measurement that may correct only part
+    /// of the state, e.g. an accelerometer that may tilt an attitude but not turn its heading.
+    pub fn fuse_adjusted<M: Measurement<N, NZ>, const NZ: usize>(
+        &mut self,
+        model: &M,
+        z: &SVector<f64, NZ>,
+        params: &M::Params,
+        update: &Update<'_, NZ>,
+        adjust: impl FnOnce(&Nom, &mut SVector<f64, N>),
+    ) -> Result<UpdateReport<NZ>> {
         let report = self.ekf.fuse(model, z, params, update)?;
         if report.accepted {
-            self.inject_and_reset()?;
+            let mut dx = *self.ekf.state();
+            adjust(&self.nominal, &mut dx);
+            self.inject(&dx)?;
         }
         Ok(report)
     }
@@ -187,10 +212,22 @@ impl<Nom: Inject<N>, const N: usize, O: Observer<N>> Eskf<Nom, N, O> {
         Ok(self.fuse(model, z, params, &update)?.into_gated())
     }
 
-    /// Injects the current error estimate into the nominal state and resets it to zero.
+    /// Injects the current error estimate into the nominal state and resets it to zero (and P
+    /// by the reset Jacobian, if the nominal state gives one).
     pub fn inject_and_reset(&mut self) -> Result<()> {
         let dx = *self.ekf.state();
-        self.nominal.inject(&dx);
+        self.inject(&dx)
+    }
+
+    /// Injects `dx` into the nominal state, resets P by the reset Jacobian if there is one, and
+    /// the error estimate to zero.
+    fn inject(&mut self, dx: &SVector<f64, N>) -> Result<()> {
+        let G = self.nominal.reset_jacobian(dx);
+        self.nominal.inject(dx);
+        if let Some(G) = G {
+            let P = G * self.ekf.covariance() * G.transpose();
+            self.ekf.set_covariance(0.5 * (P + P.transpose()))?;
+        }
         self.ekf.set_state(SVector::zeros())
     }
 }
@@ -272,5 +309,47 @@ mod tests {
             assert_eq!(f.error(), &SVector::<f64, 2>::zeros());
         }
         assert!((f.nominal().0[1] - 0.9).abs() < 0.05);
+    }
+
+    /// A nominal state whose reset is not the identity: G = [1 0; −δp/2 1].
+    #[derive(Debug, Clone, PartialEq)]
+    struct Reset(SVector<f64, 2>);
+    impl Inject<2> for Reset {
+        fn inject(&mut self, dx: &SVector<f64, 2>) {
+            self.0 += dx;
+        }
+        fn reset_jacobian(&self, dx: &SVector<f64, 2>) -> Option<SMatrix<f64, 2, 2>> {
+            Some(matrix![1.0, 0.0; -0.5 * dx[0], 1.0])
+        }
+    }
+
+    /// An adjusted estimate is what is injected and what the reset Jacobian is taken at, and
+    /// P becomes G P Gᵀ: the loop written out by hand, bit for bit.
+    #[test]
+    fn adjusted_estimate_and_reset_jacobian_are_the_hand_written_loop() {
+        let P0 = matrix![1.0, 0.1; 0.1, 0.5];
+        let mut f = Eskf::new(Reset(vector![0.0, 1.0]), P0).unwrap();
+        let (mut nominal, mut ekf) = (vector![0.0, 1.0], Ekf::new(SVector::zeros(), P0).unwrap());
+        let R = matrix![0.01];
+        for k in 1..=20 {
+            let z = vector![0.3 * k as f64 - f.nominal().0[0]];
+            // Only the position may be corrected.
+            let only_position = |_: &Reset, dx: &mut SVector<f64, 2>| dx[1] = 0.0;
+            let report = f
+                .fuse_adjusted(&Fix, &z, &(), &Update::with_r(&R), only_position)
+                .unwrap();
+            let by_hand = ekf.update(&Fix, &z, &(), &R).unwrap();
+            assert_eq!(report.innovation, by_hand);
+            let dx = vector![ekf.state()[0], 0.0];
+            nominal += dx;
+            let G = matrix![1.0, 0.0; -0.5 * dx[0], 1.0];
+            let P = G * ekf.covariance() * G.transpose();
+            ekf.set_covariance(0.5 * (P + P.transpose())).unwrap();
+            ekf.set_state(SVector::zeros()).unwrap();
+            assert_eq!(f.nominal().0, nominal);
+            assert_eq!(f.nominal().0[1], 1.0);
+            assert_eq!(f.covariance(), ekf.covariance());
+            assert_eq!(f.error(), &SVector::<f64, 2>::zeros());
+        }
     }
 }

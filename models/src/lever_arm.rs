@@ -62,11 +62,15 @@
 #![allow(clippy::too_many_arguments)]
 
 use crate::strapdown::error_state::gravity;
-use crate::strapdown::{mechanise, radii, Epoch, Fix, ImuNoise, Nominal, SimConfig, Switches};
+use crate::strapdown::{
+    ins_part, mechanise, radii, with_ins_part, Epoch, Fix, ImuNoise, Nominal, SimConfig, Switches,
+};
+use error_state::State;
+use estimator_core::eskf::{Eskf, Inject};
 use estimator_core::gating::{Gate, Gated};
 use estimator_core::model;
 use estimator_core::nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
-use estimator_core::{Ekf, ProcessNoise, Result};
+use estimator_core::{ProcessNoise, QNoise, Result};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 
@@ -210,14 +214,33 @@ fn factor(b: bool) -> f64 {
     }
 }
 
+// The 18 states are the strapdown 15, in its order, then δl.
+const _: () = assert!(
+    State::DBG == crate::strapdown::error_state::State::DBG
+        && State::DL == crate::strapdown::error_state::State::DIM
+);
+
+/// The nominal state of the lever-arm INS: the strapdown one and the lever arm estimate l̂.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct WithLever {
+    ins: Nominal,
+    lever: Vector3<f64>,
+}
+
+impl Inject<18> for WithLever {
+    /// The strapdown injection of the first 15 components, then l̂ ← l̂ + δl.
+    fn inject(&mut self, dx: &SVector<f64, 18>) {
+        self.ins.inject(&ins_part(dx));
+        self.lever += State::from_vector(dx).dl;
+    }
+}
+
 /// The closed-loop error-state INS with the lever arm estimated: a nominal state propagated by
 /// [`mechanise`], a lever arm estimate l̂, and an 18-state EKF on their errors, injected and
-/// reset after every update.
+/// reset after every update (an [`Eskf`]).
 #[derive(Debug, Clone)]
 pub struct Ins {
-    nominal: Nominal,
-    lever: Vector3<f64>,
-    ekf: Ekf<18>,
+    eskf: Eskf<WithLever, 18>,
     noise: ImuNoise,
     lever_walk: f64,
     switches: Switches,
@@ -229,9 +252,8 @@ impl Ins {
     /// The 18 initial σ: the strapdown 15 (see [`crate::strapdown::Ins::initial_sigmas`]) and
     /// `lever` (m) on each lever arm component.
     pub fn initial_sigmas(strapdown: &SVector<f64, 15>, lever: f64) -> SVector<f64, 18> {
-        let mut s = SVector::<f64, 18>::zeros();
-        s.fixed_rows_mut::<15>(0).copy_from(strapdown);
-        s.fixed_rows_mut::<3>(15).fill(lever);
+        let mut s = with_ins_part::<18>(strapdown);
+        s.fixed_rows_mut::<3>(State::DL).fill(lever);
         s
     }
 
@@ -249,9 +271,13 @@ impl Ins {
     ) -> Result<Ins> {
         let P0 = SMatrix::<f64, 18, 18>::from_diagonal(&sigmas.component_mul(&sigmas));
         Ok(Ins {
-            nominal,
-            lever,
-            ekf: Ekf::new(SVector::zeros(), P0)?,
+            eskf: Eskf::new(
+                WithLever {
+                    ins: nominal,
+                    lever,
+                },
+                P0,
+            )?,
             noise,
             lever_walk,
             switches,
@@ -261,31 +287,31 @@ impl Ins {
 
     /// The nominal state (after the last injection).
     pub fn nominal(&self) -> &Nominal {
-        &self.nominal
+        &self.eskf.nominal().ins
     }
 
     /// The lever arm estimate l̂ (body frame, m, after the last injection).
     pub fn lever(&self) -> Vector3<f64> {
-        self.lever
+        self.eskf.nominal().lever
     }
 
     /// The standard deviations of the lever arm estimate (m), from the covariance.
     pub fn lever_sigma(&self) -> Vector3<f64> {
-        self.ekf
+        self.eskf
             .covariance()
-            .fixed_view::<3, 3>(15, 15)
+            .fixed_view::<3, 3>(State::DL, State::DL)
             .diagonal()
             .map(f64::sqrt)
     }
 
     /// The covariance P of the error state.
     pub fn covariance(&self) -> &SMatrix<f64, 18, 18> {
-        self.ekf.covariance()
+        self.eskf.covariance()
     }
 
     /// The parameters of the error model for a step from the current nominal state.
     pub fn step_params(&self, f_meas: &Vector3<f64>, dt: f64) -> Result<error_state::StepParams> {
-        let n = &self.nominal;
+        let n = self.nominal();
         let (rm, rn) = radii(n.lat);
         Ok(error_state::StepParams {
             dt,
@@ -308,12 +334,9 @@ impl Ins {
     /// arm's random walk.
     pub fn process_noise(&self, dt: f64) -> Result<ProcessNoise<18, 6>> {
         let imu = self.noise.process_noise(dt)?;
-        let mut random_walk = SVector::<f64, 18>::zeros();
+        let mut random_walk = with_ins_part::<18>(&imu.random_walk);
         random_walk
-            .fixed_rows_mut::<15>(0)
-            .copy_from(&imu.random_walk);
-        random_walk
-            .fixed_rows_mut::<3>(15)
+            .fixed_rows_mut::<3>(State::DL)
             .fill(self.lever_walk * self.lever_walk);
         Ok(ProcessNoise {
             input_variance: imu.input_variance,
@@ -326,13 +349,14 @@ impl Ins {
     pub fn predict(&mut self, f_meas: &Vector3<f64>, w_meas: &Vector3<f64>, dt: f64) -> Result<()> {
         let params = self.step_params(f_meas, dt)?;
         let noise = self.process_noise(dt)?;
-        self.ekf
-            .predict(&error_state::Step, &SVector::zeros(), &params, &noise)?;
-        let mut n = mechanise(&self.nominal, f_meas, w_meas, dt, self.switches);
+        self.eskf
+            .predict(&error_state::Step, &params, QNoise::Diagonal(&noise))?;
+        let nominal = &mut self.eskf.nominal_mut().ins;
+        let mut n = mechanise(nominal, f_meas, w_meas, dt, self.switches);
         n.ba *= params.phi_a;
         n.bg *= params.phi_g;
-        self.w = w_meas - self.nominal.bg;
-        self.nominal = n;
+        self.w = w_meas - nominal.bg;
+        *nominal = n;
         Ok(())
     }
 
@@ -345,12 +369,14 @@ impl Ins {
         R: &Matrix3<f64>,
         gate: Option<&Gate>,
     ) -> Result<Gated<3>> {
-        let z = self.nominal.ned_offset_of(lla);
+        let WithLever { ins: n, lever } = self.eskf.nominal();
+        let z = n.ned_offset_of(lla);
         let params = error_state::PositionParams {
-            c: self.nominal.rotation(),
-            lever: self.lever,
+            c: n.rotation(),
+            lever: *lever,
         };
-        self.fuse(&error_state::Position, &z, &params, R, gate)
+        self.eskf
+            .update(&error_state::Position, &z, &params, R, gate)
     }
 
     /// Fuses a GNSS antenna velocity `v` (NED, m/s) with covariance `R` through the estimated
@@ -361,60 +387,28 @@ impl Ins {
         R: &Matrix3<f64>,
         gate: Option<&Gate>,
     ) -> Result<Gated<3>> {
-        let z = v - self.nominal.v;
-        let (wie, wen) = self.nominal.rates(self.switches);
+        let WithLever { ins: n, lever } = self.eskf.nominal();
+        let z = v - n.v;
+        let (wie, wen) = n.rates(self.switches);
         let params = error_state::VelocityParams {
-            c: self.nominal.rotation(),
+            c: n.rotation(),
             w: self.w,
             w_in: wie + wen,
-            lever: self.lever,
+            lever: *lever,
         };
-        self.fuse(&error_state::Velocity, &z, &params, R, gate)
-    }
-
-    fn fuse<M: estimator_core::Measurement<18, 3>>(
-        &mut self,
-        model: &M,
-        z: &Vector3<f64>,
-        params: &M::Params,
-        R: &Matrix3<f64>,
-        gate: Option<&Gate>,
-    ) -> Result<Gated<3>> {
-        let outcome = match gate {
-            Some(gate) => self.ekf.update_gated(model, z, params, R, gate)?,
-            None => Gated::Accepted(self.ekf.update(model, z, params, R)?),
-        };
-        if let Gated::Accepted(_) = outcome {
-            self.inject()?;
-        }
-        Ok(outcome)
-    }
-
-    /// Injects the error estimate into the nominal state and the lever arm and resets it.
-    fn inject(&mut self) -> Result<()> {
-        let dx = *self.ekf.state();
-        let n = &mut self.nominal;
-        let lla = n.displaced(&dx.fixed_rows::<3>(0).into_owned());
-        n.lat = lla.x;
-        n.lon = lla.y;
-        n.h = lla.z;
-        n.v += dx.fixed_rows::<3>(3);
-        n.q = UnitQuaternion::from_scaled_axis(dx.fixed_rows::<3>(6).into_owned()) * n.q;
-        n.ba += dx.fixed_rows::<3>(9);
-        n.bg += dx.fixed_rows::<3>(12);
-        self.lever += dx.fixed_rows::<3>(15);
-        self.ekf.set_state(SVector::zeros())
+        self.eskf
+            .update(&error_state::Velocity, &z, &params, R, gate)
     }
 
     /// The error of this filter against a true state and lever arm, in the error state's
     /// coordinates (as [`crate::strapdown::Ins::error_against`], then l − l̂), including any
     /// error estimate not yet injected: the vector whose NEES against P measures consistency.
     pub fn error_against(&self, truth: &Nominal, lever: &Vector3<f64>) -> SVector<f64, 18> {
-        let mut e = SVector::<f64, 18>::zeros();
-        e.fixed_rows_mut::<15>(0)
-            .copy_from(&self.nominal.error_to(truth));
-        e.fixed_rows_mut::<3>(15).copy_from(&(lever - self.lever));
-        e - self.ekf.state()
+        let n = self.eskf.nominal();
+        let mut e = with_ins_part::<18>(&n.ins.error_to(truth));
+        e.fixed_rows_mut::<3>(State::DL)
+            .copy_from(&(lever - n.lever));
+        e - self.eskf.error()
     }
 }
 
@@ -557,14 +551,18 @@ pub fn simulate_straight(
 pub mod tight {
     use crate::gnss::corrections::{travel_time, Travel};
     use crate::gnss::geodesy::{az_el, enu_rotation, geodetic_to_ecef, Geodetic};
-    use crate::gnss::pseudorange::{discrete_q, CircularOrbit, ProcessNoiseDensities};
-    use crate::strapdown::{mechanise, radii, Epoch, ImuNoise, Nominal, SimConfig, Switches};
+    use crate::gnss::pseudorange::{discrete_q, pv, CircularOrbit, ProcessNoiseDensities};
+    use crate::strapdown::{
+        ins_part, mechanise, radii, with_ins_part, Epoch, ImuNoise, Nominal, SimConfig, Switches,
+    };
+    use error_state::State;
+    use estimator_core::eskf::{Eskf, Inject};
     use estimator_core::gating::{Gate, Gated};
     use estimator_core::model;
     use estimator_core::nalgebra::{
-        Matrix1, Matrix2, Matrix3, SMatrix, SVector, UnitQuaternion, Vector1, Vector2, Vector3,
+        Matrix1, Matrix2, Matrix3, SMatrix, SVector, Vector1, Vector2, Vector3,
     };
-    use estimator_core::{Ekf, Error, ProcessNoise, Result};
+    use estimator_core::{Error, ProcessNoise, QNoise, Result};
     use rand::Rng;
     use rand_distr::StandardNormal;
 
@@ -782,7 +780,7 @@ pub mod tight {
     ) -> Result<SimulatedPseudoranges> {
         let dt = cfg.imu_dt();
         let Q = discrete_q(dt, &sim.densities)
-            .fixed_view::<2, 2>(6, 6)
+            .fixed_view::<2, 2>(pv::State::B, pv::State::B)
             .into_owned();
         let L = Q
             .cholesky()
@@ -861,14 +859,36 @@ pub mod tight {
         }
     }
 
+    // The 17 states are the strapdown 15, in its order, then δb and δd.
+    const _: () = assert!(
+        State::DBG == crate::strapdown::error_state::State::DBG
+            && State::DB == crate::strapdown::error_state::State::DIM
+    );
+
+    /// The nominal state of the tightly coupled INS: the strapdown one and the receiver clock
+    /// (b̂ in m, d̂ in m/s).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    struct WithClock {
+        ins: Nominal,
+        clock: (f64, f64),
+    }
+
+    impl Inject<17> for WithClock {
+        /// The strapdown injection of the first 15 components, then b̂ ← b̂ + δb, d̂ ← d̂ + δd.
+        fn inject(&mut self, dx: &SVector<f64, 17>) {
+            self.ins.inject(&ins_part(dx));
+            let e = State::from_vector(dx);
+            self.clock.0 += e.db;
+            self.clock.1 += e.dd;
+        }
+    }
+
     /// The closed-loop tightly coupled INS: a nominal state propagated by [`mechanise`], a
     /// nominal receiver clock (b̂, d̂) propagated at constant drift, and a 17-state EKF on
-    /// their errors, injected and reset after every pseudorange.
+    /// their errors, injected and reset after every pseudorange (an [`Eskf`]).
     #[derive(Debug, Clone)]
     pub struct TightIns {
-        nominal: Nominal,
-        clock: (f64, f64),
-        ekf: Ekf<17>,
+        eskf: Eskf<WithClock, 17>,
         noise: ImuNoise,
         clock_noise: ProcessNoiseDensities,
         switches: Switches,
@@ -882,10 +902,9 @@ pub mod tight {
             bias: f64,
             drift: f64,
         ) -> SVector<f64, 17> {
-            let mut s = SVector::<f64, 17>::zeros();
-            s.fixed_rows_mut::<15>(0).copy_from(strapdown);
-            s[15] = bias;
-            s[16] = drift;
+            let mut s = with_ins_part(strapdown);
+            s[State::DB] = bias;
+            s[State::DD] = drift;
             s
         }
 
@@ -902,9 +921,13 @@ pub mod tight {
         ) -> Result<TightIns> {
             let P0 = SMatrix::<f64, 17, 17>::from_diagonal(&sigmas.component_mul(&sigmas));
             Ok(TightIns {
-                nominal,
-                clock,
-                ekf: Ekf::new(SVector::zeros(), P0)?,
+                eskf: Eskf::new(
+                    WithClock {
+                        ins: nominal,
+                        clock,
+                    },
+                    P0,
+                )?,
                 noise,
                 clock_noise: ProcessNoiseDensities::default(),
                 switches,
@@ -913,17 +936,17 @@ pub mod tight {
 
         /// The nominal state (after the last injection).
         pub fn nominal(&self) -> &Nominal {
-            &self.nominal
+            &self.eskf.nominal().ins
         }
 
         /// The clock estimate (b̂ in m, d̂ in m/s), after the last injection.
         pub fn clock(&self) -> (f64, f64) {
-            self.clock
+            self.eskf.nominal().clock
         }
 
         /// The covariance P of the error state.
         pub fn covariance(&self) -> &SMatrix<f64, 17, 17> {
-            self.ekf.covariance()
+            self.eskf.covariance()
         }
 
         /// The parameters of the error model for a step from the current nominal state.
@@ -932,7 +955,7 @@ pub mod tight {
             f_meas: &Vector3<f64>,
             dt: f64,
         ) -> Result<error_state::StepParams> {
-            let n = &self.nominal;
+            let n = self.nominal();
             let (rm, rn) = radii(n.lat);
             Ok(error_state::StepParams {
                 dt,
@@ -957,13 +980,10 @@ pub mod tight {
         /// S_d dt²/2 cross term is left out: at IMU rates it is below 10⁻³ of the diagonal).
         pub fn process_noise(&self, dt: f64) -> Result<ProcessNoise<17, 6>> {
             let imu = self.noise.process_noise(dt)?;
-            let mut random_walk = SVector::<f64, 17>::zeros();
-            random_walk
-                .fixed_rows_mut::<15>(0)
-                .copy_from(&imu.random_walk);
+            let mut random_walk = with_ins_part(&imu.random_walk);
             let n = &self.clock_noise;
-            random_walk[15] = n.s_b + n.s_d * dt * dt / 3.0;
-            random_walk[16] = n.s_d;
+            random_walk[State::DB] = n.s_b + n.s_d * dt * dt / 3.0;
+            random_walk[State::DD] = n.s_d;
             Ok(ProcessNoise {
                 input_variance: imu.input_variance,
                 random_walk,
@@ -980,19 +1000,21 @@ pub mod tight {
         ) -> Result<()> {
             let params = self.step_params(f_meas, dt)?;
             let noise = self.process_noise(dt)?;
-            self.ekf
-                .predict(&error_state::Step, &SVector::zeros(), &params, &noise)?;
-            let mut n = mechanise(&self.nominal, f_meas, w_meas, dt, self.switches);
+            self.eskf
+                .predict(&error_state::Step, &params, QNoise::Diagonal(&noise))?;
+            let nominal = self.eskf.nominal_mut();
+            let mut n = mechanise(&nominal.ins, f_meas, w_meas, dt, self.switches);
             n.ba *= params.phi_a;
             n.bg *= params.phi_g;
-            self.nominal = n;
-            self.clock.0 += self.clock.1 * dt;
+            nominal.ins = n;
+            nominal.clock.0 += nominal.clock.1 * dt;
             Ok(())
         }
 
         /// The nominal antenna position in ECEF for the lever arm `lever` (body frame, m).
         pub fn antenna_ecef(&self, lever: &Vector3<f64>) -> Vector3<f64> {
-            let lla = self.nominal.displaced(&(self.nominal.rotation() * lever));
+            let n = self.nominal();
+            let lla = n.displaced(&(n.rotation() * lever));
             geodetic_to_ecef(&Geodetic {
                 lat: lla.x,
                 lon: lla.y,
@@ -1008,8 +1030,9 @@ pub mod tight {
             sat: &Vector3<f64>,
             lever: &Vector3<f64>,
         ) -> error_state::PseudorangeParams {
-            let c = self.nominal.rotation();
-            let lla = self.nominal.displaced(&(c * lever));
+            let WithClock { ins: n, clock } = self.eskf.nominal();
+            let c = n.rotation();
+            let lla = n.displaced(&(c * lever));
             error_state::PseudorangeParams {
                 r_ant: geodetic_to_ecef(&Geodetic {
                     lat: lla.x,
@@ -1020,7 +1043,7 @@ pub mod tight {
                 c,
                 lever: *lever,
                 sat: *sat,
-                b: self.clock.0,
+                b: clock.0,
             }
         }
 
@@ -1104,50 +1127,19 @@ pub mod tight {
         ) -> Result<Gated<1>> {
             let params = self.pseudorange_params(sat, lever);
             let (z, R) = (Vector1::new(rho), Matrix1::new(sigma * sigma));
-            let model = &error_state::Pseudorange;
-            let outcome = match gate {
-                Some(gate) => self.ekf.update_gated(model, &z, &params, &R, gate)?,
-                None => Gated::Accepted(self.ekf.update(model, &z, &params, &R)?),
-            };
-            if let Gated::Accepted(_) = outcome {
-                self.inject()?;
-            }
-            Ok(outcome)
-        }
-
-        /// Injects the error estimate into the nominal state and clock and resets it.
-        fn inject(&mut self) -> Result<()> {
-            let dx = *self.ekf.state();
-            let n = &mut self.nominal;
-            let lla = n.displaced(&dx.fixed_rows::<3>(0).into_owned());
-            n.lat = lla.x;
-            n.lon = lla.y;
-            n.h = lla.z;
-            n.v += dx.fixed_rows::<3>(3);
-            n.q = UnitQuaternion::from_scaled_axis(dx.fixed_rows::<3>(6).into_owned()) * n.q;
-            n.ba += dx.fixed_rows::<3>(9);
-            n.bg += dx.fixed_rows::<3>(12);
-            self.clock.0 += dx[15];
-            self.clock.1 += dx[16];
-            self.ekf.set_state(SVector::zeros())
+            self.eskf
+                .update(&error_state::Pseudorange, &z, &params, &R, gate)
         }
 
         /// The error of this filter against a true state and clock (b, d), in the error
         /// state's coordinates (as [`crate::strapdown::Ins::error_against`], then the clock),
         /// including any error estimate not yet injected.
         pub fn error_against(&self, truth: &Nominal, clock: (f64, f64)) -> SVector<f64, 17> {
-            let n = &self.nominal;
-            let mut e = SVector::<f64, 17>::zeros();
-            e.fixed_rows_mut::<3>(0)
-                .copy_from(&n.ned_offset_of(&Vector3::new(truth.lat, truth.lon, truth.h)));
-            e.fixed_rows_mut::<3>(3).copy_from(&(truth.v - n.v));
-            e.fixed_rows_mut::<3>(6)
-                .copy_from(&(truth.q * n.q.inverse()).scaled_axis());
-            e.fixed_rows_mut::<3>(9).copy_from(&(truth.ba - n.ba));
-            e.fixed_rows_mut::<3>(12).copy_from(&(truth.bg - n.bg));
-            e[15] = clock.0 - self.clock.0;
-            e[16] = clock.1 - self.clock.1;
-            e - self.ekf.state()
+            let n = self.eskf.nominal();
+            let mut e = with_ins_part(&n.ins.error_to(truth));
+            e[State::DB] = clock.0 - n.clock.0;
+            e[State::DD] = clock.1 - n.clock.1;
+            e - self.eskf.error()
         }
     }
 }

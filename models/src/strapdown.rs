@@ -20,8 +20,8 @@
 //! - **Measurements** ([`error_state::position`], [`error_state::velocity`]): the GNSS antenna
 //!   position z = p + C l and velocity z = v + C (ω_ib × l) − ω_in × (C l), with the known lever
 //!   arm l (body frame), in NED about the nominal IMU position.
-//! - **Closed loop** ([`Ins`]): after each update the error estimate is injected into the
-//!   nominal state and reset to zero. The reset Jacobian (I − ½[δθ×] on the attitude block) is
+//! - **Closed loop** ([`Ins`], an [`Eskf`] on [`Nominal`]): after each update the error estimate
+//!   is injected into the nominal state (its [`Inject`]) and reset to zero. The reset Jacobian (I − ½[δθ×] on the attitude block) is
 //!   taken as identity, as KF-GINS does: δθ is of order of the attitude σ, so it is a
 //!   second-order effect.
 //! - **Noise** from datasheet figures through [`estimator_core::noise`]: VRW and ARW as white
@@ -82,11 +82,12 @@
 // The error model's process takes the nominal quantities as its parameters, one by one.
 #![allow(clippy::too_many_arguments)]
 
+use estimator_core::eskf::{Eskf, Inject};
 use estimator_core::gating::{Gate, Gated};
 use estimator_core::model;
 use estimator_core::nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use estimator_core::noise::{AngleRandomWalk, GaussMarkov, VelocityRandomWalk};
-use estimator_core::{Ekf, ProcessNoise, Result};
+use estimator_core::{ProcessNoise, QNoise, Result};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 
@@ -273,7 +274,33 @@ pub mod error_state {
     }
 }
 
-use error_state::{earth_rate, gravity, transport_rate, A, E2};
+use error_state::{earth_rate, gravity, transport_rate, State, A, E2};
+
+/// The strapdown part of an error state that extends [`error_state::State`] by components after
+/// its 15 (the lever arm, the receiver clock): its first 15 components.
+pub(crate) fn ins_part<const N: usize>(x: &SVector<f64, N>) -> SVector<f64, 15> {
+    const {
+        assert!(
+            N >= State::DIM,
+            "an extended error state has the strapdown 15 first"
+        )
+    };
+    x.fixed_rows::<15>(0).into_owned()
+}
+
+/// The vector of an error state that extends [`error_state::State`] whose strapdown part is `x`
+/// and whose other components are zero (the inverse of [`ins_part`] on its part).
+pub(crate) fn with_ins_part<const N: usize>(x: &SVector<f64, 15>) -> SVector<f64, N> {
+    const {
+        assert!(
+            N >= State::DIM,
+            "an extended error state has the strapdown 15 first"
+        )
+    };
+    let mut v = SVector::<f64, N>::zeros();
+    v.fixed_rows_mut::<15>(0).copy_from(x);
+    v
+}
 
 /// Meridian and normal (prime vertical) radii of curvature (R_M, R_N) of the WGS84 ellipsoid at
 /// latitude `lat` (rad).
@@ -378,15 +405,14 @@ impl Nominal {
     /// offset of `other` from this one, then velocity, attitude (the rotation vector of
     /// C_other Cᵀ), accelerometer and gyro biases, each `other` − `self`.
     pub fn error_to(&self, other: &Nominal) -> SVector<f64, 15> {
-        let mut e = SVector::<f64, 15>::zeros();
-        e.fixed_rows_mut::<3>(0)
-            .copy_from(&self.ned_offset_of(&Vector3::new(other.lat, other.lon, other.h)));
-        e.fixed_rows_mut::<3>(3).copy_from(&(other.v - self.v));
-        e.fixed_rows_mut::<3>(6)
-            .copy_from(&(other.q * self.q.inverse()).scaled_axis());
-        e.fixed_rows_mut::<3>(9).copy_from(&(other.ba - self.ba));
-        e.fixed_rows_mut::<3>(12).copy_from(&(other.bg - self.bg));
-        e
+        State {
+            dp: self.ned_offset_of(&Vector3::new(other.lat, other.lon, other.h)),
+            dv: other.v - self.v,
+            dth: (other.q * self.q.inverse()).scaled_axis(),
+            dba: other.ba - self.ba,
+            dbg: other.bg - self.bg,
+        }
+        .to_vector()
     }
 
     /// This (true) state displaced by an error drawn from the prior σ `sd` — its first nine
@@ -673,10 +699,12 @@ impl Alignment {
         let s = Ins::initial_sigmas(position, velocity, 0.0, 0.0, self.accel_bias_std, gyro_bias);
         let mut P = SMatrix::<f64, 15, 15>::from_diagonal(&s.component_mul(&s));
         let cross = -(self.euler_to_rotation() * self.accel_jacobian) * self.accel_bias_std.powi(2);
-        P.fixed_view_mut::<3, 3>(6, 6)
+        P.fixed_view_mut::<3, 3>(State::DTH, State::DTH)
             .copy_from(&self.attitude_covariance());
-        P.fixed_view_mut::<3, 3>(6, 9).copy_from(&cross);
-        P.fixed_view_mut::<3, 3>(9, 6).copy_from(&cross.transpose());
+        P.fixed_view_mut::<3, 3>(State::DTH, State::DBA)
+            .copy_from(&cross);
+        P.fixed_view_mut::<3, 3>(State::DBA, State::DTH)
+            .copy_from(&cross.transpose());
         P
     }
 }
@@ -879,24 +907,51 @@ impl ImuNoise {
             self.accel_bias.random_walk_equivalent(dt)?,
             self.gyro_bias.random_walk_equivalent(dt)?,
         );
-        let mut random_walk = SVector::<f64, 15>::zeros();
-        for i in 0..3 {
-            random_walk[9 + i] = ra;
-            random_walk[12 + i] = rg;
-        }
+        let random_walk = State {
+            dp: Vector3::zeros(),
+            dv: Vector3::zeros(),
+            dth: Vector3::zeros(),
+            dba: Vector3::repeat(ra),
+            dbg: Vector3::repeat(rg),
+        };
+        let input = error_state::Input {
+            na: Vector3::repeat(qa),
+            ng: Vector3::repeat(qg),
+        };
         Ok(ProcessNoise {
-            input_variance: SVector::<f64, 6>::from_column_slice(&[qa, qa, qa, qg, qg, qg]),
-            random_walk,
+            input_variance: input.to_vector(),
+            random_walk: random_walk.to_vector(),
         })
     }
 }
 
+// ANCHOR: gnss_ins_inject
+/// The closed loop's injection x̂ ← x̂ ⊕ δx: the position moved by δp (NED metres), the velocity
+/// and the biases corrected by δv, δb_a, δb_g, the attitude turned by δθ (q ← Exp(δθ) ⊗ q, the
+/// rotation of C_true = (I + [δθ×]) Ĉ). [`Ins`] injects after every accepted update and resets
+/// the error to zero; the lever-arm and tightly coupled filters inject their first 15
+/// components through this.
+impl Inject<15> for Nominal {
+    fn inject(&mut self, dx: &SVector<f64, 15>) {
+        let e = State::from_vector(dx);
+        let lla = self.displaced(&e.dp);
+        self.lat = lla.x;
+        self.lon = lla.y;
+        self.h = lla.z;
+        self.v += e.dv;
+        self.q = UnitQuaternion::from_scaled_axis(e.dth) * self.q;
+        self.ba += e.dba;
+        self.bg += e.dbg;
+    }
+}
+// ANCHOR_END: gnss_ins_inject
+
 /// The closed-loop error-state INS: a nominal state propagated by [`mechanise`] and a 15-state
-/// EKF on its error, injected into the nominal state and reset after every update.
+/// EKF on its error, injected into the nominal state and reset after every update (an
+/// [`Eskf`]).
 #[derive(Debug, Clone)]
 pub struct Ins {
-    nominal: Nominal,
-    ekf: Ekf<15>,
+    eskf: Eskf<Nominal, 15>,
     noise: ImuNoise,
     switches: Switches,
     /// The last bias-corrected body rate (for the lever arm's velocity).
@@ -948,16 +1003,14 @@ impl Ins {
         accel_bias: f64,
         gyro_bias: f64,
     ) -> SVector<f64, 15> {
-        let mut s = SVector::<f64, 15>::zeros();
-        for i in 0..3 {
-            s[i] = position;
-            s[3 + i] = velocity;
-            s[6 + i] = tilt;
-            s[9 + i] = accel_bias;
-            s[12 + i] = gyro_bias;
+        State {
+            dp: Vector3::repeat(position),
+            dv: Vector3::repeat(velocity),
+            dth: Vector3::new(tilt, tilt, heading),
+            dba: Vector3::repeat(accel_bias),
+            dbg: Vector3::repeat(gyro_bias),
         }
-        s[8] = heading;
-        s
+        .to_vector()
     }
 
     /// A filter starting at `nominal` with independent initial errors of standard deviations
@@ -969,13 +1022,7 @@ impl Ins {
         switches: Switches,
     ) -> Result<Ins> {
         let P0 = SMatrix::<f64, 15, 15>::from_diagonal(&sigmas.component_mul(&sigmas));
-        Ok(Ins {
-            nominal,
-            ekf: Ekf::new(SVector::zeros(), P0)?,
-            noise,
-            switches,
-            w: Vector3::zeros(),
-        })
+        Ins::with_covariance(nominal, P0, noise, switches)
     }
 
     /// A filter starting at `nominal` with the initial error covariance `P0` (e.g.
@@ -988,8 +1035,7 @@ impl Ins {
         switches: Switches,
     ) -> Result<Ins> {
         Ok(Ins {
-            nominal,
-            ekf: Ekf::new(SVector::zeros(), P0)?,
+            eskf: Eskf::new(nominal, P0)?,
             noise,
             switches,
             w: Vector3::zeros(),
@@ -998,12 +1044,12 @@ impl Ins {
 
     /// The nominal state (after the last injection).
     pub fn nominal(&self) -> &Nominal {
-        &self.nominal
+        self.eskf.nominal()
     }
 
     /// The covariance P of the error state.
     pub fn covariance(&self) -> &SMatrix<f64, 15, 15> {
-        self.ekf.covariance()
+        self.eskf.covariance()
     }
 
     /// The switches the filter runs with.
@@ -1018,7 +1064,7 @@ impl Ins {
 
     /// The parameters of the error model for a step from the current nominal state.
     pub fn step_params(&self, f_meas: &Vector3<f64>, dt: f64) -> Result<error_state::StepParams> {
-        step_params(&self.nominal, &self.noise, self.switches, f_meas, dt)
+        step_params(self.eskf.nominal(), &self.noise, self.switches, f_meas, dt)
     }
 
     /// Propagates over `dt` with the IMU sample (`f_meas`, `w_meas`) taken at the start of the
@@ -1028,13 +1074,14 @@ impl Ins {
     pub fn predict(&mut self, f_meas: &Vector3<f64>, w_meas: &Vector3<f64>, dt: f64) -> Result<()> {
         let params = self.step_params(f_meas, dt)?;
         let noise = self.noise.process_noise(dt)?;
-        self.ekf
-            .predict(&error_state::Step, &SVector::zeros(), &params, &noise)?;
-        let mut n = mechanise(&self.nominal, f_meas, w_meas, dt, self.switches);
+        self.eskf
+            .predict(&error_state::Step, &params, QNoise::Diagonal(&noise))?;
+        let nominal = self.eskf.nominal_mut();
+        let mut n = mechanise(nominal, f_meas, w_meas, dt, self.switches);
         n.ba *= params.phi_a;
         n.bg *= params.phi_g;
-        self.w = w_meas - self.nominal.bg;
-        self.nominal = n;
+        self.w = w_meas - nominal.bg;
+        *nominal = n;
         Ok(())
     }
 
@@ -1048,12 +1095,14 @@ impl Ins {
         lever: &Vector3<f64>,
         gate: Option<&Gate>,
     ) -> Result<Gated<3>> {
-        let z = self.nominal.ned_offset_of(lla);
+        let n = self.eskf.nominal();
+        let z = n.ned_offset_of(lla);
         let params = error_state::PositionParams {
-            c: self.nominal.rotation(),
+            c: n.rotation(),
             lever: *lever,
         };
-        self.fuse(&error_state::Position, &z, &params, R, gate)
+        self.eskf
+            .update(&error_state::Position, &z, &params, R, gate)
     }
 
     /// Fuses a GNSS antenna velocity `v` (NED, m/s) with covariance `R` through the lever arm,
@@ -1065,15 +1114,17 @@ impl Ins {
         lever: &Vector3<f64>,
         gate: Option<&Gate>,
     ) -> Result<Gated<3>> {
-        let z = v - self.nominal.v;
-        let (wie, wen) = self.nominal.rates(self.switches);
+        let n = self.eskf.nominal();
+        let z = v - n.v;
+        let (wie, wen) = n.rates(self.switches);
         let params = error_state::VelocityParams {
-            c: self.nominal.rotation(),
+            c: n.rotation(),
             w: self.w,
             w_in: wie + wen,
             lever: *lever,
         };
-        self.fuse(&error_state::Velocity, &z, &params, R, gate)
+        self.eskf
+            .update(&error_state::Velocity, &z, &params, R, gate)
     }
 
     /// Fuses a measurement `z` of any error-state model `model` (e.g. a vehicle constraint
@@ -1089,7 +1140,7 @@ impl Ins {
         R: &SMatrix<f64, NZ, NZ>,
         gate: Option<&Gate>,
     ) -> Result<Gated<NZ>> {
-        self.fuse(model, z, params, R, gate)
+        self.eskf.update(model, z, params, R, gate)
     }
 
     /// Sets the nominal heading to `heading` (rad), keeping roll and pitch (a rotation of the
@@ -1117,20 +1168,21 @@ impl Ins {
                 reason: "the heading must be finite and its σ finite and positive",
             });
         }
-        let yaw = self.nominal.q.euler_angles().2;
+        let yaw = self.eskf.nominal().q.euler_angles().2;
         let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), heading - yaw);
         let mut T = SMatrix::<f64, 15, 15>::identity();
-        T.fixed_view_mut::<3, 3>(6, 6)
+        T.fixed_view_mut::<3, 3>(State::DTH, State::DTH)
             .copy_from(&turn.to_rotation_matrix().into_inner());
-        let P = T * self.ekf.covariance() * T.transpose();
+        let P = T * self.eskf.covariance() * T.transpose();
         let mut P = (P + P.transpose()) * 0.5;
-        for i in 0..15 {
-            P[(8, i)] = 0.0;
-            P[(i, 8)] = 0.0;
-        }
-        P[(8, 8)] = sigma * sigma;
-        self.ekf.set_covariance(P)?;
-        self.nominal.q = turn * self.nominal.q;
+        // The heading error: the rotation about down, the third component of δθ.
+        let heading_error = State::DTH + 2;
+        P.row_mut(heading_error).fill(0.0);
+        P.column_mut(heading_error).fill(0.0);
+        P[(heading_error, heading_error)] = sigma * sigma;
+        self.eskf.set_covariance(P)?;
+        let n = self.eskf.nominal_mut();
+        n.q = turn * n.q;
         Ok(())
     }
 
@@ -1155,13 +1207,14 @@ impl Ins {
                 index: 0,
             });
         }
-        let c = self.nominal.rotation();
+        let nominal = *self.eskf.nominal();
+        let c = nominal.rotation();
         let cl = c * lever;
         let at = Nominal {
             lat: fix.lla.x,
             lon: fix.lla.y,
             h: fix.lla.z,
-            ..self.nominal
+            ..nominal
         };
         let lla = at.displaced(&-cl);
         // The rates at the new position and velocity: the transport rate depends on the
@@ -1172,73 +1225,37 @@ impl Ins {
             lon: lla.y,
             h: lla.z,
             v: fix.velocity,
-            ..self.nominal
+            ..nominal
         };
         for _ in 0..2 {
             let (wie, wen) = n.rates(self.switches);
             n.v = fix.velocity - c * self.w.cross(lever) + (wie + wen).cross(&cl);
         }
-        let mut P = *self.ekf.covariance();
-        for i in 0..6 {
-            for j in 0..15 {
-                P[(i, j)] = 0.0;
-                P[(j, i)] = 0.0;
-            }
+        // Position and velocity: the rows and columns from δp to the end of δv.
+        let mut P = *self.eskf.covariance();
+        for i in State::DP..State::DV + 3 {
+            P.row_mut(i).fill(0.0);
+            P.column_mut(i).fill(0.0);
         }
-        P.fixed_view_mut::<3, 3>(0, 0)
+        P.fixed_view_mut::<3, 3>(State::DP, State::DP)
             .copy_from(&fix.position_covariance());
-        P.fixed_view_mut::<3, 3>(3, 3)
+        P.fixed_view_mut::<3, 3>(State::DV, State::DV)
             .copy_from(&fix.velocity_covariance());
-        self.ekf.set_covariance(P)?;
-        self.nominal = n;
+        self.eskf.set_covariance(P)?;
+        *self.eskf.nominal_mut() = n;
         Ok(())
-    }
-
-    fn fuse<M: estimator_core::Measurement<15, NZ>, const NZ: usize>(
-        &mut self,
-        model: &M,
-        z: &SVector<f64, NZ>,
-        params: &M::Params,
-        R: &SMatrix<f64, NZ, NZ>,
-        gate: Option<&Gate>,
-    ) -> Result<Gated<NZ>> {
-        let outcome = match gate {
-            Some(gate) => self.ekf.update_gated(model, z, params, R, gate)?,
-            None => Gated::Accepted(self.ekf.update(model, z, params, R)?),
-        };
-        if let Gated::Accepted(_) = outcome {
-            self.inject()?;
-        }
-        Ok(outcome)
     }
 
     /// The current error estimate δx (zero after every injection).
     pub fn error_estimate(&self) -> &SVector<f64, 15> {
-        self.ekf.state()
+        self.eskf.error()
     }
 
-    // ANCHOR: gnss_ins_inject
-    /// Injects the error estimate into the nominal state and resets it to zero.
-    fn inject(&mut self) -> Result<()> {
-        let dx = *self.ekf.state();
-        let n = &mut self.nominal;
-        let lla = n.displaced(&dx.fixed_rows::<3>(0).into_owned());
-        n.lat = lla.x;
-        n.lon = lla.y;
-        n.h = lla.z;
-        n.v += dx.fixed_rows::<3>(3);
-        n.q = UnitQuaternion::from_scaled_axis(dx.fixed_rows::<3>(6).into_owned()) * n.q;
-        n.ba += dx.fixed_rows::<3>(9);
-        n.bg += dx.fixed_rows::<3>(12);
-        self.ekf.set_state(SVector::zeros())
-    }
-
-    // ANCHOR_END: gnss_ins_inject
     /// The error of this filter against a true state, in the error state's coordinates
     /// (truth − estimate, the attitude as the rotation vector of C_true Ĉᵀ), including any
     /// error estimate not yet injected: the vector whose NEES against P measures consistency.
     pub fn error_against(&self, truth: &Nominal) -> SVector<f64, 15> {
-        self.nominal.error_to(truth) - self.ekf.state()
+        self.eskf.nominal().error_to(truth) - self.eskf.error()
     }
 }
 

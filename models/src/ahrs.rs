@@ -81,11 +81,13 @@
 //! ```
 #![allow(non_snake_case)]
 
-use estimator_core::gating::{Gate, GateLog, Gated};
+use error_state::State;
+use estimator_core::eskf::{Eskf, Inject};
+use estimator_core::gating::{Gate, GateLog};
 use estimator_core::nalgebra::{
     Matrix1, Matrix2, Matrix3, SMatrix, SVector, UnitQuaternion, Vector1, Vector2, Vector3,
 };
-use estimator_core::{model, Ekf, Innovation, Kf, ProcessNoise, Result};
+use estimator_core::{model, Innovation, Kf, ProcessNoise, QNoise, Result, Update};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 
@@ -541,13 +543,51 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     v.cross_matrix()
 }
 
-/// The error-state AHRS of part (b): nominal quaternion and gyro bias, and the EKF over the
-/// error state [`error_state::State`].
-#[derive(Debug, Clone)]
-pub struct Ahrs {
+/// The nominal state of the [`Ahrs`]: the attitude q̂ (q_nav←body, ENU) and the gyro bias b̂.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Nominal {
     q: UnitQuaternion<f64>,
     bias: Vector3<f64>,
-    ekf: Ekf<6>,
+}
+
+// ANCHOR: ahrs_reset
+/// The injection of the error state into the nominal, q̂ ← q̂ ⊗ Exp(δθ), b̂ ← b̂ + δb, and the
+/// reset of the error to zero with P ← J P Jᵀ, J = blockdiag(I − [δθ/2]×, I).
+impl Inject<6> for Nominal {
+    fn inject(&mut self, dx: &SVector<f64, 6>) {
+        let e = State::from_vector(dx);
+        self.q *= UnitQuaternion::from_scaled_axis(e.dtheta);
+        self.bias += e.db;
+    }
+
+    fn reset_jacobian(&self, dx: &SVector<f64, 6>) -> Option<SMatrix<f64, 6, 6>> {
+        let dtheta = State::from_vector(dx).dtheta;
+        let mut J = SMatrix::<f64, 6, 6>::identity();
+        J.fixed_view_mut::<3, 3>(State::DTHETA, State::DTHETA)
+            .copy_from(&(Matrix3::identity() - skew(&(0.5 * dtheta))));
+        Some(J)
+    }
+}
+
+impl Nominal {
+    /// Clamps each axis of the bias estimate to ±`max` (after an injection); whether one was
+    /// beyond it.
+    fn clamp_bias(&mut self, max: f64) -> bool {
+        let beyond = self.bias.iter().any(|b| b.abs() > max);
+        if beyond {
+            self.bias = self.bias.map(|b| b.clamp(-max, max));
+        }
+        beyond
+    }
+}
+// ANCHOR_END: ahrs_reset
+
+/// The error-state AHRS of part (b): nominal quaternion and gyro bias, and the EKF over the
+/// error state [`error_state::State`], injected and reset after every accepted update (an
+/// [`Eskf`]).
+#[derive(Debug, Clone)]
+pub struct Ahrs {
+    eskf: Eskf<Nominal, 6>,
     cfg: AhrsConfig,
     m_n: Vector3<f64>,
     gate: Option<Gate>,
@@ -598,18 +638,13 @@ impl Ahrs {
         cfg.validate()?;
         let gate = cfg.mag_gate.map(Gate::new).transpose()?;
         let (sa, sb) = (cfg.initial_attitude_std, cfg.initial_bias_std);
-        let P0 = SMatrix::<f64, 6, 6>::from_diagonal(&SVector::<f64, 6>::from_column_slice(&[
-            sa * sa,
-            sa * sa,
-            sa * sa,
-            sb * sb,
-            sb * sb,
-            sb * sb,
-        ]));
+        let variances = State {
+            dtheta: Vector3::repeat(sa * sa),
+            db: Vector3::repeat(sb * sb),
+        };
+        let P0 = SMatrix::<f64, 6, 6>::from_diagonal(&variances.to_vector());
         Ok(Ahrs {
-            q,
-            bias,
-            ekf: Ekf::new(SVector::zeros(), P0)?,
+            eskf: Eskf::new(Nominal { q, bias }, P0)?,
             cfg,
             m_n,
             gate,
@@ -645,22 +680,26 @@ impl Ahrs {
     /// the covariance through [`error_state::Step`] at ω̂ = gyro − b̂, with the rate noise
     /// N²/dt + (k |ω̂|)² (k = `gyro_scale_std`), then the nominal q̂ ← q̂ ⊗ Exp(ω̂ dt).
     pub fn predict(&mut self, gyro: &Vector3<f64>, dt: f64) -> Result<()> {
-        let w = gyro - self.bias;
+        let w = gyro - self.eskf.nominal().bias;
         let k = self.cfg.gyro_scale_std * w.norm();
         let sg2 = self.cfg.gyro_arw * self.cfg.gyro_arw / dt + k * k;
         let sb2 = self.cfg.gyro_bias_rw * self.cfg.gyro_bias_rw;
+        let random_walk = State {
+            dtheta: Vector3::zeros(),
+            db: Vector3::repeat(sb2),
+        };
         let noise = ProcessNoise {
             input_variance: Vector3::repeat(sg2),
-            random_walk: SVector::<f64, 6>::from_column_slice(&[0.0, 0.0, 0.0, sb2, sb2, sb2]),
+            random_walk: random_walk.to_vector(),
         };
-        self.ekf.predict(
+        self.eskf.predict(
             &error_state::Step,
-            &Vector3::zeros(),
             &error_state::StepParams { w, dt },
-            &noise,
+            QNoise::Diagonal(&noise),
         )?;
-        self.q *= UnitQuaternion::from_scaled_axis(w * dt);
-        self.q.renormalize();
+        let q = &mut self.eskf.nominal_mut().q;
+        *q *= UnitQuaternion::from_scaled_axis(w * dt);
+        q.renormalize();
         self.last_dt = dt;
         // The rest detector and, at rest, the zero-rate update.
         if self.cfg.rest_rate > 0.0 && w.norm() < self.cfg.rest_rate {
@@ -686,25 +725,30 @@ impl Ahrs {
         let k2 = self.cfg.accel_motion_gain * self.cfg.accel_motion_gain;
         let s2 = self.cfg.accel_std * self.cfg.accel_std + k2 * self.motion;
         let params = error_state::AccelerometerParams {
-            r: self.q.to_rotation_matrix().into_inner(),
+            r: self.eskf.nominal().q.to_rotation_matrix().into_inner(),
             g_n: Vector3::new(0.0, 0.0, self.cfg.gravity),
         };
-        let innovation = self.ekf.update(
+        let R = Matrix3::identity() * s2;
+        let tilt_only = self.cfg.accel_tilt_only;
+        // Tilt only: the correction's part about the navigation vertical u = R̂ᵀ e_z dropped.
+        let tilt = |n: &Nominal, dx: &mut SVector<f64, 6>| {
+            if tilt_only {
+                let u = n.q.inverse() * Vector3::z();
+                let mut e = State::from_vector(dx);
+                let vertical = u * u.dot(&e.dtheta);
+                e.dtheta -= vertical;
+                *dx = e.to_vector();
+            }
+        };
+        let report = self.eskf.fuse_adjusted(
             &error_state::Accelerometer,
             f,
             &params,
-            &(Matrix3::identity() * s2),
+            &Update::with_r(&R),
+            tilt,
         )?;
-        if self.cfg.accel_tilt_only {
-            let u = self.q.inverse() * Vector3::z();
-            let mut x = *self.ekf.state();
-            let dtheta = Vector3::new(x[0], x[1], x[2]);
-            let vertical = u * u.dot(&dtheta);
-            x.fixed_rows_mut::<3>(0).copy_from(&(dtheta - vertical));
-            self.ekf.set_state(x)?;
-        }
-        self.reset()?;
-        Ok(innovation)
+        self.bound_bias();
+        Ok(report.innovation)
     }
 
     /// Whether the rest detector holds: |ω − b̂| below `rest_rate` and ||f| − g| below
@@ -721,27 +765,34 @@ impl Ahrs {
             return Ok(None);
         }
         let s2 = self.cfg.rest_rate_std * self.cfg.rest_rate_std;
-        let params = error_state::GyroAtRestParams { b: self.bias };
-        let innovation = self.ekf.update(
-            &error_state::GyroAtRest,
-            gyro,
-            &params,
-            &(Matrix3::identity() * s2),
-        )?;
-        self.reset()?;
+        let params = error_state::GyroAtRestParams {
+            b: self.eskf.nominal().bias,
+        };
+        let R = Matrix3::identity() * s2;
+        let report =
+            self.eskf
+                .fuse(&error_state::GyroAtRest, gyro, &params, &Update::with_r(&R))?;
+        self.bound_bias();
         self.stats.rest_updates += 1;
-        Ok(Some(innovation))
+        Ok(Some(report.innovation))
+    }
+
+    /// Holds the gyro-bias estimate within `max_gyro_bias` after an injection, counting the
+    /// clamps in [`AhrsStats::bias_clamps`].
+    fn bound_bias(&mut self) {
+        if self.eskf.nominal_mut().clamp_bias(self.cfg.max_gyro_bias) {
+            self.stats.bias_clamps += 1;
+        }
     }
 
     /// Magnitude and dip of a magnetometer reading `m` (body frame) with the current tilt.
     fn magnitude_and_dip(&self, m: &Vector3<f64>) -> (f64, f64) {
-        (m.norm(), dip(&(self.q * m)))
+        (m.norm(), dip(&(self.eskf.nominal().q * m)))
     }
 
-    /// Whether the disturbance detector flags the reading: its magnitude or dip too far from
-    /// the reference.
-    fn disturbed(&self, m: &Vector3<f64>) -> bool {
-        let (norm, dip) = self.magnitude_and_dip(m);
+    /// Whether the disturbance detector flags a reading of magnitude `norm` and dip `dip`:
+    /// either too far from the reference.
+    fn disturbed(&self, norm: f64, dip: f64) -> bool {
         let (n0, d0) = self.mag_reference;
         (norm - n0).abs() > self.cfg.mag_norm_tolerance * n0
             || (dip - d0).abs() > self.cfg.mag_dip_tolerance
@@ -750,14 +801,15 @@ impl Ahrs {
     /// Inflates the variance of the heading (the rotation about the navigation vertical, in
     /// the body frame u = R̂ᵀ e_z) to σ²: P_θθ += (σ² − uᵀ P_θθ u) u uᵀ when that is positive.
     fn inflate_heading(&mut self, std: f64) -> Result<()> {
-        let u = self.q.inverse() * Vector3::z();
-        let mut P = *self.ekf.covariance();
-        let current = (u.transpose() * P.fixed_view::<3, 3>(0, 0) * u)[(0, 0)];
+        let u = self.eskf.nominal().q.inverse() * Vector3::z();
+        let mut P = *self.eskf.covariance();
+        let (i, j) = (State::DTHETA, State::DTHETA);
+        let current = (u.transpose() * P.fixed_view::<3, 3>(i, j) * u)[(0, 0)];
         let add = std * std - current;
         if add > 0.0 {
-            let mut block = P.fixed_view_mut::<3, 3>(0, 0);
+            let mut block = P.fixed_view_mut::<3, 3>(i, j);
             block += u * u.transpose() * add;
-            self.ekf.set_covariance(P)?;
+            self.eskf.set_covariance(P)?;
         }
         Ok(())
     }
@@ -778,7 +830,10 @@ impl Ahrs {
     /// towards its own with the time constant `mag_reference_time`; a rejected one leaves the
     /// filter unchanged.
     pub fn update_magnetometer(&mut self, m: &Vector3<f64>, t: f64) -> Result<MagOutcome> {
-        if self.disturbed(m) {
+        // At the attitude before the update: the detector's magnitude and dip, and what an
+        // accepted reading moves the reference towards.
+        let (norm, dip) = self.magnitude_and_dip(m);
+        if self.disturbed(norm, dip) {
             self.stats.mag_disturbed += 1;
             return Ok(MagOutcome {
                 accepted: false,
@@ -789,7 +844,7 @@ impl Ahrs {
         let mut outcome = self.fuse_magnetometer(m, t)?;
         if !outcome.accepted {
             let window = self.cfg.mag_reacquire_after;
-            let n = self.q * m;
+            let n = self.eskf.nominal().q * m;
             let nu = wrap_angle(n.x.atan2(n.y) - self.cfg.declination);
             let r = &mut self.rejected_innovations;
             r.push_back((t, nu));
@@ -814,36 +869,28 @@ impl Ahrs {
         }
         if outcome.accepted {
             self.rejected_innovations.clear();
-            let (norm, dip) = self.magnitude_and_dip(m);
             let a = ((t - self.last_mag_accept).max(0.0) / self.cfg.mag_reference_time).min(1.0);
             let (n0, d0) = self.mag_reference;
             self.mag_reference = (n0 + a * (norm - n0), d0 + a * (dip - d0));
             self.last_mag_accept = t;
-            self.reset()?;
+            self.bound_bias();
         }
         Ok(outcome)
     }
 
-    /// One magnetometer update behind the gate (no detector, no re-acquisition).
+    /// One magnetometer update behind the gate (no detector, no re-acquisition), injected and
+    /// reset if accepted.
     fn fuse_magnetometer(&mut self, m: &Vector3<f64>, t: f64) -> Result<MagOutcome> {
-        let r = self.q.to_rotation_matrix().into_inner();
+        let r = self.eskf.nominal().q.to_rotation_matrix().into_inner();
         let s2 = self.cfg.mag_std * self.cfg.mag_std;
         let o = match self.cfg.mag_mode {
             MagMode::Vector => {
                 let params = error_state::MagnetometerParams { r, m_n: self.m_n };
                 let R = Matrix3::identity() * s2;
-                let o = match &self.gate {
-                    Some(gate) => {
-                        self.ekf
-                            .update_gated(&error_state::Magnetometer, m, &params, &R, gate)?
-                    }
-                    None => Gated::Accepted(self.ekf.update(
-                        &error_state::Magnetometer,
-                        m,
-                        &params,
-                        &R,
-                    )?),
-                };
+                let gate = self.gate.as_ref();
+                let o = self
+                    .eskf
+                    .update(&error_state::Magnetometer, m, &params, &R, gate)?;
                 self.log.record("magnetometer", t, &o);
                 (o.is_accepted(), o.innovation().nis)
             }
@@ -859,15 +906,10 @@ impl Ahrs {
                 let R = Matrix1::new(s2 / h2 + floor * floor);
                 let params = error_state::MagYawParams { r, psi: d };
                 // ANCHOR_END: real_ahrs_heading
-                let o = match &self.gate {
-                    Some(gate) => {
-                        self.ekf
-                            .update_gated(&error_state::MagYaw, &z, &params, &R, gate)?
-                    }
-                    None => {
-                        Gated::Accepted(self.ekf.update(&error_state::MagYaw, &z, &params, &R)?)
-                    }
-                };
+                let gate = self.gate.as_ref();
+                let o = self
+                    .eskf
+                    .update(&error_state::MagYaw, &z, &params, &R, gate)?;
                 self.log.record("mag_heading", t, &o);
                 (o.is_accepted(), o.innovation().nis)
             }
@@ -890,41 +932,19 @@ impl Ahrs {
         self.mag_reference
     }
 
-    // ANCHOR: ahrs_reset
-    /// Injects the error state into the nominal (q̂ ← q̂ ⊗ Exp(δθ), b̂ ← b̂ + δb) and resets it
-    /// to zero, P ← J P Jᵀ with J = blockdiag(I − [δθ/2]×, I).
-    fn reset(&mut self) -> Result<()> {
-        let x = *self.ekf.state();
-        let dtheta = Vector3::new(x[0], x[1], x[2]);
-        self.q *= UnitQuaternion::from_scaled_axis(dtheta);
-        self.bias += Vector3::new(x[3], x[4], x[5]);
-        let max = self.cfg.max_gyro_bias;
-        if self.bias.iter().any(|b| b.abs() > max) {
-            self.bias = self.bias.map(|b| b.clamp(-max, max));
-            self.stats.bias_clamps += 1;
-        }
-        let mut J = SMatrix::<f64, 6, 6>::identity();
-        J.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(Matrix3::identity() - skew(&(0.5 * dtheta))));
-        let P = J * self.ekf.covariance() * J.transpose();
-        self.ekf.set_covariance(0.5 * (P + P.transpose()))?;
-        self.ekf.set_state(SVector::zeros())
-    }
-
-    // ANCHOR_END: ahrs_reset
     /// The attitude estimate q_nav←body (ENU).
     pub fn attitude(&self) -> UnitQuaternion<f64> {
-        self.q
+        self.eskf.nominal().q
     }
 
     /// The gyro-bias estimate (rad/s).
     pub fn gyro_bias(&self) -> Vector3<f64> {
-        self.bias
+        self.eskf.nominal().bias
     }
 
     /// The covariance of the error state (δθ, δb).
     pub fn covariance(&self) -> &SMatrix<f64, 6, 6> {
-        self.ekf.covariance()
+        self.eskf.covariance()
     }
 
     /// The reference field m_n (ENU) of the vector magnetometer mode.
@@ -940,9 +960,12 @@ impl Ahrs {
     /// The error state of a true attitude `q` and bias `b` relative to this filter's nominal:
     /// (Log(q̂⁻¹ q), b − b̂), the quantity its covariance describes.
     pub fn error_of(&self, q: &UnitQuaternion<f64>, b: &Vector3<f64>) -> SVector<f64, 6> {
-        let d = (self.q.inverse() * q).scaled_axis();
-        let e = b - self.bias;
-        SVector::<f64, 6>::from_column_slice(&[d.x, d.y, d.z, e.x, e.y, e.z])
+        let n = self.eskf.nominal();
+        State {
+            dtheta: (n.q.inverse() * q).scaled_axis(),
+            db: b - n.bias,
+        }
+        .to_vector()
     }
 }
 

@@ -271,7 +271,8 @@ impl Model for Ahrs {
             let P = *filter.covariance();
             let euler = ahrs::euler_zyx(&q);
             let J = euler_jacobian(&q);
-            let Pe = J * P.fixed_view::<3, 3>(0, 0) * J.transpose();
+            let th = es::State::DTHETA;
+            let Pe = J * P.fixed_view::<3, 3>(th, th) * J.transpose();
             let b = filter.gyro_bias();
             let nees = match &log.truth {
                 None => None,
@@ -289,7 +290,7 @@ impl Model for Ahrs {
                 x: euler.iter().chain(b.iter()).copied().collect(),
                 sigma: (0..3)
                     .map(|i| Pe[(i, i)].max(0.0).sqrt())
-                    .chain((3..6).map(|i| P[(i, i)].max(0.0).sqrt()))
+                    .chain((es::State::DB..es::State::DIM).map(|i| P[(i, i)].max(0.0).sqrt()))
                     .collect(),
                 nis,
                 nees,

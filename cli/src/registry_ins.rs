@@ -10,7 +10,7 @@
 //! filter's own, of [`strapdown::Ins::error_against`] against the 15×15 P.
 #![allow(non_snake_case)]
 
-use estimator_core::nalgebra::{Matrix3, SVector, UnitQuaternion, Vector3};
+use estimator_core::nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use estimator_core::noise::{AngleRandomWalk, GaussMarkov, VelocityRandomWalk};
 use estimator_core::{Gated, Measurement, Process};
 use estimator_models::strapdown::{self, error_state as es, ImuNoise, Nominal, Switches};
@@ -157,7 +157,7 @@ fn wrap(a: f64) -> f64 {
 }
 
 /// ∂(roll, pitch, yaw)/∂δθ for q' = Exp(δθ) q, by central differences.
-pub(crate) fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
+fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
     let h = 1e-6;
     let mut J = Matrix3::zeros();
     for c in 0..3 {
@@ -170,6 +170,25 @@ pub(crate) fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
         }
     }
     J
+}
+
+/// The σ of the log's values of an INS at attitude `q` whose error state (covariance `P`)
+/// starts with the strapdown 15: √diag(P), the attitude's as roll, pitch and yaw (J P_θθ Jᵀ,
+/// J = ∂(roll, pitch, yaw)/∂δθ).
+pub(crate) fn ins_sigma<const N: usize>(
+    P: &SMatrix<f64, N, N>,
+    q: &UnitQuaternion<f64>,
+) -> Vec<f64> {
+    const TH: usize = es::State::DTH;
+    let J = euler_jacobian(q);
+    let Pe = J * P.fixed_view::<3, 3>(TH, TH) * J.transpose();
+    (0..N)
+        .map(|i| match i {
+            TH..es::State::DBA => Pe[(i - TH, i - TH)],
+            _ => P[(i, i)],
+        })
+        .map(|v| v.max(0.0).sqrt())
+        .collect()
 }
 
 /// The origin of n, e, d.
@@ -396,8 +415,6 @@ impl Model for Strapdown {
             }
             let n = *ins.nominal();
             let P = *ins.covariance();
-            let J = euler_jacobian(&n.q);
-            let Pe = J * P.fixed_view::<3, 3>(6, 6) * J.transpose();
             let nees = match &log.truth {
                 None => None,
                 Some(truth) => {
@@ -408,13 +425,7 @@ impl Model for Strapdown {
                     )
                 }
             };
-            let sigma: Vec<f64> = (0..15)
-                .map(|i| match i {
-                    6..=8 => Pe[(i - 6, i - 6)],
-                    _ => P[(i, i)],
-                })
-                .map(|v| v.max(0.0).sqrt())
-                .collect();
+            let sigma = ins_sigma(&P, &n.q);
             out.push(Estimate {
                 x: truth_row(&o, &n),
                 sigma,

@@ -20,7 +20,7 @@ use crate::registry::{
     SensorInfo, Sim, SimOptions,
 };
 use crate::registry_ins::{
-    euler_jacobian, imu_noise, keys, nominal_of, origin, start, truth_row, LEVER, STATES,
+    imu_noise, ins_sigma, keys, nominal_of, origin, start, truth_row, LEVER, STATES,
 };
 use crate::tuning::{Key, Tuning};
 use crate::CliError;
@@ -213,29 +213,19 @@ impl Model for LeverArm {
             }
             let n = *ins.nominal();
             let P = *ins.covariance();
-            let J = euler_jacobian(&n.q);
-            let Pe = J * P.fixed_view::<3, 3>(6, 6) * J.transpose();
             let nees = match &log.truth {
                 None => None,
                 Some(truth) => {
-                    let x = &truth[k];
-                    let e = ins.error_against(
-                        &nominal_of(&o, &x[..15]),
-                        &Vector3::from_column_slice(&x[15..18]),
-                    );
+                    let (x, lever) = truth[k].split_at(STATES.len());
+                    let e =
+                        ins.error_against(&nominal_of(&o, x), &Vector3::from_column_slice(lever));
                     Some(
                         estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
                             .map_err(|e| at(k, e))?,
                     )
                 }
             };
-            let sigma: Vec<f64> = (0..18)
-                .map(|i| match i {
-                    6..=8 => Pe[(i - 6, i - 6)],
-                    _ => P[(i, i)],
-                })
-                .map(|v| v.max(0.0).sqrt())
-                .collect();
+            let sigma = ins_sigma(&P, &n.q);
             let mut x = truth_row(&o, &n);
             x.extend(ins.lever().iter());
             out.push(Estimate {

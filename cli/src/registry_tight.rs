@@ -33,8 +33,7 @@ use crate::registry::{
     SensorInfo, Sim, SimOptions,
 };
 use crate::registry_ins::{
-    euler_jacobian, imu_noise, keys, lever_key, nominal_of, origin, sim_config, start, truth_row,
-    STATES,
+    imu_noise, ins_sigma, keys, lever_key, nominal_of, origin, sim_config, start, truth_row, STATES,
 };
 use crate::tuning::{Key, Tuning};
 use crate::CliError;
@@ -305,26 +304,18 @@ impl Model for Tight {
             }
             let n = *ins.nominal();
             let P = *ins.covariance();
-            let J = euler_jacobian(&n.q);
-            let Pe = J * P.fixed_view::<3, 3>(6, 6) * J.transpose();
             let nees = match &log.truth {
                 None => None,
                 Some(truth) => {
-                    let x = &truth[k];
-                    let e = ins.error_against(&nominal_of(&o, &x[..15]), (x[15], x[16]));
+                    let (x, clock) = truth[k].split_at(STATES.len());
+                    let e = ins.error_against(&nominal_of(&o, x), (clock[0], clock[1]));
                     Some(
                         estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
                             .map_err(|e| at(k, e))?,
                     )
                 }
             };
-            let sigma: Vec<f64> = (0..17)
-                .map(|i| match i {
-                    6..=8 => Pe[(i - 6, i - 6)],
-                    _ => P[(i, i)],
-                })
-                .map(|v| v.max(0.0).sqrt())
-                .collect();
+            let sigma = ins_sigma(&P, &n.q);
             let mut x = truth_row(&o, &n);
             let (b, d) = ins.clock();
             x.extend([b, d]);

@@ -467,7 +467,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Observation, ProcessNoise, Transition};
+    use crate::model::{Observation, Transition};
     use nalgebra::{matrix, vector};
 
     /// A process written by hand: f, F and G as plain functions (Params = dt).
@@ -495,28 +495,8 @@ mod tests {
                 G: (self.G)(x, u, *dt),
             }
         }
-        fn propagate_covariance(
-            &self,
-            F: &SMatrix<f64, NX, NX>,
-            P: &SMatrix<f64, NX, NX>,
-        ) -> SMatrix<f64, NX, NX> {
-            F * P * F.transpose()
-        }
-        fn input_noise_covariance(
-            &self,
-            G: &SMatrix<f64, NX, NU>,
-            var: &SVector<f64, NU>,
-        ) -> SMatrix<f64, NX, NX> {
-            G * SMatrix::<f64, NU, NU>::from_diagonal(var) * G.transpose()
-        }
         fn step_length(&self, dt: &f64) -> Option<f64> {
             Some(*dt)
-        }
-        fn default_noise(&self) -> ProcessNoise<NX, NU> {
-            ProcessNoise::zeros()
-        }
-        fn symbolic(&self) -> &'static SymbolicFunction {
-            unimplemented!("a hand-written model has no symbolic form; the check never asks")
         }
     }
 
@@ -537,26 +517,6 @@ mod tests {
                 z: (self.h)(x),
                 H: (self.H)(x),
             }
-        }
-        fn h_mul<const C: usize>(
-            &self,
-            H: &SMatrix<f64, NZ, NX>,
-            M: &SMatrix<f64, NX, C>,
-        ) -> SMatrix<f64, NZ, C> {
-            H * M
-        }
-        fn mul_ht<const C: usize>(
-            &self,
-            M: &SMatrix<f64, C, NX>,
-            H: &SMatrix<f64, NZ, NX>,
-        ) -> SMatrix<f64, C, NZ> {
-            M * H.transpose()
-        }
-        fn default_variance(&self) -> Option<SVector<f64, NZ>> {
-            None
-        }
-        fn symbolic(&self) -> &'static SymbolicFunction {
-            unimplemented!("a hand-written model has no symbolic form; the check never asks")
         }
     }
 

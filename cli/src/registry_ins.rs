@@ -32,18 +32,20 @@ macro_rules! strapdown_step_params {
     ($module:ident, $s:ident, $v3:ident, $c:expr) => {
         $module::StepParams {
             dt: $s("dt"),
-            lat: $s("lat"),
-            h: $s("h"),
-            rm: $s("rm"),
-            rn: $s("rn"),
-            v: $v3("v"),
-            c: $c,
-            f: $v3("f"),
-            earth: $s("earth"),
-            transport: $s("transport"),
-            coriolis: $s("coriolis"),
-            phi_a: $s("phi_a"),
-            phi_g: $s("phi_g"),
+            n: estimator_models::strapdown::error_state::StepNominal {
+                lat: $s("lat"),
+                h: $s("h"),
+                rm: $s("rm"),
+                rn: $s("rn"),
+                v: $v3("v"),
+                c: $c,
+                f: $v3("f"),
+                earth: $s("earth"),
+                transport: $s("transport"),
+                coriolis: $s("coriolis"),
+                phi_a: $s("phi_a"),
+                phi_g: $s("phi_g"),
+            },
         }
     };
 }

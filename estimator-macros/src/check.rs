@@ -7,7 +7,7 @@ use quote::format_ident;
 use syn::Ident;
 
 use crate::diag::{Errors, Site};
-use crate::model::{FnKind, Function, Model, Shape, Struct, Ty};
+use crate::model::{Field, FnKind, Function, Model, Shape, Struct, Ty};
 
 /// A model that passed every check.
 pub struct Checked<'m> {
@@ -155,11 +155,19 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
         let start = first_param(f);
         for a in f.args.iter().skip(start) {
             if let Ty::Struct(n) = &a.ty {
-                errors.at(
-                    a.site,
-                    format!("runtime parameters are f64 or fixed-size nalgebra types; `{n}` is a struct (the state comes first{})",
-                        if f.kind == FnKind::Process { ", then the input" } else { "" }),
-                );
+                // A struct of parameters groups them; the state is not one.
+                match model.struct_named(n) {
+                    Some(s) if s.ident != state.ident => {
+                        if !used.iter().any(|u| u.ident == s.ident) {
+                            used.push(s);
+                        }
+                    }
+                    _ => errors.at(
+                        a.site,
+                        format!("runtime parameters are f64, fixed-size nalgebra types or a struct of them; `{n}` is the state (the state comes first{})",
+                            if f.kind == FnKind::Process { ", then the input" } else { "" }),
+                    ),
+                }
             }
         }
         if f.kind == FnKind::Measurement {
@@ -190,7 +198,17 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
             }
         }
     }
-    for s in &used {
+    // The structs these embed are used too (their errors are reported).
+    let mut k = 0;
+    while k < used.len() {
+        for e in model.embedded(&used[k].ident.to_string()) {
+            if !used.iter().any(|u| u.ident == e.ident) {
+                used.push(e);
+            }
+        }
+        k += 1;
+    }
+    for s in used.iter().filter(|s| s.origin.is_none()) {
         for e in &s.errors {
             errors.list.push(e.clone());
         }
@@ -203,7 +221,28 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
     }
 
     // Noise declarations: white noise on inputs, random walks on states.
-    for s in &model.structs {
+    // A random walk on a component of the state, declared on the state or on a struct it
+    // embeds or is, needs the step length.
+    // (Another model's state used as this one's is checked only when this model has a process
+    // of its own.)
+    let no_dt = process.is_none_or(|p| p.dt_arg().is_none());
+    if no_dt && (state.origin.is_none() || process.is_some()) {
+        let own: Vec<&Field> = if state.origin.is_some() {
+            state.leaves.iter().map(|l| &l.field).collect()
+        } else {
+            state
+                .leaves
+                .iter()
+                .filter(|l| !l.path.is_empty())
+                .map(|l| &l.field)
+                .collect()
+        };
+        for spec in own.iter().filter_map(|f| f.random_walk.as_ref()) {
+            errors.at(spec.site, "a random walk grows with the step length: the #[process] function needs a runtime parameter `dt: f64` (or another f64 argument marked `#[dt]`)");
+        }
+    }
+    // Each struct's own declarations; an imported struct's were checked in its model.
+    for s in model.structs.iter().filter(|s| s.origin.is_none()) {
         let is_state = s.ident == state.ident;
         let is_input = input.is_some_and(|i| i.ident == s.ident);
         for f in &s.fields {
@@ -226,17 +265,40 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
         }
         // Field names become offset constants (upper case): they must not clash with DIM, NAMES
         // or each other.
+        // The fields of embedded structs get their own constants, under their own names.
         if used.iter().any(|u| u.ident == s.ident) {
-            for (k, f) in s.fields.iter().enumerate() {
-                let up = f.ident.to_string().to_uppercase();
-                if up == "DIM" || up == "NAMES" {
-                    errors.at(f.ident.span(), format!("field `{}` would clash with the generated constant `{}::{up}`; rename it", f.ident, s.ident));
+            // Each name, with the field embedding it (if it comes from an embedded struct).
+            let mut named: Vec<(&Ident, Option<&Ident>)> = Vec::new();
+            for f in &s.fields {
+                named.push((&f.ident, None));
+                if f.embed.is_some() {
+                    named.extend(
+                        s.leaves
+                            .iter()
+                            .filter(|l| l.path.first() == Some(&f.ident))
+                            .map(|l| (&l.field.ident, Some(&f.ident))),
+                    );
                 }
-                if let Some(g) = s.fields[..k]
+            }
+            let show = |id: &Ident, by: Option<&Ident>| match by {
+                Some(e) => format!("`{id}` (of the #[flatten] field `{e}`)"),
+                None => format!("`{id}`"),
+            };
+            for (k, &(id, by)) in named.iter().enumerate() {
+                let up = id.to_string().to_uppercase();
+                if up == "DIM" || up == "NAMES" || up == "UNITS" {
+                    errors.at(id.span(), format!("field `{id}` would clash with the generated constant `{}::{up}`; rename it", s.ident));
+                }
+                if let Some(&(g, other)) = named[..k]
                     .iter()
-                    .find(|g| g.ident.to_string().to_uppercase() == up)
+                    .find(|(g, _)| g.to_string().to_uppercase() == up)
                 {
-                    errors.at(f.ident.span(), format!("fields `{}` and `{}` would both generate the offset constant `{}::{up}`; rename one", g.ident, f.ident, s.ident));
+                    let note = if by.is_some() || other.is_some() {
+                        " (the fields of a #[flatten] struct keep their names)"
+                    } else {
+                        ""
+                    };
+                    errors.at(id.span(), format!("fields {} and {} would both generate the offset constant `{}::{up}`; rename one{note}", show(g, other), show(id, by), s.ident));
                 }
             }
         }

@@ -22,26 +22,44 @@ use proc_macro::TokenStream;
 /// Turn a module declaring a state-estimation model into a model with symbolic Jacobians and
 /// generated filter code. See the `estimator-core` documentation for the model language.
 ///
-/// # Helpers from another model
+/// # Models that compose
 ///
-/// A model can inline the plain functions and consts of another `#[model]` module, in this crate
-/// or another one, with a `use` marked `#[helpers]` inside the module:
+/// A model can use the structs, functions and consts of another `#[model]` module, in this
+/// crate or another one, with a `use` marked `#[helpers]` inside the module:
 ///
 /// ```ignore
 /// #[model]
 /// pub mod lever_arm {
 ///     #[helpers]
-///     use crate::strapdown::error_state::{earth_rate, gravity, OMEGA_IE};
-///     // or every helper and const: `#[helpers] use crate::strapdown::error_state::*;`
+///     pub use crate::strapdown::error_state::{Input, StepNominal};
+///     #[helpers]
+///     use crate::strapdown::error_state::{step as ins_step, State as Ins15};
+///     // or everything: `#[helpers] use crate::strapdown::error_state::*;`
+///
+///     pub struct State {
+///         #[flatten]
+///         pub ins: Ins15,
+///         #[random_walk(std = 1e-5)]
+///         pub dl: Vector3<f64>,
+///     }
+///
+///     #[process]
+///     pub fn step(x: &State, u: &Input, dt: f64, n: &StepNominal) -> State {
+///         State { ins: ins_step(&x.ins, u, dt, n), dl: x.dl }
+///     }
 ///     …
 /// }
 /// ```
 ///
 /// The path is resolved inside the module, like any `use` there, and the `use` stays an ordinary
-/// `use` for the compiler. An imported helper is inlined as if it were written in the module,
-/// but its body sees the names of its own model. It takes and returns f64 and fixed-size
-/// nalgebra types only (the other model's structs are not shared), and imports are not
-/// transitive. A name both imported by name and defined in the module is an error at the
+/// `use` for the compiler. An imported function (a helper, or the other model's process or a
+/// measurement) is inlined as if it were written in the module, but its body sees the names of
+/// its own model. An imported struct can be this model's state or input as it is, a struct of
+/// parameters, or embedded in a struct with `#[flatten]`: its components come first at that
+/// place, under their own names (with offset constants of those names), units, angles and
+/// random walks. A runtime parameter may be a struct of f64 and fixed-size nalgebra fields
+/// (`n: &StepNominal` above), given field by field to the generated parameter set. Imports are
+/// not transitive. A name both imported by name and defined in the module is an error at the
 /// definition; a glob import is shadowed by the module's own items, as in Rust.
 #[proc_macro_attribute]
 pub fn model(attr: TokenStream, item: TokenStream) -> TokenStream {

@@ -154,35 +154,21 @@ pub fn model_paths(items: &[Item]) -> Vec<syn::Path> {
     out
 }
 
-/// The helpers of one imported model, as its macro hands them over:
-/// `{ [StructName …] { items… } }`.
+/// The items of one imported model, as its macro hands them over: `{ items… }`.
 pub struct Arrival {
-    /// The names of the model's structs (helpers taking them cannot be shared).
-    pub structs: Vec<String>,
-    /// Its plain functions and consts.
+    /// Its structs, functions and consts.
     pub items: Vec<Item>,
 }
 
 impl syn::parse::Parse for Arrival {
     fn parse(input: syn::parse::ParseStream<'_>) -> syn::Result<Self> {
-        let body;
-        syn::braced!(body in input);
-        let names;
-        syn::bracketed!(names in body);
-        let mut structs = Vec::new();
-        while !names.is_empty() {
-            structs.push(names.parse::<Ident>()?.to_string());
-        }
         let items;
-        syn::braced!(items in body);
+        syn::braced!(items in input);
         let mut list = Vec::new();
         while !items.is_empty() {
             list.push(items.parse::<Item>()?);
         }
-        Ok(Arrival {
-            structs,
-            items: list,
-        })
+        Ok(Arrival { items: list })
     }
 }
 
@@ -256,42 +242,33 @@ fn has_dollar(ts: TokenStream) -> bool {
     })
 }
 
-/// What a model hands over to the callback (an [`Arrival`]): the names of its structs and its
-/// plain functions and consts, as the user wrote them (doc comments dropped). `original` is the
-/// module with our attributes still on, which tell the model functions from the helpers.
+/// What a model hands over to the callback (an [`Arrival`]): its structs, functions (helpers, the process and the measurements) and consts, as the user
+/// wrote them (doc comments dropped). `original` is the module with our attributes still on,
+/// which carry the structs' noise, units and angles and the functions' roles over.
 pub fn payload(original: &ItemMod) -> TokenStream {
     let Some((_, items)) = &original.content else {
-        return quote!({ [] {} });
+        return quote!({});
     };
-    let ours = |attrs: &[syn::Attribute]| {
-        attrs
-            .iter()
-            .any(|a| a.path().is_ident("process") || a.path().is_ident("measurement"))
-    };
-    let mut structs = Vec::new();
+    let doc = |a: &syn::Attribute| !a.path().is_ident("doc");
     let mut shared = TokenStream::new();
     for item in items {
-        let mut item = match item {
-            Item::Struct(s) => {
-                structs.push(s.ident.clone());
-                continue;
-            }
-            Item::Fn(f) if !ours(&f.attrs) => Item::Fn(f.clone()),
-            Item::Const(c) => Item::Const(c.clone()),
-            _ => continue,
-        };
+        let mut item = item.clone();
         match &mut item {
-            Item::Fn(f) => f.attrs.retain(|a| !a.path().is_ident("doc")),
-            Item::Const(c) => c.attrs.retain(|a| !a.path().is_ident("doc")),
-            _ => {}
+            Item::Struct(s) => {
+                s.attrs.retain(doc);
+                s.fields.iter_mut().for_each(|f| f.attrs.retain(doc));
+            }
+            Item::Fn(f) => f.attrs.retain(doc),
+            Item::Const(c) => c.attrs.retain(doc),
+            _ => continue,
         }
         let tokens = item.to_token_stream();
-        // A helper with a `$` (a macro inside) could not be inlined anyway.
+        // An item with a `$` (a macro inside) could not be inlined anyway.
         if !has_dollar(tokens.clone()) {
             shared.extend(tokens);
         }
     }
-    quote!({ [#(#structs)*] { #shared } })
+    quote!({ #shared })
 }
 
 /// The hidden macro that hands the module's helpers to a callback, and its re-export as
@@ -409,18 +386,18 @@ mod tests {
         let payload = payload(&m);
         assert!(!payload.to_string().contains("Documented"));
         let arrival: Arrival = syn::parse2(payload).expect("the payload parses");
-        assert_eq!(arrival.structs, ["State"]);
         let names: Vec<String> = arrival
             .items
             .iter()
             .map(|i| match i {
                 Item::Fn(f) => f.sig.ident.to_string(),
                 Item::Const(c) => c.ident.to_string(),
+                Item::Struct(s) => s.ident.to_string(),
                 _ => "other".into(),
             })
             .collect();
-        // The helper and the const, not the process.
-        assert_eq!(names, ["K", "twice"]);
+        // The struct, the const, the helper and the process, in order.
+        assert_eq!(names, ["State", "K", "twice", "step"]);
         // Another location, another macro.
         assert_ne!(
             export(&m, "here").to_string(),

@@ -58,21 +58,16 @@
 //! assert!(sigma.z > 3.0 * sigma.x.max(sigma.y));
 //! ```
 #![allow(non_snake_case)]
-// The error model's process takes the nominal quantities as its parameters, one by one.
-#![allow(clippy::too_many_arguments)]
 
-use crate::strapdown::error_state::gravity;
 use crate::strapdown::{
-    ins_part, mechanise, radii, with_ins_part, Epoch, Fix, ImuNoise, Nominal, SimConfig, Switches,
+    advance, ins_part, simulate_with, with_ins_part, Epoch, ImuNoise, Nominal, SimConfig, Switches,
 };
 use error_state::State;
 use estimator_core::eskf::{Eskf, Inject};
 use estimator_core::gating::{Gate, Gated};
 use estimator_core::model;
-use estimator_core::nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use estimator_core::nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use estimator_core::{ProcessNoise, QNoise, Result};
-use rand::{Rng, SeedableRng};
-use rand_distr::StandardNormal;
 
 /// The 18-state error model: the strapdown 15 and the lever arm error, the IMU noise as input,
 /// the GNSS antenna position and velocity through the estimated lever arm.
@@ -80,102 +75,36 @@ use rand_distr::StandardNormal;
 pub mod error_state {
     use estimator_core::nalgebra::{Matrix3, Vector3};
 
-    /// Gravity, the Earth and transport rates and the NED acceleration of the strapdown model
-    /// (with its WGS84 constants), inlined from it.
+    // ANCHOR: lever_arm_composed
+    /// The strapdown model's error state and its step, inlined from it.
     #[helpers]
-    use crate::strapdown::error_state::{acceleration, earth_rate, gravity, transport_rate};
+    use crate::strapdown::error_state::{step as ins_step, State as Ins15};
+    /// The strapdown model's IMU noise input and the nominal quantities its step takes: this
+    /// model's input and step parameters too.
+    #[helpers]
+    pub use crate::strapdown::error_state::{Input, StepNominal};
 
-    /// The error state: true = nominal + error (attitude: C_true = (I + [δθ×]) Ĉ; lever arm:
-    /// l_true = l̂ + δl).
+    /// The error state: the strapdown 15 (true = nominal + error; attitude:
+    /// C_true = (I + [δθ×]) Ĉ), then the lever arm: l_true = l̂ + δl.
     pub struct State {
-        /// Position error in NED (m).
-        pub dp: Vector3<f64>,
-        /// Velocity error in NED (m/s).
-        pub dv: Vector3<f64>,
-        /// Attitude error, a small rotation of the NED frame (rad).
-        pub dth: Vector3<f64>,
-        /// Accelerometer bias error (m/s²), Gauss–Markov.
-        #[random_walk(std = 1e-5)]
-        pub dba: Vector3<f64>,
-        /// Gyro bias error (rad/s), Gauss–Markov.
-        #[random_walk(std = 1e-7)]
-        pub dbg: Vector3<f64>,
+        /// The strapdown error state δp, δv, δθ, δb_a, δb_g, its components by their own names.
+        #[flatten]
+        pub ins: Ins15,
         /// Lever arm error, body frame (m): constant up to a very small random walk.
         #[random_walk(std = 1e-5)]
         pub dl: Vector3<f64>,
     }
 
-    /// The IMU's white noise over one sample (its value is zero; only its covariance is used).
-    pub struct Input {
-        /// Specific-force noise (m/s²).
-        #[noise(std = 0.01)]
-        pub na: Vector3<f64>,
-        /// Angular-rate noise (rad/s).
-        #[noise(std = 0.001)]
-        pub ng: Vector3<f64>,
-    }
-
-    /// One step of the error, as [`crate::strapdown::error_state::step`] (same parameters),
-    /// with the lever arm error carried over: δl⁺ = δl.
+    /// One step of the error: the strapdown model's step (same parameters), with the lever arm
+    /// error carried over: δl⁺ = δl.
     #[process]
-    pub fn step(
-        x: &State,
-        u: &Input,
-        dt: f64,
-        lat: f64,
-        h: f64,
-        rm: f64,
-        rn: f64,
-        v: &Vector3<f64>,
-        c: &Matrix3<f64>,
-        f: &Vector3<f64>,
-        earth: f64,
-        transport: f64,
-        coriolis: f64,
-        phi_a: f64,
-        phi_g: f64,
-    ) -> State {
-        let lat_t = lat + x.dp.x / (rm + h);
-        let h_t = h - x.dp.z;
-        let v_t = v + x.dv;
-        let f_t = f - x.dba - u.na;
-        let wie = earth_rate(lat) * earth;
-        let wen = transport_rate(lat, h, v, rm, rn) * transport;
-        let wie_t = earth_rate(lat_t) * earth;
-        let wen_t = transport_rate(lat_t, h_t, &v_t, rm, rn) * transport;
-        let cf = c * f;
-        let cf_t = c * f_t;
-        let a = acceleration(&cf, &wie, &wen, v, gravity(lat, h), coriolis);
-        let a_t = acceleration(
-            &(cf_t + x.dth.cross(&cf_t)),
-            &wie_t,
-            &wen_t,
-            &v_t,
-            gravity(lat_t, h_t),
-            coriolis,
-        );
-        let clat = lat.cos();
-        let clat_t = lat_t.cos();
+    pub fn step(x: &State, u: &Input, dt: f64, n: &StepNominal) -> State {
         State {
-            dp: Vector3::new(
-                x.dp.x + (rm + h) * (v_t.x / (rm + h_t) - v.x / (rm + h)) * dt,
-                x.dp.y
-                    + (rn + h)
-                        * clat
-                        * (v_t.y / ((rn + h_t) * clat_t) - v.y / ((rn + h) * clat))
-                        * dt,
-                x.dp.z + x.dv.z * dt,
-            ),
-            dv: x.dv + (a_t - a) * dt,
-            dth: x.dth
-                - (wie_t + wen_t - wie - wen) * dt
-                - (wie + wen).cross(&x.dth) * dt
-                - c * (x.dbg + u.ng) * dt,
-            dba: x.dba * phi_a,
-            dbg: x.dbg * phi_g,
+            ins: ins_step(&x.ins, u, dt, n),
             dl: x.dl,
         }
     }
+    // ANCHOR_END: lever_arm_composed
 
     // ANCHOR: lever_arm_measurements
     /// GNSS antenna position in NED about the nominal IMU position through the estimated lever
@@ -183,7 +112,7 @@ pub mod error_state {
     #[measurement(std = 0.5)]
     pub fn position(x: &State, c: &Matrix3<f64>, lever: &Vector3<f64>) -> Vector3<f64> {
         let l = c * (lever + x.dl);
-        x.dp + l + x.dth.cross(&l)
+        x.ins.dp + l + x.ins.dth.cross(&l)
     }
 
     // ANCHOR_END: lever_arm_measurements
@@ -200,17 +129,9 @@ pub mod error_state {
     ) -> Vector3<f64> {
         let l = lever + x.dl;
         let cl = c * l;
-        let cl_t = cl + x.dth.cross(&cl);
-        let rot = c * (w - x.dbg).cross(&l);
-        x.dv + rot + x.dth.cross(&rot) - w_in.cross(&cl_t)
-    }
-}
-
-fn factor(b: bool) -> f64 {
-    if b {
-        1.0
-    } else {
-        0.0
+        let cl_t = cl + x.ins.dth.cross(&cl);
+        let rot = c * (w - x.ins.dbg).cross(&l);
+        x.ins.dv + rot + x.ins.dth.cross(&rot) - w_in.cross(&cl_t)
     }
 }
 
@@ -311,23 +232,9 @@ impl Ins {
 
     /// The parameters of the error model for a step from the current nominal state.
     pub fn step_params(&self, f_meas: &Vector3<f64>, dt: f64) -> Result<error_state::StepParams> {
-        let n = self.nominal();
-        let (rm, rn) = radii(n.lat);
-        Ok(error_state::StepParams {
-            dt,
-            lat: n.lat,
-            h: n.h,
-            rm,
-            rn,
-            v: n.v,
-            c: n.rotation(),
-            f: f_meas - n.ba,
-            earth: factor(self.switches.earth),
-            transport: factor(self.switches.transport),
-            coriolis: factor(self.switches.coriolis),
-            phi_a: self.noise.accel_bias.discretise(dt)?.phi,
-            phi_g: self.noise.gyro_bias.discretise(dt)?.phi,
-        })
+        let sp =
+            crate::strapdown::step_params(self.nominal(), &self.noise, self.switches, f_meas, dt)?;
+        Ok(error_state::StepParams { dt, n: sp.n })
     }
 
     /// The process noise over `dt`: the IMU's ([`ImuNoise::process_noise`]) and the lever
@@ -352,11 +259,7 @@ impl Ins {
         self.eskf
             .predict(&error_state::Step, &params, QNoise::Diagonal(&noise))?;
         let nominal = &mut self.eskf.nominal_mut().ins;
-        let mut n = mechanise(nominal, f_meas, w_meas, dt, self.switches);
-        n.ba *= params.phi_a;
-        n.bg *= params.phi_g;
-        self.w = w_meas - nominal.bg;
-        *nominal = n;
+        self.w = advance(nominal, f_meas, w_meas, dt, self.switches, &params.n);
         Ok(())
     }
 
@@ -435,73 +338,12 @@ pub fn simulate_straight(
     speed: f64,
     seed: u64,
 ) -> estimator_core::Result<Vec<Epoch>> {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let mut gauss3 = move |s: f64| -> Vector3<f64> {
-        Vector3::from_fn(|_, _| s * rng.sample::<f64, _>(StandardNormal))
-    };
-    let dt = cfg.imu_dt();
-    let steps = (cfg.duration * cfg.imu_rate).round() as usize;
-    let every = (cfg.imu_rate / cfg.gnss_rate).round().max(1.0) as usize;
-    let noise = &cfg.noise;
-    let ga = noise.accel_bias.discretise(dt)?;
-    let gg = noise.gyro_bias.discretise(dt)?;
-    let (sf, sw) = (
-        noise.vrw.sample_variance(dt)?.sqrt(),
-        noise.arw.sample_variance(dt)?.sqrt(),
-    );
     let heading = cfg.attitude.z;
-    let mut truth = Nominal {
-        q: UnitQuaternion::from_euler_angles(cfg.attitude.x, cfg.attitude.y, heading),
-        v: Vector3::new(heading.cos(), heading.sin(), 0.0) * speed,
-        ..Nominal::at_rest(cfg.start.x, cfg.start.y, cfg.start.z)
-    };
-    truth.ba = gauss3(noise.accel_bias.sigma());
-    truth.bg = gauss3(noise.gyro_bias.sigma());
-    let mut out = Vec::with_capacity(steps);
-    for k in 0..steps {
-        let t = k as f64 * dt;
-        let c = truth.rotation();
-        let (wie, wen) = truth.rates(Switches::ALL);
-        // Zero NED acceleration and zero rate relative to NED.
-        let f_true = c.transpose()
-            * (-Vector3::new(0.0, 0.0, gravity(truth.lat, truth.h))
-                + (wie * 2.0 + wen).cross(&truth.v));
-        let w_true = c.transpose() * (wie + wen);
-        let gnss = (k % every == 0 && !cfg.in_outage(t)).then(|| {
-            let (lla, v) = truth.antenna(&cfg.lever, &w_true, Switches::ALL);
-            let at = Nominal {
-                lat: lla.x,
-                lon: lla.y,
-                h: lla.z,
-                ..truth
-            };
-            let dp = gauss3(1.0).component_mul(&cfg.gnss_position_std);
-            Fix {
-                lla: at.displaced(&dp),
-                velocity: v + gauss3(cfg.gnss_velocity_std),
-                position_std: cfg.gnss_position_std,
-                velocity_std: cfg.gnss_velocity_std,
-            }
-        });
-        out.push(Epoch {
-            t,
-            truth,
-            f: f_true + truth.ba + gauss3(sf),
-            w: w_true + truth.bg + gauss3(sw),
-            gnss,
-            mag: None,
-        });
-        let bias_free = Nominal {
-            ba: Vector3::zeros(),
-            bg: Vector3::zeros(),
-            ..truth
-        };
-        let mut next = mechanise(&bias_free, &f_true, &w_true, dt, Switches::ALL);
-        next.ba = truth.ba * ga.phi + gauss3(ga.variance.sqrt());
-        next.bg = truth.bg * gg.phi + gauss3(gg.variance.sqrt());
-        truth = next;
-    }
-    Ok(out)
+    let v0 = Vector3::new(heading.cos(), heading.sin(), 0.0) * speed;
+    // Zero NED acceleration and zero rate relative to NED; no magnetometer.
+    simulate_with(cfg, seed, v0, false, |_, _| {
+        (Vector3::zeros(), Vector3::zeros())
+    })
 }
 
 /// Tightly coupled GNSS/INS: the strapdown error state with the receiver clock, and one
@@ -513,9 +355,9 @@ pub fn simulate_straight(
 ///   [`crate::strapdown::error_state`] (δp, δv, δθ, δb_a, δb_g) and the receiver clock errors
 ///   δb (m) and δd (m/s) of [`crate::gnss::pseudorange::pv`], with its declared noise (white
 ///   frequency noise on b, a random walk of d): δb⁺ = δb + δd dt, δd⁺ = δd. The process is the
-///   strapdown one, term for term, with its gravity, Earth rate, transport rate and
-///   acceleration helpers imported by `#[helpers] use`; the test `tests/tests/tight.rs` checks
-///   the 15 × 15 block of F and G against it.
+///   strapdown one: its state is embedded (`#[flatten]`) and its step called, both imported
+///   by `#[helpers] use`; the test `tests/tests/tight.rs` checks the 15 × 15 block of F and G
+///   against it.
 /// - **Measurement**: the pseudorange ρ = |r_a + C_en (δp + δθ × (Ĉ l)) − s| + b̂ + δb, with
 ///   r_a the nominal antenna ECEF position (nominal geodetic position displaced by Ĉ l), C_en
 ///   the NED→ECEF rotation at the antenna, l the known lever arm and s the satellite's
@@ -553,7 +395,7 @@ pub mod tight {
     use crate::gnss::geodesy::{az_el, enu_rotation, geodetic_to_ecef, Geodetic};
     use crate::gnss::pseudorange::{discrete_q, pv, CircularOrbit, ProcessNoiseDensities};
     use crate::strapdown::{
-        ins_part, mechanise, radii, with_ins_part, Epoch, ImuNoise, Nominal, SimConfig, Switches,
+        advance, ins_part, with_ins_part, Epoch, ImuNoise, Nominal, SimConfig, Switches,
     };
     use error_state::State;
     use estimator_core::eskf::{Eskf, Inject};
@@ -572,26 +414,21 @@ pub mod tight {
     pub mod error_state {
         use estimator_core::nalgebra::{Matrix3, Vector3};
 
-        /// Gravity, the Earth and transport rates and the NED acceleration of the strapdown
-        /// model (with its WGS84 constants), inlined from it.
+        /// The strapdown model's error state and its step, inlined from it.
         #[helpers]
-        use crate::strapdown::error_state::{acceleration, earth_rate, gravity, transport_rate};
+        use crate::strapdown::error_state::{step as ins_step, State as Ins15};
+        /// The strapdown model's IMU noise input and the nominal quantities its step takes: this
+        /// model's input and step parameters too.
+        #[helpers]
+        pub use crate::strapdown::error_state::{Input, StepNominal};
 
-        /// The error state: true = nominal + error (attitude: C_true = (I + [δθ×]) Ĉ; clock:
-        /// b = b̂ + δb, d = d̂ + δd).
+        /// The error state: the strapdown 15 (true = nominal + error; attitude:
+        /// C_true = (I + [δθ×]) Ĉ), then the clock: b = b̂ + δb, d = d̂ + δd.
         pub struct State {
-            /// Position error in NED (m).
-            pub dp: Vector3<f64>,
-            /// Velocity error in NED (m/s).
-            pub dv: Vector3<f64>,
-            /// Attitude error, a small rotation of the NED frame (rad).
-            pub dth: Vector3<f64>,
-            /// Accelerometer bias error (m/s²), Gauss–Markov.
-            #[random_walk(std = 1e-5)]
-            pub dba: Vector3<f64>,
-            /// Gyro bias error (rad/s), Gauss–Markov.
-            #[random_walk(std = 1e-7)]
-            pub dbg: Vector3<f64>,
+            /// The strapdown error state δp, δv, δθ, δb_a, δb_g, its components by their own
+            /// names.
+            #[flatten]
+            pub ins: Ins15,
             /// Receiver clock bias error c·δt (m), white frequency noise (as `pv`'s b).
             #[random_walk(std = 0.0948)]
             pub db: f64,
@@ -600,75 +437,12 @@ pub mod tight {
             pub dd: f64,
         }
 
-        /// The IMU's white noise over one sample (its value is zero; only its covariance is
-        /// used).
-        pub struct Input {
-            /// Specific-force noise (m/s²).
-            #[noise(std = 0.01)]
-            pub na: Vector3<f64>,
-            /// Angular-rate noise (rad/s).
-            #[noise(std = 0.001)]
-            pub ng: Vector3<f64>,
-        }
-
-        /// One step of the error, as [`crate::strapdown::error_state::step`] (same
-        /// parameters), with the clock: δb⁺ = δb + δd dt, δd⁺ = δd.
+        /// One step of the error: the strapdown model's step (same parameters), with the
+        /// clock: δb⁺ = δb + δd dt, δd⁺ = δd.
         #[process]
-        pub fn step(
-            x: &State,
-            u: &Input,
-            dt: f64,
-            lat: f64,
-            h: f64,
-            rm: f64,
-            rn: f64,
-            v: &Vector3<f64>,
-            c: &Matrix3<f64>,
-            f: &Vector3<f64>,
-            earth: f64,
-            transport: f64,
-            coriolis: f64,
-            phi_a: f64,
-            phi_g: f64,
-        ) -> State {
-            let lat_t = lat + x.dp.x / (rm + h);
-            let h_t = h - x.dp.z;
-            let v_t = v + x.dv;
-            let f_t = f - x.dba - u.na;
-            let wie = earth_rate(lat) * earth;
-            let wen = transport_rate(lat, h, v, rm, rn) * transport;
-            let wie_t = earth_rate(lat_t) * earth;
-            let wen_t = transport_rate(lat_t, h_t, &v_t, rm, rn) * transport;
-            let cf = c * f;
-            let cf_t = c * f_t;
-            let a = acceleration(&cf, &wie, &wen, v, gravity(lat, h), coriolis);
-            let a_t = acceleration(
-                &(cf_t + x.dth.cross(&cf_t)),
-                &wie_t,
-                &wen_t,
-                &v_t,
-                gravity(lat_t, h_t),
-                coriolis,
-            );
-            let clat = lat.cos();
-            let clat_t = lat_t.cos();
+        pub fn step(x: &State, u: &Input, dt: f64, n: &StepNominal) -> State {
             State {
-                dp: Vector3::new(
-                    x.dp.x + (rm + h) * (v_t.x / (rm + h_t) - v.x / (rm + h)) * dt,
-                    x.dp.y
-                        + (rn + h)
-                            * clat
-                            * (v_t.y / ((rn + h_t) * clat_t) - v.y / ((rn + h) * clat))
-                            * dt,
-                    x.dp.z + x.dv.z * dt,
-                ),
-                dv: x.dv + (a_t - a) * dt,
-                dth: x.dth
-                    - (wie_t + wen_t - wie - wen) * dt
-                    - (wie + wen).cross(&x.dth) * dt
-                    - c * (x.dbg + u.ng) * dt,
-                dba: x.dba * phi_a,
-                dbg: x.dbg * phi_g,
+                ins: ins_step(&x.ins, u, dt, n),
                 db: x.db + x.dd * dt,
                 dd: x.dd,
             }
@@ -692,7 +466,7 @@ pub mod tight {
             b: f64,
         ) -> f64 {
             let cl = c * lever;
-            let d = x.dp + x.dth.cross(&cl);
+            let d = x.ins.dp + x.ins.dth.cross(&cl);
             (r_ant + c_en * d - sat).norm() + b + x.db
         }
         // ANCHOR_END: gnss_ins_pseudorange
@@ -851,14 +625,6 @@ pub mod tight {
         ])
     }
 
-    fn factor(b: bool) -> f64 {
-        if b {
-            1.0
-        } else {
-            0.0
-        }
-    }
-
     // The 17 states are the strapdown 15, in its order, then δb and δd.
     const _: () = assert!(
         State::DBG == crate::strapdown::error_state::State::DBG
@@ -955,23 +721,14 @@ pub mod tight {
             f_meas: &Vector3<f64>,
             dt: f64,
         ) -> Result<error_state::StepParams> {
-            let n = self.nominal();
-            let (rm, rn) = radii(n.lat);
-            Ok(error_state::StepParams {
+            let sp = crate::strapdown::step_params(
+                self.nominal(),
+                &self.noise,
+                self.switches,
+                f_meas,
                 dt,
-                lat: n.lat,
-                h: n.h,
-                rm,
-                rn,
-                v: n.v,
-                c: n.rotation(),
-                f: f_meas - n.ba,
-                earth: factor(self.switches.earth),
-                transport: factor(self.switches.transport),
-                coriolis: factor(self.switches.coriolis),
-                phi_a: self.noise.accel_bias.discretise(dt)?.phi,
-                phi_g: self.noise.gyro_bias.discretise(dt)?.phi,
-            })
+            )?;
+            Ok(error_state::StepParams { dt, n: sp.n })
         }
 
         /// The process noise over `dt`: the IMU's ([`ImuNoise::process_noise`]) and the
@@ -1003,10 +760,14 @@ pub mod tight {
             self.eskf
                 .predict(&error_state::Step, &params, QNoise::Diagonal(&noise))?;
             let nominal = self.eskf.nominal_mut();
-            let mut n = mechanise(&nominal.ins, f_meas, w_meas, dt, self.switches);
-            n.ba *= params.phi_a;
-            n.bg *= params.phi_g;
-            nominal.ins = n;
+            advance(
+                &mut nominal.ins,
+                f_meas,
+                w_meas,
+                dt,
+                self.switches,
+                &params.n,
+            );
             nominal.clock.0 += nominal.clock.1 * dt;
             Ok(())
         }

@@ -175,32 +175,48 @@ pub mod error_state {
     }
     // ANCHOR_END: sensors_acceleration
 
+    /// The nominal quantities one step of the error model is linearised about, grouped: the
+    /// nominal latitude `lat`, height `h`, meridian and normal radii `rm`, `rn`, velocity `v`,
+    /// attitude `c` (body to NED); the bias-corrected specific force `f`; the switches `earth`,
+    /// `transport`, `coriolis` (1 on, 0 off); the Gauss–Markov factors e^{−dt/τ} of the biases
+    /// `phi_a`, `phi_g`. The lever-arm and tightly coupled models take the same struct.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct StepNominal {
+        /// Nominal latitude φ (rad).
+        pub lat: f64,
+        /// Nominal ellipsoidal height (m).
+        pub h: f64,
+        /// Meridian radius of curvature R_M (m).
+        pub rm: f64,
+        /// Normal radius of curvature R_N (m).
+        pub rn: f64,
+        /// Nominal NED velocity (m/s).
+        pub v: Vector3<f64>,
+        /// Nominal attitude, body to NED.
+        pub c: Matrix3<f64>,
+        /// Bias-corrected specific force (m/s²).
+        pub f: Vector3<f64>,
+        /// 1 with the Earth rate, 0 without.
+        pub earth: f64,
+        /// 1 with the transport rate, 0 without.
+        pub transport: f64,
+        /// 1 with the Coriolis term, 0 without.
+        pub coriolis: f64,
+        /// Accelerometer-bias Gauss–Markov factor e^{−dt/τ_a}.
+        pub phi_a: f64,
+        /// Gyro-bias Gauss–Markov factor e^{−dt/τ_g}.
+        pub phi_g: f64,
+    }
+
     // ANCHOR: gnss_ins_error_step
     /// One step of the error: the true state (nominal + error, with the true IMU errors)
-    /// through one step of the discrete mechanisation, minus the nominal through the same step.
-    ///
-    /// Parameters: the step `dt`; the nominal latitude `lat`, height `h`, meridian and normal
-    /// radii `rm`, `rn`, velocity `v`, attitude `c` (body to NED); the bias-corrected specific
-    /// force `f`; the switches `earth`, `transport`, `coriolis` (1 on, 0 off);
-    /// the Gauss–Markov factors e^{−dt/τ} of the biases `phi_a`, `phi_g`.
+    /// through one step of the discrete mechanisation, minus the nominal through the same step
+    /// `dt` from the nominal quantities `n`.
     #[process]
-    pub fn step(
-        x: &State,
-        u: &Input,
-        dt: f64,
-        lat: f64,
-        h: f64,
-        rm: f64,
-        rn: f64,
-        v: &Vector3<f64>,
-        c: &Matrix3<f64>,
-        f: &Vector3<f64>,
-        earth: f64,
-        transport: f64,
-        coriolis: f64,
-        phi_a: f64,
-        phi_g: f64,
-    ) -> State {
+    pub fn step(x: &State, u: &Input, dt: f64, n: &StepNominal) -> State {
+        let (lat, h, rm, rn) = (n.lat, n.h, n.rm, n.rn);
+        let (v, c, f) = (&n.v, &n.c, &n.f);
+        let (earth, transport, coriolis) = (n.earth, n.transport, n.coriolis);
         // The truth in terms of nominal + error.
         let lat_t = lat + x.dp.x / (rm + h);
         let h_t = h - x.dp.z;
@@ -240,8 +256,8 @@ pub mod error_state {
                 - (wie_t + wen_t - wie - wen) * dt
                 - (wie + wen).cross(&x.dth) * dt
                 - c * (x.dbg + u.ng) * dt,
-            dba: x.dba * phi_a,
-            dbg: x.dbg * phi_g,
+            dba: x.dba * n.phi_a,
+            dbg: x.dbg * n.phi_g,
         }
     }
 
@@ -977,19 +993,42 @@ pub fn step_params(
     let (earth, transport, coriolis) = switches.factors();
     Ok(error_state::StepParams {
         dt,
-        lat: n.lat,
-        h: n.h,
-        rm,
-        rn,
-        v: n.v,
-        c: n.rotation(),
-        f: f_meas - n.ba,
-        earth,
-        transport,
-        coriolis,
-        phi_a: noise.accel_bias.discretise(dt)?.phi,
-        phi_g: noise.gyro_bias.discretise(dt)?.phi,
+        n: error_state::StepNominal {
+            lat: n.lat,
+            h: n.h,
+            rm,
+            rn,
+            v: n.v,
+            c: n.rotation(),
+            f: f_meas - n.ba,
+            earth,
+            transport,
+            coriolis,
+            phi_a: noise.accel_bias.discretise(dt)?.phi,
+            phi_g: noise.gyro_bias.discretise(dt)?.phi,
+        },
     })
+}
+
+/// The nominal state through one step of [`mechanise`] with the IMU sample (`f_meas`,
+/// `w_meas`) taken at the start of the step, its bias estimates decayed by the Gauss–Markov
+/// factors of the error model's step `n`, as the error model assumes. Gives the bias-corrected
+/// body rate at the start, ŵ = ω_meas − b̂_g. Every INS filter of the crate propagates its
+/// nominal state this way.
+pub(crate) fn advance(
+    nominal: &mut Nominal,
+    f_meas: &Vector3<f64>,
+    w_meas: &Vector3<f64>,
+    dt: f64,
+    switches: Switches,
+    n: &error_state::StepNominal,
+) -> Vector3<f64> {
+    let mut next = mechanise(nominal, f_meas, w_meas, dt, switches);
+    next.ba *= n.phi_a;
+    next.bg *= n.phi_g;
+    let w = w_meas - nominal.bg;
+    *nominal = next;
+    w
 }
 
 impl Ins {
@@ -1076,12 +1115,14 @@ impl Ins {
         let noise = self.noise.process_noise(dt)?;
         self.eskf
             .predict(&error_state::Step, &params, QNoise::Diagonal(&noise))?;
-        let nominal = self.eskf.nominal_mut();
-        let mut n = mechanise(nominal, f_meas, w_meas, dt, self.switches);
-        n.ba *= params.phi_a;
-        n.bg *= params.phi_g;
-        self.w = w_meas - nominal.bg;
-        *nominal = n;
+        self.w = advance(
+            self.eskf.nominal_mut(),
+            f_meas,
+            w_meas,
+            dt,
+            self.switches,
+            &params.n,
+        );
         Ok(())
     }
 
@@ -1467,6 +1508,21 @@ fn motion_at(motion: Motion, t: f64, truth: &Nominal) -> (Vector3<f64>, Vector3<
 /// the magnetometer's settings are unusable (rate not finite and positive, σ negative or
 /// non-finite, a non-finite field or bias).
 pub fn simulate(cfg: &SimConfig, seed: u64) -> estimator_core::Result<Vec<Epoch>> {
+    simulate_with(cfg, seed, Vector3::zeros(), true, |t, truth| {
+        motion_at(cfg.motion, t, truth)
+    })
+}
+
+/// The simulation of [`simulate`] from the initial NED velocity `v0`, along the motion
+/// `motion(t, truth)` (NED acceleration and body rate relative to NED), with the
+/// magnetometer or without it (`mag`; its stream is not drawn from then).
+pub(crate) fn simulate_with(
+    cfg: &SimConfig,
+    seed: u64,
+    v0: Vector3<f64>,
+    mag: bool,
+    mut motion: impl FnMut(f64, &Nominal) -> (Vector3<f64>, Vector3<f64>),
+) -> estimator_core::Result<Vec<Epoch>> {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let mut gauss3 = move |s: f64| -> Vector3<f64> {
         Vector3::from_fn(|_, _| s * rng.sample::<f64, _>(StandardNormal))
@@ -1485,10 +1541,15 @@ pub fn simulate(cfg: &SimConfig, seed: u64) -> estimator_core::Result<Vec<Epoch>
         noise.vrw.sample_variance(dt)?.sqrt(),
         noise.arw.sample_variance(dt)?.sqrt(),
     );
-    cfg.check_magnetometer()?;
-    let mag_every = (cfg.imu_rate / cfg.mag_rate).round().max(1.0) as usize;
+    let mag_every = if mag {
+        cfg.check_magnetometer()?;
+        (cfg.imu_rate / cfg.mag_rate).round().max(1.0) as usize
+    } else {
+        0
+    };
     let mut truth = Nominal {
         q: UnitQuaternion::from_euler_angles(cfg.attitude.x, cfg.attitude.y, cfg.attitude.z),
+        v: v0,
         ..Nominal::at_rest(cfg.start.x, cfg.start.y, cfg.start.z)
     };
     truth.ba = gauss3(noise.accel_bias.sigma());
@@ -1496,7 +1557,7 @@ pub fn simulate(cfg: &SimConfig, seed: u64) -> estimator_core::Result<Vec<Epoch>
     let mut out = Vec::with_capacity(steps);
     for k in 0..steps {
         let t = k as f64 * dt;
-        let (a, w_nb) = motion_at(cfg.motion, t, &truth);
+        let (a, w_nb) = motion(t, &truth);
         let c = truth.rotation();
         let (wie, wen) = truth.rates(Switches::ALL);
         let f_true = c.transpose()
@@ -1519,7 +1580,7 @@ pub fn simulate(cfg: &SimConfig, seed: u64) -> estimator_core::Result<Vec<Epoch>
                 velocity_std: cfg.gnss_velocity_std,
             }
         });
-        let mag = (k % mag_every == 0)
+        let mag = (mag && k % mag_every == 0)
             .then(|| c.transpose() * cfg.mag_field + cfg.mag_bias + mag_noise(cfg.mag_std));
         out.push(Epoch {
             t,

@@ -150,12 +150,12 @@ fn self_check_on_generated_models() {
         assert!(report.is_ok(), "{report}");
         assert_eq!(report.checked, 15 * 15 + 15 * 6);
         let lever = uniform::<3>(&mut r, -2.0, 2.0);
-        let params = error_state::PositionParams { c: p.c, lever };
+        let params = error_state::PositionParams { c: p.n.c, lever };
         let report = check::measurement_jacobians(&error_state::Position, &x, &params, &position);
         assert!(report.as_ref().unwrap().is_ok(), "{}", report.unwrap());
         let (w, w_in) = (uniform(&mut r, -2.0, 2.0), uniform(&mut r, -1e-4, 1e-4));
         let params = error_state::VelocityParams {
-            c: p.c,
+            c: p.n.c,
             w,
             w_in,
             lever,

@@ -42,21 +42,7 @@ fn random_error(r: &mut rand::rngs::StdRng) -> SVector<f64, 18> {
 
 /// The same point in the strapdown model's parameters.
 fn strapdown_params(p: &error_state::StepParams) -> strapdown::error_state::StepParams {
-    strapdown::error_state::StepParams {
-        dt: p.dt,
-        lat: p.lat,
-        h: p.h,
-        rm: p.rm,
-        rn: p.rn,
-        v: p.v,
-        c: p.c,
-        f: p.f,
-        earth: p.earth,
-        transport: p.transport,
-        coriolis: p.coriolis,
-        phi_a: p.phi_a,
-        phi_g: p.phi_g,
-    }
+    strapdown::error_state::StepParams { dt: p.dt, n: p.n }
 }
 
 proptest! {
@@ -73,18 +59,17 @@ proptest! {
         let user = |x: &SVector<f64, 18>, u: &SVector<f64, 6>| {
             error_state::step(
                 &error_state::State::from_vector(x), &error_state::Input::from_vector(u),
-                p.dt, p.lat, p.h, p.rm, p.rn, &p.v, &p.c, &p.f, p.earth, p.transport, p.coriolis,
-                p.phi_a, p.phi_g,
+                p.dt, &p.n,
             ).to_vector()
         };
         check_process(&error_state::Step, user, &x, &u, &p, seed);
         let lever: Vector3<f64> = uniform(&mut r, -2.0, 2.0);
-        let h = |x: &SVector<f64, 18>| error_state::position(&error_state::State::from_vector(x), &p.c, &lever);
-        check_measurement(&error_state::Position, h, &x, &error_state::PositionParams { c: p.c, lever }, seed);
+        let h = |x: &SVector<f64, 18>| error_state::position(&error_state::State::from_vector(x), &p.n.c, &lever);
+        check_measurement(&error_state::Position, h, &x, &error_state::PositionParams { c: p.n.c, lever }, seed);
         let w: Vector3<f64> = uniform(&mut r, -2.0, 2.0);
         let w_in: Vector3<f64> = uniform(&mut r, -1e-4, 1e-4);
-        let h = |x: &SVector<f64, 18>| error_state::velocity(&error_state::State::from_vector(x), &p.c, &w, &w_in, &lever);
-        check_measurement(&error_state::Velocity, h, &x, &error_state::VelocityParams { c: p.c, w, w_in, lever }, seed);
+        let h = |x: &SVector<f64, 18>| error_state::velocity(&error_state::State::from_vector(x), &p.n.c, &w, &w_in, &lever);
+        check_measurement(&error_state::Velocity, h, &x, &error_state::VelocityParams { c: p.n.c, w, w_in, lever }, seed);
     }
 
     /// The 18-state model is the strapdown one plus δl: at δl = 0 its value, F and G restricted
@@ -107,14 +92,14 @@ proptest! {
         prop_assert!(t.F.fixed_view::<3, 15>(15, 0).iter().all(|&v| v == 0.0));
         prop_assert!(t.F.fixed_view::<3, 3>(15, 15).into_owned() == estimator_core::nalgebra::Matrix3::identity());
         let lever: Vector3<f64> = uniform(&mut r, -2.0, 2.0);
-        let o = error_state::Position.observe(&x, &error_state::PositionParams { c: p.c, lever });
-        let s = strapdown::error_state::Position.observe(&x15, &strapdown::error_state::PositionParams { c: p.c, lever });
+        let o = error_state::Position.observe(&x, &error_state::PositionParams { c: p.n.c, lever });
+        let s = strapdown::error_state::Position.observe(&x15, &strapdown::error_state::PositionParams { c: p.n.c, lever });
         assert_close(&o.z, &s.z, 1e-12, 1e-12, "position value");
         assert_close(&o.H.fixed_view::<3, 15>(0, 0).into_owned(), &s.H, 1e-12, 1e-12, "position H");
         let w: Vector3<f64> = uniform(&mut r, -2.0, 2.0);
         let w_in: Vector3<f64> = uniform(&mut r, -1e-4, 1e-4);
-        let o = error_state::Velocity.observe(&x, &error_state::VelocityParams { c: p.c, w, w_in, lever });
-        let s = strapdown::error_state::Velocity.observe(&x15, &strapdown::error_state::VelocityParams { c: p.c, w, w_in, lever });
+        let o = error_state::Velocity.observe(&x, &error_state::VelocityParams { c: p.n.c, w, w_in, lever });
+        let s = strapdown::error_state::Velocity.observe(&x15, &strapdown::error_state::VelocityParams { c: p.n.c, w, w_in, lever });
         assert_close(&o.z, &s.z, 1e-12, 1e-12, "velocity value");
         assert_close(&o.H.fixed_view::<3, 15>(0, 0).into_owned(), &s.H, 1e-12, 1e-12, "velocity H");
     }

@@ -34,18 +34,20 @@ fn error_state_structure() {
     let (rm, rn) = radii(n.lat);
     let params = error_state::StepParams {
         dt: 0.01,
-        lat: n.lat,
-        h: n.h,
-        rm,
-        rn,
-        v: Vector3::new(10.0, 3.0, 0.0),
-        c: Matrix3::identity(),
-        f: Vector3::new(0.0, 0.0, -9.8),
-        earth: 1.0,
-        transport: 1.0,
-        coriolis: 1.0,
-        phi_a: 0.99,
-        phi_g: 0.98,
+        n: error_state::StepNominal {
+            lat: n.lat,
+            h: n.h,
+            rm,
+            rn,
+            v: Vector3::new(10.0, 3.0, 0.0),
+            c: Matrix3::identity(),
+            f: Vector3::new(0.0, 0.0, -9.8),
+            earth: 1.0,
+            transport: 1.0,
+            coriolis: 1.0,
+            phi_a: 0.99,
+            phi_g: 0.98,
+        },
     };
     let t = error_state::Step.transition(&SVector::zeros(), &SVector::zeros(), &params);
     assert!(t.x.norm() < 1e-20, "f(0) = 0 up to rounding: {}", t.x);
@@ -88,18 +90,17 @@ proptest! {
         let user = |x: &SVector<f64, 15>, u: &SVector<f64, 6>| {
             error_state::step(
                 &error_state::State::from_vector(x), &error_state::Input::from_vector(u),
-                p.dt, p.lat, p.h, p.rm, p.rn, &p.v, &p.c, &p.f, p.earth, p.transport, p.coriolis,
-                p.phi_a, p.phi_g,
+                p.dt, &p.n,
             ).to_vector()
         };
         check_process(&error_state::Step, user, &x, &u, &p, seed);
         let lever: Vector3<f64> = uniform(&mut r, -2.0, 2.0);
-        let h = |x: &SVector<f64, 15>| error_state::position(&error_state::State::from_vector(x), &p.c, &lever);
-        check_measurement(&error_state::Position, h, &x, &error_state::PositionParams { c: p.c, lever }, seed);
+        let h = |x: &SVector<f64, 15>| error_state::position(&error_state::State::from_vector(x), &p.n.c, &lever);
+        check_measurement(&error_state::Position, h, &x, &error_state::PositionParams { c: p.n.c, lever }, seed);
         let w: Vector3<f64> = uniform(&mut r, -2.0, 2.0);
         let w_in: Vector3<f64> = uniform(&mut r, -1e-4, 1e-4);
-        let h = |x: &SVector<f64, 15>| error_state::velocity(&error_state::State::from_vector(x), &p.c, &w, &w_in, &lever);
-        check_measurement(&error_state::Velocity, h, &x, &error_state::VelocityParams { c: p.c, w, w_in, lever }, seed);
+        let h = |x: &SVector<f64, 15>| error_state::velocity(&error_state::State::from_vector(x), &p.n.c, &w, &w_in, &lever);
+        check_measurement(&error_state::Velocity, h, &x, &error_state::VelocityParams { c: p.n.c, w, w_in, lever }, seed);
     }
 }
 

@@ -70,8 +70,7 @@ proptest! {
         let user = |x: &SVector<f64, 17>, u: &SVector<f64, 6>| {
             error_state::step(
                 &error_state::State::from_vector(x), &error_state::Input::from_vector(u),
-                p.dt, p.lat, p.h, p.rm, p.rn, &p.v, &p.c, &p.f, p.earth, p.transport, p.coriolis,
-                p.phi_a, p.phi_g,
+                p.dt, &p.n,
             ).to_vector()
         };
         check_process(&error_state::Step, user, &x, &u, &p, seed);
@@ -105,11 +104,7 @@ proptest! {
         let x15 = x.fixed_rows::<15>(0).into_owned();
         let u = uniform::<6>(&mut r, -0.1, 0.1);
         let t = error_state::Step.transition(&x, &u, &p);
-        let sp = strapdown::error_state::StepParams {
-            dt: p.dt, lat: p.lat, h: p.h, rm: p.rm, rn: p.rn, v: p.v, c: p.c, f: p.f,
-            earth: p.earth, transport: p.transport, coriolis: p.coriolis,
-            phi_a: p.phi_a, phi_g: p.phi_g,
-        };
+        let sp = strapdown::error_state::StepParams { dt: p.dt, n: p.n };
         let s = strapdown::error_state::Step.transition(&x15, &u, &sp);
         assert_close(&t.x.fixed_rows::<15>(0).into_owned(), &s.x, 1e-12, 1e-12, "value");
         assert_close(&t.F.fixed_view::<15, 15>(0, 0).into_owned(), &s.F, 1e-12, 1e-12, "F");

@@ -118,18 +118,20 @@ fn the_error_models_f_has_the_textbook_blocks() {
         .into_inner();
     let params = error_state::StepParams {
         dt,
-        lat,
-        h,
-        rm,
-        rn,
-        v: Vector3::new(8.0, -3.0, 0.1),
-        c,
-        f: Vector3::new(0.3, 0.2, -9.8),
-        earth: 1.0,
-        transport: 1.0,
-        coriolis: 1.0,
-        phi_a: 1.0,
-        phi_g: 1.0,
+        n: error_state::StepNominal {
+            lat,
+            h,
+            rm,
+            rn,
+            v: Vector3::new(8.0, -3.0, 0.1),
+            c,
+            f: Vector3::new(0.3, 0.2, -9.8),
+            earth: 1.0,
+            transport: 1.0,
+            coriolis: 1.0,
+            phi_a: 1.0,
+            phi_g: 1.0,
+        },
     };
     let t = error_state::Step.transition(&SVector::zeros(), &SVector::zeros(), &params);
     let block = |r: usize, c: usize| t.F.fixed_view::<3, 3>(r, c).into_owned();
@@ -140,7 +142,7 @@ fn the_error_models_f_has_the_textbook_blocks() {
     assert!(close(block(3, 9), -c * dt, 1e-12));
     assert!(close(block(6, 12), -c * dt, 1e-12));
     // ∂δv/∂δθ = −[(Ĉ f)×] Δt: the tilt turns the specific force.
-    let cf = c * params.f;
+    let cf = c * params.n.f;
     assert!(close(block(3, 6), -cf.cross_matrix() * dt, 1e-12));
     let page = jacobians_page();
     assert!(page.contains("F_{\\delta\\theta\\,\\delta b_g}"));
@@ -196,18 +198,20 @@ fn exercise_tilt_from_f() {
     let (rm, rn) = radii(lat);
     let params = error_state::StepParams {
         dt,
-        lat,
-        h,
-        rm,
-        rn,
-        v: Vector3::zeros(),
-        c: Matrix3::identity(),
-        f: Vector3::new(0.0, 0.0, -error_state::gravity(lat, h)),
-        earth: 0.0,
-        transport: 0.0,
-        coriolis: 0.0,
-        phi_a: 1.0,
-        phi_g: 1.0,
+        n: error_state::StepNominal {
+            lat,
+            h,
+            rm,
+            rn,
+            v: Vector3::zeros(),
+            c: Matrix3::identity(),
+            f: Vector3::new(0.0, 0.0, -error_state::gravity(lat, h)),
+            earth: 0.0,
+            transport: 0.0,
+            coriolis: 0.0,
+            phi_a: 1.0,
+            phi_g: 1.0,
+        },
     };
     let t = error_state::Step.transition(&SVector::zeros(), &SVector::zeros(), &params);
     let rate = t.F.fixed_view::<3, 3>(3, 6) * Vector3::new(1e-3, 0.0, 0.0) / dt;

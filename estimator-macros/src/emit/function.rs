@@ -31,8 +31,8 @@ fn load(src: &Source) -> TokenStream {
     match src {
         Source::State(i) => quote!(__x[#i]),
         Source::Input(i) => quote!(__u[#i]),
-        Source::Param(p, None) => quote!(__params.#p),
-        Source::Param(p, Some(k)) => quote!(__params.#p[#k]),
+        Source::Param(p, path, None) => quote!(__params.#p #(.#path)*),
+        Source::Param(p, path, Some(k)) => quote!(__params.#p #(.#path)* [#k]),
     }
 }
 

@@ -28,7 +28,7 @@ fn variances(
     pick: impl Fn(&crate::model::Field) -> Option<&NoiseSpec>,
 ) -> Vec<TokenStream> {
     let mut out = Vec::new();
-    for f in &s.fields {
+    for f in s.leaves.iter().map(|l| &l.field) {
         let n = f.shape.len();
         match pick(f) {
             None => out.extend((0..n).map(|_| quote!(0.0f64))),
@@ -321,8 +321,19 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
     if let Some(i) = c.input {
         structs.push(i);
     }
-    for l in lowered {
-        if let crate::model::Ty::Struct(n) = &l.func.ret {
+    // Measurement values and parameter structs, then the structs these embed.
+    let named = lowered.iter().flat_map(|l| {
+        let ret = std::iter::once(&l.func.ret);
+        ret.chain(
+            l.func
+                .args
+                .iter()
+                .skip(crate::check::first_param(&l.func))
+                .map(|a| &a.ty),
+        )
+    });
+    for ty in named {
+        if let crate::model::Ty::Struct(n) = ty {
             if let Some(s) = c.model.struct_named(n) {
                 if !structs.iter().any(|x| x.ident == s.ident) {
                     structs.push(s);
@@ -330,7 +341,19 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             }
         }
     }
-    for s in structs {
+    let mut k = 0;
+    while k < structs.len() {
+        for f in &structs[k].fields {
+            if let Some(s) = f.embed.as_deref().and_then(|n| c.model.struct_named(n)) {
+                if !structs.iter().any(|x| x.ident == s.ident) {
+                    structs.push(s);
+                }
+            }
+        }
+        k += 1;
+    }
+    // Another model's struct has its layout from its own model.
+    for s in structs.into_iter().filter(|s| s.origin.is_none()) {
         out.extend(layout::layout(s));
     }
     let mut all = Vec::new();

@@ -17,10 +17,11 @@ fn param_set(l: &Lowered) -> TokenStream {
     }
     let p = quote!(::estimator_core::__private);
     let name = params_ident(&l.func);
-    let fields = l.params.iter().map(|q| {
-        let (id, ty) = (q.ident.to_string(), &q.ty);
-        quote!((#id, <#ty as #p::ParamValue>::LEN))
-    });
+    // A struct of parameters is given field by field, under the fields' names.
+    let fields = l
+        .params
+        .iter()
+        .flat_map(|q| q.fields.iter().map(|(id, len)| quote!((#id, #len))));
     let lens = l.params.iter().map(|q| {
         let ty = &q.ty;
         quote!(<#ty as #p::ParamValue>::LEN)

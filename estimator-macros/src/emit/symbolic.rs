@@ -19,7 +19,11 @@ pub fn symbolic(l: &Lowered) -> TokenStream {
         FnKind::Process => quote!(#p::Kind::Process),
         _ => quote!(#p::Kind::Measurement),
     };
-    let params: Vec<String> = l.params.iter().map(|p| p.ident.to_string()).collect();
+    let params: Vec<String> = l
+        .params
+        .iter()
+        .flat_map(|p| p.fields.iter().map(|(n, _)| n.clone()))
+        .collect();
     let params = strs(&params);
     let outputs = strs(&l.output_names);
     let values = l.outputs.iter().map(|&id| {

@@ -68,8 +68,11 @@ pub struct NoiseSpec {
 pub struct Field {
     /// Its name.
     pub ident: Ident,
-    /// Its shape.
+    /// Its shape (for an embedded struct, its components as one column).
     pub shape: Shape,
+    /// `#[flatten] pub ins: Ins15`: the field embeds the model struct of that (canonical) name;
+    /// its components, names, units and noise carry over.
+    pub embed: Option<String>,
     /// Its type as written.
     pub ty: Type,
     /// `#[noise(std = …)]`: white noise on an input.
@@ -82,10 +85,32 @@ pub struct Field {
     pub angle: bool,
 }
 
-/// A struct of the module whose fields are all f64 or fixed-size matrices.
+impl Field {
+    /// Its type in the model language.
+    pub fn model_ty(&self) -> Ty {
+        match &self.embed {
+            Some(s) => Ty::Struct(s.clone()),
+            None => Ty::Shape(self.shape),
+        }
+    }
+}
+
+/// A scalar, vector or matrix component block of a struct after embedded structs are
+/// flattened: the field, and the fields leading to it (`x.ins.dp` is `[ins]` then `dp`).
+#[derive(Debug, Clone)]
+pub struct LeafField {
+    /// The embedding fields, outermost first (empty for a field of the struct itself).
+    pub path: Vec<Ident>,
+    /// The field holding the components.
+    pub field: Field,
+}
+
+/// A struct of the module (or one another model's `#[helpers] use` brings in) whose fields
+/// are f64, fixed-size matrices or embedded model structs.
 #[derive(Debug, Clone)]
 pub struct Struct {
-    /// Its name.
+    /// Its name in this module (the canonical name, for an imported struct nobody named a
+    /// hidden one).
     pub ident: Ident,
     /// Its fields in declaration order.
     pub fields: Vec<Field>,
@@ -93,6 +118,11 @@ pub struct Struct {
     pub errors: Vec<syn::Error>,
     /// Positions (among the declared fields) of the fields whose type is in error.
     pub bad_fields: Vec<usize>,
+    /// For a struct of another model: the index of that model in `Model::imports` and the
+    /// struct's name there. Its layout is generated in its own model, not here.
+    pub origin: Option<(usize, String)>,
+    /// The fields with embedded structs flattened, in layout order.
+    pub leaves: Vec<LeafField>,
 }
 
 impl Struct {
@@ -100,9 +130,9 @@ impl Struct {
     pub fn angle_components(&self) -> Vec<usize> {
         let mut out = Vec::new();
         let mut offset = 0;
-        for f in &self.fields {
-            let len = f.shape.len();
-            if f.angle {
+        for l in &self.leaves {
+            let len = l.field.shape.len();
+            if l.field.angle {
                 out.extend(offset..offset + len);
             }
             offset += len;
@@ -112,13 +142,14 @@ impl Struct {
 
     /// Flattened dimension.
     pub fn dim(&self) -> usize {
-        self.fields.iter().map(|f| f.shape.len()).sum()
+        self.leaves.iter().map(|l| l.field.shape.len()).sum()
     }
 
-    /// Component names in flattened order: `d`, `p[0]`, `m[0,1]` (matrices column-major).
+    /// Component names in flattened order: `d`, `p[0]`, `m[0,1]` (matrices column-major);
+    /// the fields of an embedded struct by their own names.
     pub fn component_names(&self) -> Vec<String> {
         let mut out = Vec::new();
-        for f in &self.fields {
+        for f in self.leaves.iter().map(|l| &l.field) {
             match f.shape {
                 Shape::Scalar => out.push(f.ident.to_string()),
                 Shape::Matrix(r, 1) | Shape::Matrix(1, r) => {
@@ -241,7 +272,10 @@ pub struct Imported {
     pub path: String,
     /// Its consts.
     pub consts: Vec<Const>,
-    /// Its helper functions that can be inlined.
+    /// The names of its structs (in `Model::structs` with their `origin`).
+    pub structs: Vec<String>,
+    /// Its helper functions that can be inlined (and its process and measurement functions,
+    /// which another model calls as helpers).
     pub functions: Vec<Function>,
     /// Its helper functions that cannot, with the reasons (reported where they are called).
     pub helper_errors: Vec<(String, Vec<syn::Error>)>,
@@ -268,9 +302,79 @@ pub enum Ns {
 }
 
 impl Model {
-    /// A struct by name.
+    /// A struct by its canonical name.
     pub fn struct_named(&self, name: &str) -> Option<&Struct> {
         self.structs.iter().find(|s| s.ident == name)
+    }
+
+    /// The struct `name` as seen from a body in `ns`: in the module, its own structs and those
+    /// its `#[helpers] use`s name; in an imported model, that model's structs.
+    pub fn resolve_struct(&self, ns: Ns, name: &str) -> Option<&Struct> {
+        match ns {
+            Ns::Local => self.struct_named(name),
+            Ns::Imported(k) => self
+                .structs
+                .iter()
+                .find(|s| s.origin.as_ref().is_some_and(|(i, n)| *i == k && n == name)),
+        }
+    }
+
+    /// Whether the struct `name` and every struct it embeds have no errors.
+    pub fn struct_ok(&self, name: &str) -> bool {
+        fn ok(m: &Model, name: &str, depth: usize) -> bool {
+            let Some(s) = m.struct_named(name) else {
+                return false;
+            };
+            depth < 64
+                && s.errors.is_empty()
+                && s.fields
+                    .iter()
+                    .filter_map(|f| f.embed.as_deref())
+                    .all(|e| ok(m, e, depth + 1))
+        }
+        ok(self, name, 0)
+    }
+
+    /// The structs `name` embeds, directly or not, each once (with no cycle).
+    pub fn embedded(&self, name: &str) -> Vec<&Struct> {
+        let mut out: Vec<&Struct> = Vec::new();
+        let mut todo = vec![name.to_owned()];
+        while let Some(n) = todo.pop() {
+            let Some(s) = self.struct_named(&n) else {
+                continue;
+            };
+            for e in s.fields.iter().filter_map(|f| f.embed.as_deref()) {
+                if let Some(t) = self.struct_named(e) {
+                    if !out.iter().any(|o| o.ident == t.ident) && t.ident != name {
+                        out.push(t);
+                        todo.push(e.to_owned());
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The struct names a type written in a body of `ns` may use, and each one's canonical
+    /// name.
+    pub fn struct_names_in(&self, ns: Ns) -> Vec<(String, String)> {
+        match ns {
+            Ns::Local => self
+                .structs
+                .iter()
+                .map(|s| s.ident.to_string())
+                .filter(|n| !n.starts_with("__estimator_import"))
+                .map(|n| (n.clone(), n))
+                .collect(),
+            Ns::Imported(k) => self
+                .structs
+                .iter()
+                .filter_map(|s| match &s.origin {
+                    Some((i, n)) if *i == k => Some((n.clone(), s.ident.to_string())),
+                    _ => None,
+                })
+                .collect(),
+        }
     }
 
     /// A function by name.

@@ -5,7 +5,10 @@ use syn::spanned::Spanned;
 use syn::{Attribute, Expr, FnArg, Ident, Item, ItemMod, Pat, ReturnType, Type};
 
 use super::types::{parse_type, strip_ref};
-use super::{Arg, Binding, Const, Field, FnKind, Function, Imported, Model, NoiseSpec, Struct, Ty};
+use super::{
+    Arg, Binding, Const, Field, FnKind, Function, Imported, LeafField, Model, NoiseSpec, Shape,
+    Struct, Ty,
+};
 use crate::diag::{Errors, Site};
 use crate::share::{self, Arrival};
 
@@ -130,56 +133,299 @@ fn parse_consts(items: &[Item], struct_names: &[String]) -> Vec<Const> {
     consts
 }
 
-/// The helpers and consts another model handed over, parsed as that model's own would be.
-/// A helper that takes or returns one of that model's structs cannot be shared: its structs are
-/// not part of the importing model.
-fn parse_imported(path: String, arrival: &Arrival) -> Imported {
-    let consts = parse_consts(&arrival.items, &[]);
-    let mut functions = Vec::new();
-    let mut helper_errors = Vec::new();
-    for item in &arrival.items {
-        let Item::Fn(f) = item else { continue };
-        let mut local = Errors::default();
-        let types = f
-            .sig
-            .inputs
-            .iter()
-            .filter_map(|a| match a {
-                FnArg::Typed(pt) => Some(&*pt.ty),
-                FnArg::Receiver(_) => None,
-            })
-            .chain(match &f.sig.output {
-                ReturnType::Type(_, t) => Some(&**t),
-                ReturnType::Default => None,
-            });
-        for ty in types {
-            let bare = match ty {
-                Type::Reference(r) => &*r.elem,
-                t => t,
-            };
-            if let Type::Path(p) = bare {
-                if let Some(id) = p.path.get_ident() {
-                    if arrival.structs.iter().any(|s| id == s) {
-                        local.spanned(ty, format!(
-                            "`{id}` is a struct of model `{path}`: a helper shared with another model takes and returns f64 and fixed-size nalgebra types only"
-                        ));
+/// Parse a model struct: its fields' shapes, embedded structs (`#[flatten]`) and their noise,
+/// unit and angle attributes, which are taken off the item. `structs` are the struct names a
+/// field may embed.
+fn parse_struct(
+    s: &mut syn::ItemStruct,
+    structs: &[String],
+    consts: &[Const],
+    errors: &mut Errors,
+) -> Struct {
+    let mut fields = Vec::new();
+    let mut field_errors = Vec::new();
+    let mut bad_fields = Vec::new();
+    let generic = !s.generics.params.is_empty();
+    match &mut s.fields {
+        syn::Fields::Named(named) => {
+            for (index, f) in named.named.iter_mut().enumerate() {
+                let mut noise = None;
+                let mut random_walk = None;
+                for a in &f.attrs {
+                    for (name, slot) in [("noise", &mut noise), ("random_walk", &mut random_walk)] {
+                        if a.path().is_ident(name) {
+                            if matches!(a.meta, syn::Meta::Path(_)) {
+                                errors.spanned(a, format!("write `#[{name}(std = σ)]`"));
+                            }
+                            *slot = parse_noise(a, errors);
+                        }
+                    }
+                }
+                let mut unit = None;
+                for a in f.attrs.iter().filter(|a| a.path().is_ident("unit")) {
+                    match a.parse_args::<syn::LitStr>() {
+                        Ok(l) => unit = Some(l.value()),
+                        Err(_) => {
+                            errors.spanned(a, "write the unit as a string: `#[unit(\"m/s\")]`")
+                        }
+                    }
+                }
+                let mut angle = false;
+                for a in f.attrs.iter().filter(|a| a.path().is_ident("angle")) {
+                    if !matches!(a.meta, syn::Meta::Path(_)) {
+                        errors.spanned(
+                            a,
+                            "#[angle] takes no arguments: the field's components are angles in radians",
+                        );
+                    }
+                    angle = true;
+                }
+                let mut flatten = None;
+                for a in f.attrs.iter().filter(|a| a.path().is_ident("flatten")) {
+                    if !matches!(a.meta, syn::Meta::Path(_)) {
+                        errors.spanned(a, "#[flatten] takes no arguments: it embeds a model struct's components in this one");
+                    }
+                    flatten = Some(Site::of(a));
+                }
+                f.attrs
+                    .retain(|a| !ours(a, &["noise", "random_walk", "unit", "angle", "flatten"]));
+                let ident = f.ident.clone().unwrap_or_else(|| Ident::new("_", f.span()));
+                if let Type::Reference(r) = &f.ty {
+                    field_errors.push(syn::Error::new_spanned(
+                        r,
+                        "fields of model structs are values: write the type without `&`",
+                    ));
+                    bad_fields.push(index);
+                    continue;
+                }
+                let field = |shape, embed| Field {
+                    ident: ident.clone(),
+                    shape,
+                    embed,
+                    ty: f.ty.clone(),
+                    noise: noise.clone(),
+                    random_walk: random_walk.clone(),
+                    unit: unit.clone(),
+                    angle,
+                };
+                match parse_type(&f.ty, structs, consts) {
+                    Ok(Ty::Shape(shape)) => {
+                        if let Some(site) = flatten {
+                            errors.at(
+                                site,
+                                "#[flatten] embeds a model struct; this field is not one",
+                            );
+                        }
+                        fields.push(field(shape, None));
+                    }
+                    Ok(Ty::Struct(name)) => {
+                        if flatten.is_none() {
+                            field_errors.push(syn::Error::new_spanned(&f.ty, format!(
+                                "`{name}` is a model struct: embed its components with `#[flatten] pub {ident}: {name}`"
+                            )));
+                            bad_fields.push(index);
+                            continue;
+                        }
+                        let own = [
+                            (noise.as_ref(), "#[noise]"),
+                            (random_walk.as_ref(), "#[random_walk]"),
+                        ];
+                        for (spec, what) in own {
+                            if let Some(spec) = spec {
+                                errors.at(spec.site, format!("{what} on an embedded struct: declare it on the fields of `{name}`"));
+                            }
+                        }
+                        if unit.is_some() || angle {
+                            errors.spanned(&f.ty, format!("units and angles of an embedded struct are declared on the fields of `{name}`"));
+                        }
+                        // The shape is set when the embedded struct's layout is known.
+                        fields.push(field(Shape::Scalar, Some(name)));
+                    }
+                    // A generic struct is reported as such, not field by field.
+                    Err(_) if generic => {}
+                    Err(e) => {
+                        field_errors.push(e);
+                        bad_fields.push(index);
                     }
                 }
             }
         }
-        if local.is_empty() {
-            if let Some(func) = parse_function(f, FnKind::Helper, None, &[], &consts, &mut local) {
-                functions.push(func);
-                continue;
+        other => field_errors.push(syn::Error::new_spanned(
+            other.clone(),
+            "a model struct needs named fields: `struct State { pub d: f64, … }`",
+        )),
+    }
+    if generic {
+        field_errors.push(syn::Error::new_spanned(
+            &s.generics,
+            "model structs cannot be generic: their fields are f64 or fixed-size nalgebra types",
+        ));
+    }
+    Struct {
+        ident: s.ident.clone(),
+        fields,
+        errors: field_errors,
+        bad_fields,
+        origin: None,
+        leaves: Vec::new(),
+    }
+}
+
+/// Flatten the embedded structs of every struct into its `leaves`, and give each embedding
+/// field the shape of its components. A struct that embeds itself, directly or not, is an
+/// error at the embedding field.
+fn resolve_leaves(structs: &mut [Struct], errors: &mut Errors) {
+    fn leaves_of(
+        structs: &[Struct],
+        name: &str,
+        stack: &mut Vec<String>,
+        errors: &mut Errors,
+    ) -> Option<Vec<LeafField>> {
+        let s = structs.iter().find(|s| s.ident == name)?;
+        if stack.iter().any(|n| n == name) {
+            return None;
+        }
+        stack.push(name.to_owned());
+        let mut out = Vec::new();
+        for f in &s.fields {
+            match &f.embed {
+                None => out.push(LeafField {
+                    path: Vec::new(),
+                    field: f.clone(),
+                }),
+                Some(inner) => match leaves_of(structs, inner, stack, errors) {
+                    Some(inner) => out.extend(inner.into_iter().map(|mut l| {
+                        l.path.insert(0, f.ident.clone());
+                        l
+                    })),
+                    None => {
+                        stack.pop();
+                        return None;
+                    }
+                },
             }
         }
-        helper_errors.push((f.sig.ident.to_string(), local.list));
+        stack.pop();
+        Some(out)
     }
-    Imported {
+    let all = structs.to_vec();
+    for s in structs.iter_mut() {
+        let name = s.ident.to_string();
+        match leaves_of(&all, &name, &mut Vec::new(), errors) {
+            Some(leaves) => s.leaves = leaves,
+            None => {
+                // A cycle through one of its embedded fields (reported when the struct is used).
+                let at = s
+                    .fields
+                    .iter()
+                    .find(|f| f.embed.is_some())
+                    .map(|f| f.ty.clone());
+                let msg = format!("`{name}` contains itself through its #[flatten] fields: a struct cannot embed itself");
+                s.errors.push(match at {
+                    Some(ty) => syn::Error::new_spanned(ty, msg),
+                    None => syn::Error::new(s.ident.span(), msg),
+                });
+            }
+        }
+        for f in &mut s.fields {
+            if let Some(inner) = &f.embed {
+                let len = leaves_of(&all, inner, &mut vec![name.clone()], &mut Errors::default())
+                    .map_or(0, |l| l.iter().map(|l| l.field.shape.len()).sum());
+                f.shape = Shape::Matrix(len, 1);
+            }
+        }
+    }
+}
+
+/// The structs, helpers and consts another model handed over, parsed as that model's own
+/// would be (its process and measurement functions are helpers here). Its structs are named
+/// by their names there; [`parse`] gives them their names in the importing module.
+fn parse_imported(k: usize, path: String, arrival: &Arrival) -> (Imported, Vec<Struct>) {
+    let mut ignored = Errors::default();
+    let mut items = arrival.items.clone();
+    let names: Vec<String> = items
+        .iter()
+        .filter_map(|i| match i {
+            Item::Struct(s) => Some(s.ident.to_string()),
+            _ => None,
+        })
+        .collect();
+    let consts = parse_consts(&items, &names);
+    let mut structs = Vec::new();
+    let mut functions = Vec::new();
+    let mut helper_errors = Vec::new();
+    for item in &mut items {
+        match item {
+            Item::Struct(st) => {
+                // Its problems were reported in its own model.
+                let mut parsed = parse_struct(st, &names, &consts, &mut ignored);
+                parsed.origin = Some((k, st.ident.to_string()));
+                structs.push(parsed);
+            }
+            Item::Fn(f) => {
+                f.attrs
+                    .retain(|a| !ours(a, &["process", "measurement", "doc"]));
+                for arg in f.sig.inputs.iter_mut() {
+                    if let FnArg::Typed(pt) = arg {
+                        pt.attrs.retain(|a| !a.path().is_ident("dt"));
+                    }
+                }
+                let mut local = Errors::default();
+                match parse_function(f, FnKind::Helper, None, &names, &consts, &mut local) {
+                    Some(func) => functions.push(func),
+                    None => helper_errors.push((f.sig.ident.to_string(), local.list)),
+                }
+            }
+            _ => {}
+        }
+    }
+    let imported = Imported {
         path,
         consts,
+        structs: names,
         functions,
         helper_errors,
+    };
+    (imported, structs)
+}
+
+/// Rename the struct types of an imported model's functions and embedded fields from their
+/// names there to their canonical names here.
+fn canonical_types(k: usize, imported: &mut Imported, structs: &mut [Struct]) {
+    let canonical: Vec<(String, String)> = structs
+        .iter()
+        .filter_map(|s| match &s.origin {
+            Some((i, n)) if *i == k => Some((n.clone(), s.ident.to_string())),
+            _ => None,
+        })
+        .collect();
+    let rename = |ty: &mut Ty| {
+        if let Ty::Struct(n) = ty {
+            if let Some((_, c)) = canonical.iter().find(|(o, _)| o == n) {
+                *n = c.clone();
+            }
+        }
+    };
+    for f in &mut imported.functions {
+        f.args.iter_mut().for_each(|a| rename(&mut a.ty));
+        rename(&mut f.ret);
+    }
+    for c in &mut imported.consts {
+        if let Some(t) = c.ty.as_mut() {
+            rename(t);
+        }
+    }
+    for s in structs
+        .iter_mut()
+        .filter(|s| s.origin.as_ref().is_some_and(|(i, _)| *i == k))
+    {
+        for f in &mut s.fields {
+            if let Some(e) = f.embed.as_mut() {
+                if let Some((_, c)) = canonical.iter().find(|(o, _)| o == e) {
+                    *e = c.clone();
+                }
+            }
+        }
     }
 }
 
@@ -205,17 +451,14 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
 
     // `#[helpers] use`: the imported models, then the names they bind.
     let paths = share::model_paths(items);
-    let imports: Vec<Imported> = paths
-        .iter()
-        .enumerate()
-        .map(|(k, p)| {
-            let empty = Arrival {
-                structs: Vec::new(),
-                items: Vec::new(),
-            };
-            parse_imported(share::key(p), arrivals.get(k).unwrap_or(&empty))
-        })
-        .collect();
+    let mut imports: Vec<Imported> = Vec::new();
+    let mut imported_structs: Vec<Struct> = Vec::new();
+    for (k, p) in paths.iter().enumerate() {
+        let empty = Arrival { items: Vec::new() };
+        let (i, st) = parse_imported(k, share::key(p), arrivals.get(k).unwrap_or(&empty));
+        imports.push(i);
+        imported_structs.extend(st);
+    }
     let mut uses: Vec<(usize, Vec<share::Leaf>)> = Vec::new();
     for (index, item) in items.iter().enumerate() {
         if let Some(u) = share::helpers_use(item) {
@@ -231,6 +474,44 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
         }
     }
 
+    // The imported structs' names here: the name a `use` binds (`State as Ins15`), their own
+    // for a glob import, else a hidden one (a struct only the imported functions use).
+    let mut visible: Vec<String> = struct_names.clone();
+    let mut named = vec![false; imported_structs.len()];
+    for leaf in uses.iter().flat_map(|(_, l)| l) {
+        let Some(k) = paths
+            .iter()
+            .position(|p| share::key(p) == share::key(&leaf.model))
+        else {
+            continue;
+        };
+        for (j, st) in imported_structs.iter_mut().enumerate() {
+            let Some((i, own)) = st.origin.clone() else {
+                continue;
+            };
+            let local = match &leaf.kind {
+                _ if i != k || named[j] => continue,
+                share::LeafKind::Name { name, local } if *name == own => local.clone(),
+                share::LeafKind::Glob(_) => st.ident.clone(),
+                share::LeafKind::Name { .. } => continue,
+            };
+            // A name taken here already is reported when the `use` is bound.
+            if !visible.contains(&local.to_string()) {
+                st.ident = local;
+                named[j] = true;
+                visible.push(st.ident.to_string());
+            }
+        }
+    }
+    for (st, named) in imported_structs.iter_mut().zip(&named) {
+        if let (Some((i, own)), false) = (&st.origin, named) {
+            st.ident = quote::format_ident!("__estimator_import{i}_{own}");
+        }
+    }
+    for k in 0..imports.len() {
+        canonical_types(k, &mut imports[k], &mut imported_structs);
+    }
+
     let mut structs = Vec::new();
     let mut functions = Vec::new();
     let mut item_names = Vec::new();
@@ -240,94 +521,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
         match item {
             Item::Struct(s) => {
                 item_names.push(s.ident.clone());
-                let mut fields = Vec::new();
-                let mut field_errors = Vec::new();
-                let mut bad_fields = Vec::new();
-                let generic = !s.generics.params.is_empty();
-                match &mut s.fields {
-                    syn::Fields::Named(named) => {
-                        for (index, f) in named.named.iter_mut().enumerate() {
-                            let mut noise = None;
-                            let mut random_walk = None;
-                            for a in &f.attrs {
-                                for (name, slot) in
-                                    [("noise", &mut noise), ("random_walk", &mut random_walk)]
-                                {
-                                    if a.path().is_ident(name) {
-                                        if matches!(a.meta, syn::Meta::Path(_)) {
-                                            errors
-                                                .spanned(a, format!("write `#[{name}(std = σ)]`"));
-                                        }
-                                        *slot = parse_noise(a, errors);
-                                    }
-                                }
-                            }
-                            let mut unit = None;
-                            for a in f.attrs.iter().filter(|a| a.path().is_ident("unit")) {
-                                match a.parse_args::<syn::LitStr>() {
-                                    Ok(l) => unit = Some(l.value()),
-                                    Err(_) => errors.spanned(
-                                        a,
-                                        "write the unit as a string: `#[unit(\"m/s\")]`",
-                                    ),
-                                }
-                            }
-                            let mut angle = false;
-                            for a in f.attrs.iter().filter(|a| a.path().is_ident("angle")) {
-                                if !matches!(a.meta, syn::Meta::Path(_)) {
-                                    errors.spanned(a, "#[angle] takes no arguments: the field's components are angles in radians");
-                                }
-                                angle = true;
-                            }
-                            f.attrs
-                                .retain(|a| !ours(a, &["noise", "random_walk", "unit", "angle"]));
-                            let ident =
-                                f.ident.clone().unwrap_or_else(|| Ident::new("_", f.span()));
-                            if let Type::Reference(r) = &f.ty {
-                                field_errors.push(syn::Error::new_spanned(
-                                    r,
-                                    "fields of model structs are values: write the type without `&`",
-                                ));
-                                bad_fields.push(index);
-                                continue;
-                            }
-                            match parse_type(&f.ty, &[], &consts) {
-                                Ok(Ty::Shape(shape)) => fields.push(Field {
-                                    ident,
-                                    shape,
-                                    ty: f.ty.clone(),
-                                    noise,
-                                    random_walk,
-                                    unit,
-                                    angle,
-                                }),
-                                Ok(Ty::Struct(_)) => {}
-                                // A generic struct is reported as such, not field by field.
-                                Err(_) if generic => {}
-                                Err(e) => {
-                                    field_errors.push(e);
-                                    bad_fields.push(index);
-                                }
-                            }
-                        }
-                    }
-                    other => field_errors.push(syn::Error::new_spanned(
-                        other.clone(),
-                        "a model struct needs named fields: `struct State { pub d: f64, … }`",
-                    )),
-                }
-                if generic {
-                    field_errors.push(syn::Error::new_spanned(
-                        &s.generics,
-                        "model structs cannot be generic: their fields are f64 or fixed-size nalgebra types",
-                    ));
-                }
-                structs.push(Struct {
-                    ident: s.ident.clone(),
-                    fields,
-                    errors: field_errors,
-                    bad_fields,
-                });
+                structs.push(parse_struct(s, &visible, &consts, errors));
             }
             Item::Fn(f) => {
                 item_names.push(f.sig.ident.clone());
@@ -393,8 +587,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                 } else {
                     &mut *errors
                 };
-                if let Some(mut func) = parse_function(f, kind, noise, &struct_names, &consts, sink)
-                {
+                if let Some(mut func) = parse_function(f, kind, noise, &visible, &consts, sink) {
                     func.angle = angle;
                     if kind == FnKind::Process {
                         func.dt = dt.or_else(|| {
@@ -442,11 +635,12 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
             let from = &imports[k];
             if let share::LeafKind::Name { name, local } = &leaf.kind {
                 let known = from.functions.iter().any(|f| f.ident == *name)
+                    || from.structs.iter().any(|n| name == n)
                     || from.consts.iter().any(|c| c.ident == *name)
                     || from.helper_errors.iter().any(|(n, _)| name == n);
                 if !known {
                     errors.at(leaf.site, format!(
-                        "`{name}` is not a helper function or const of model `{}`: `#[helpers] use` brings in those only (import other items with a plain `use`)",
+                        "`{name}` is not a struct, function or const of model `{}`: `#[helpers] use` brings in those only (import other items with a plain `use`)",
                         from.path
                     ));
                 }
@@ -483,6 +677,8 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
         items.splice(index..=index, kept);
     }
 
+    structs.extend(imported_structs);
+    resolve_leaves(&mut structs, errors);
     let model = Model {
         module: module.clone(),
         structs,

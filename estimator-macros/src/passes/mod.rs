@@ -26,8 +26,9 @@ pub enum Source {
     State(usize),
     /// Component i of the input vector.
     Input(usize),
-    /// A runtime parameter, and the component for a vector or matrix (column-major).
-    Param(Ident, Option<usize>),
+    /// A runtime parameter, the fields leading to the value in a struct of parameters, and
+    /// the component for a vector or matrix (column-major).
+    Param(Ident, Vec<Ident>, Option<usize>),
 }
 
 /// A runtime parameter of a model function.
@@ -37,6 +38,9 @@ pub struct Param {
     pub ident: Ident,
     /// Its type as written (without `&`).
     pub ty: syn::Type,
+    /// Its components' names and sizes: itself, or the fields of a struct of parameters
+    /// (embedded structs flattened).
+    pub fields: Vec<(String, usize)>,
 }
 
 /// A Jacobian: dense rows of nodes, zero nodes being structural zeros.
@@ -153,21 +157,23 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
         _ => true,
     };
     let ret_ok = match &f.ret {
-        Ty::Struct(n) => model.struct_named(n).is_some_and(|s| s.errors.is_empty()),
+        Ty::Struct(n) => model.struct_ok(n),
         Ty::Shape(_) => true,
     };
-    let structs_ok =
-        c.state.errors.is_empty() && c.input.is_none_or(|i: &Struct| i.errors.is_empty());
-    let params_ok = f
-        .args
-        .iter()
-        .skip(first_param(f))
-        .all(|a| matches!(a.ty, Ty::Shape(_)));
+    let structs_ok = model.struct_ok(&c.state.ident.to_string())
+        && c.input
+            .is_none_or(|i: &Struct| model.struct_ok(&i.ident.to_string()));
+    let params_ok = f.args.iter().skip(first_param(f)).all(|a| match &a.ty {
+        Ty::Shape(_) => true,
+        Ty::Struct(n) => model.struct_ok(n),
+    });
     if !(state_ok && input_ok && ret_ok && structs_ok && params_ok) {
         return None;
     }
     let mut g = Graph::new();
     let mut names_raw: Vec<(String, &str)> = Vec::new();
+    // The parameter whose struct a name is a field of (a duplicate gets it as its prefix).
+    let mut owners: Vec<Option<String>> = Vec::new();
     let mut sources = Vec::new();
     let mut next = 0u32;
     let state_ty = Ty::Struct(c.state.ident.to_string());
@@ -197,25 +203,50 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
         }
     }
     let mut params = Vec::new();
+    let p_start = names_raw.len();
     for a in f.args.iter().skip(first_param(f)) {
-        let Ty::Shape(shape) = a.ty else { return None };
         let v = symbolic_value(model, &a.ty, &mut g, &mut next);
-        match shape {
-            Shape::Scalar => {
-                names_raw.push((a.ident.to_string(), "p"));
-                sources.push(Source::Param(a.ident.clone(), None));
-            }
-            Shape::Matrix(r, cols) => {
-                for j in 0..cols {
-                    for i in 0..r {
-                        let k = j * r + i;
-                        let n = if cols == 1 || r == 1 {
-                            format!("{}[{k}]", a.ident)
-                        } else {
-                            format!("{}[{i},{j}]", a.ident)
-                        };
-                        names_raw.push((n, "p"));
-                        sources.push(Source::Param(a.ident.clone(), Some(k)));
+        // The components: the value itself, or each field of a struct of parameters.
+        let leaves: Vec<(Vec<Ident>, Ident, Shape)> = match &a.ty {
+            Ty::Shape(shape) => vec![(Vec::new(), a.ident.clone(), *shape)],
+            Ty::Struct(n) => model
+                .struct_named(n)
+                .map(|s| {
+                    s.leaves
+                        .iter()
+                        .map(|l| {
+                            let mut path = l.path.clone();
+                            path.push(l.field.ident.clone());
+                            (path, l.field.ident.clone(), l.field.shape)
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+        };
+        let fields: Vec<(String, usize)> = leaves
+            .iter()
+            .map(|(_, n, sh)| (n.to_string(), sh.len()))
+            .collect();
+        for (path, name, shape) in leaves {
+            match shape {
+                Shape::Scalar => {
+                    names_raw.push((name.to_string(), "p"));
+                    owners.push((!path.is_empty()).then(|| a.ident.to_string()));
+                    sources.push(Source::Param(a.ident.clone(), path, None));
+                }
+                Shape::Matrix(r, cols) => {
+                    for j in 0..cols {
+                        for i in 0..r {
+                            let k = j * r + i;
+                            let n = if cols == 1 || r == 1 {
+                                format!("{name}[{k}]")
+                            } else {
+                                format!("{name}[{i},{j}]")
+                            };
+                            names_raw.push((n, "p"));
+                            owners.push((!path.is_empty()).then(|| a.ident.to_string()));
+                            sources.push(Source::Param(a.ident.clone(), path.clone(), Some(k)));
+                        }
                     }
                 }
             }
@@ -223,17 +254,20 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
         params.push(Param {
             ident: a.ident.clone(),
             ty: a.ty_tokens.clone(),
+            fields,
         });
         args.push(v);
     }
     // Names that occur twice (a state and an input field of one name) get their argument prefix.
     let mut names = Names::default();
-    for (n, who) in &names_raw {
+    for (k, (n, who)) in names_raw.iter().enumerate() {
         let dup = names_raw.iter().filter(|(m, _)| m == n).count() > 1;
         let arg = match *who {
             "x" => f.args.first().map(|a| a.ident.to_string()),
             "u" => f.args.get(1).map(|a| a.ident.to_string()),
-            _ => None,
+            _ => k
+                .checked_sub(p_start)
+                .and_then(|i| owners.get(i).cloned().flatten()),
         };
         match (dup, arg) {
             (true, Some(a)) => names.push(&format!("{a}.{n}")),

@@ -12,26 +12,16 @@ use super::config::RunConfig;
 use super::read::GnssEpoch;
 use crate::strapdown::{error_state, Ins, Nominal, Switches};
 
-/// Vehicle constraints over the 15 error states of the strapdown INS (the same state as
-/// [`crate::strapdown::error_state`], in the same order), for [`Ins::update_with`].
+/// Vehicle constraints over the 15 error states of the strapdown INS ([`error_state::State`],
+/// imported), for [`Ins::update_with`].
 // ANCHOR: real_gnss_ins_constraints
 #[model]
 pub mod constraints {
     use estimator_core::nalgebra::{Matrix3, Vector2, Vector3};
 
     /// The error state of the strapdown INS: δp, δv, δθ, δb_a, δb_g.
-    pub struct State {
-        /// Position error in NED (m).
-        pub dp: Vector3<f64>,
-        /// Velocity error in NED (m/s).
-        pub dv: Vector3<f64>,
-        /// Attitude error, a small rotation of the NED frame (rad).
-        pub dth: Vector3<f64>,
-        /// Accelerometer bias error (m/s²).
-        pub dba: Vector3<f64>,
-        /// Gyro bias error (rad/s).
-        pub dbg: Vector3<f64>,
-    }
+    #[helpers]
+    pub use crate::strapdown::error_state::State;
 
     /// Non-holonomic constraints: the lateral and vertical body velocities of the true state,
     /// C_trueᵀ v_true with C_trueᵀ = Ĉᵀ (I − [δθ×]) (`ct` = Ĉᵀ, `v` the nominal NED velocity).

@@ -205,6 +205,7 @@ macro_rules! random_strapdown_params {
         let flag = |r: &mut rand::rngs::StdRng| if rand::Rng::gen_bool(r, 0.7) { 1.0 } else { 0.0 };
         $($ty)::+ {
             dt: rand::Rng::gen_range(r, 0.001..0.1),
+            n: estimator_models::strapdown::error_state::StepNominal {
             lat,
             h,
             rm,
@@ -217,6 +218,7 @@ macro_rules! random_strapdown_params {
             coriolis: flag(r),
             phi_a: rand::Rng::gen_range(r, 0.9..1.0),
             phi_g: rand::Rng::gen_range(r, 0.9..1.0),
+            },
         }
     }};
 }

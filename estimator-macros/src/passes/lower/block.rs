@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use syn::{Expr, Pat, Stmt};
 
 use super::{conforms, describe_ty, Env, Lowerer, Value};
-use crate::model::Ns;
+use crate::model::Ty;
 
 impl Lowerer<'_> {
     pub(super) fn block(&mut self, b: &syn::Block, env: &mut Env) -> Value {
@@ -88,17 +88,21 @@ impl Lowerer<'_> {
                             }
                             let mut value = value;
                             if let Some(ty) = declared {
-                                let structs: Vec<String> = match self.ns() {
-                                    Ns::Local => self
-                                        .model
-                                        .structs
-                                        .iter()
-                                        .map(|s| s.ident.to_string())
-                                        .collect(),
-                                    Ns::Imported(_) => Vec::new(),
-                                };
+                                let names = self.model.struct_names_in(self.ns());
+                                let structs: Vec<String> =
+                                    names.iter().map(|(n, _)| n.clone()).collect();
                                 let consts = self.model.consts_of(self.ns());
-                                match crate::model::parse_type(ty, &structs, consts) {
+                                let canonical = |t: Ty| match t {
+                                    Ty::Struct(n) => Ty::Struct(
+                                        names
+                                            .iter()
+                                            .find(|(w, _)| *w == n)
+                                            .map_or(n, |(_, c)| c.clone()),
+                                    ),
+                                    t => t,
+                                };
+                                match crate::model::parse_type(ty, &structs, consts).map(canonical)
+                                {
                                     Ok(t) if !conforms(self.model, &value, &t) => {
                                         value = self.err(
                                             &ty,

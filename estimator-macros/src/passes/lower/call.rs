@@ -4,7 +4,7 @@
 use syn::{Expr, Member};
 
 use super::{conforms, describe_ty, lookup, Env, Lowerer, Value};
-use crate::model::{segment_shape, Ns, Shape, Ty};
+use crate::model::{segment_shape, Ns, Shape};
 
 impl Lowerer<'_> {
     pub(super) fn call_expr(&mut self, c: &syn::ExprCall, env: &mut Env) -> Value {
@@ -162,10 +162,11 @@ impl Lowerer<'_> {
             .last()
             .map(|x| x.ident.to_string())
             .unwrap_or_default();
-        let own = self.ns() == Ns::Local;
-        let Some(def) = self.model.struct_named(&name).filter(|_| own).cloned() else {
+        let Some(def) = self.model.resolve_struct(self.ns(), &name).cloned() else {
             return self.err(&s.path, format!("`{name}` is not a struct of this module"));
         };
+        // The canonical name: an imported struct is one value type wherever it is named.
+        let name = def.ident.to_string();
         if let Some(rest) = &s.rest {
             let dots = &s.dot2_token;
             return self.err(
@@ -194,12 +195,12 @@ impl Lowerer<'_> {
             let fname = f.ident.to_string();
             match given.iter().find(|(n, _, _)| *n == fname) {
                 Some((_, v, sp)) => {
-                    if !conforms(self.model, v, &Ty::Shape(f.shape)) {
+                    if !conforms(self.model, v, &f.model_ty()) {
                         self.err(
                             sp,
                             format!(
                                 "field `{fname}` of `{name}` is {} but the value is {}",
-                                f.shape.describe(),
+                                describe_ty(&f.model_ty()),
                                 v.describe()
                             ),
                         );

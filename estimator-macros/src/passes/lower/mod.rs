@@ -103,7 +103,7 @@ pub fn symbolic_value(model: &Model, ty: &Ty, g: &mut Graph, next: &mut u32) -> 
                     s.fields
                         .iter()
                         .map(|f| {
-                            let v = symbolic_value(model, &Ty::Shape(f.shape), g, next);
+                            let v = symbolic_value(model, &f.model_ty(), g, next);
                             (f.ident.to_string(), v)
                         })
                         .collect()

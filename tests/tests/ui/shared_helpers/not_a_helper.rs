@@ -1,11 +1,15 @@
-// `#[helpers] use` names what the other model does not share: a model function, a struct, a
-// helper over that model's structs, and a name it does not have.
+// `#[helpers] use` names what the other model does not share (an enum, a name it does not
+// have), and a shared helper over that model's struct is called with a scalar.
 use estimator_core::model;
 
 #[model]
 mod a {
     pub struct State {
         pub d: f64,
+    }
+
+    pub enum Mode {
+        On,
     }
 
     pub fn halve(x: &State) -> f64 {
@@ -21,7 +25,7 @@ mod a {
 #[model]
 mod b {
     #[helpers]
-    use super::a::{halve, range, State as Other};
+    use super::a::{halve, missing, Mode, State as Other};
 
     pub struct State {
         pub h: f64,

@@ -1,0 +1,182 @@
+//! Attitude and heading reference systems: roll and pitch from the accelerometer, and a gyro +
+//! accelerometer + magnetometer filter with gyro-bias states.
+//!
+//! Frames: the navigation frame is **ENU** (x East, y North, z Up); the body frame is the
+//! sensor's. An attitude is the unit quaternion q = q_nav←body (it maps body coordinates to
+//! navigation coordinates, Hamilton product, scalar first), R its rotation matrix. At rest the
+//! accelerometer reads the specific force f = Rᵀ (0, 0, g): +g on an axis pointing up.
+//!
+//! # (a) Roll and pitch from the accelerometer alone, with a linear KF
+//!
+//! The course's quiz problem (an accelerometer on a vehicle moving at constant velocity in a
+//! straight line), with its assumptions:
+//!
+//! 1. the errors are additive, white and Gaussian;
+//! 2. no rotation to speak of and no linear acceleration (quasi-static): the accelerometer sees
+//!    gravity alone;
+//! 3. the Earth's rotation is not considered;
+//! 4. no accelerometer biases;
+//! 5. roll and pitch change gradually: each is a random walk, θ_k = θ_{k−1} + ε.
+//!
+//! State x = (roll θ, pitch α); F = I, Q = diag(σ_θ², σ_α²)·dt. Yaw is not observable: rotating
+//! about the vertical does not change what the accelerometer sees. The course notes that with
+//! roll and pitch computed from the accelerometer by its levelling formulas the model is linear
+//! ("θ, α → KF since linear model"); so the measurement is z = (θ, α) from
+//! [`tilt_from_specific_force`], H = I, and R = J diag(σ_f²) Jᵀ with J = ∂(θ, α)/∂f the
+//! Jacobian of those formulas at the reading (the accelerometer noise carried through them).
+//! With the rotation R = Rz(ψ) Ry(α) Rx(θ) (ZYX, z up) the reading is
+//! f = g (−sin α, sin θ cos α, cos θ cos α), so θ = atan2(f_y, f_z) and
+//! α = atan2(−f_x, √(f_y² + f_z²)). (The course writes the same formulas with the other sign
+//! of the pitch, f_x = g sin α.) [`TiltKf`] is this filter.
+//!
+//! # (b) Roll, pitch and yaw from gyro + accelerometer + magnetometer
+//!
+//! An error-state (multiplicative) EKF. The nominal attitude q̂ is a unit quaternion
+//! propagated with the bias-corrected gyro, q̂ ← q̂ ⊗ Exp(ω̂ dt), ω̂ = ω_m − b̂. The filter's state
+//! is the error [`error_state::State`]: a small body-frame rotation δθ (R = R̂ Exp(δθ)) and the
+//! gyro-bias error δb (b = b̂ + δb). Its process and measurement models are written in the model
+//! language in [`error_state`], with R̂, ω̂, dt and the reference fields as runtime parameters, so
+//! the macro derives F, G and H:
+//!
+//! - process: δθ' = δθ − ω̂ × δθ dt − (δb + n_g) dt, δb' = δb + random walk, with n_g the gyro's
+//!   white noise (angle random walk) as the noise input;
+//! - accelerometer: f = Rᵀ g_n ≈ (I − \[δθ]×) R̂ᵀ g_n, g_n = (0, 0, g);
+//! - magnetometer: m = Rᵀ m_n, m_n the Earth field in ENU (with the declination D:
+//!   m_n = B (cos I sin D, cos I cos D, −sin I)), or the heading of the measured field
+//!   alone, atan2(east, north) of R m, which should read D (the declination as a parameter and
+//!   the field's inclination left out, so an uncertain dip cannot tilt the attitude).
+//!
+//! After every update δθ is injected, q̂ ← q̂ ⊗ Exp(δθ), b̂ ← b̂ + δb, and the error is reset
+//! to zero with P ← J P Jᵀ, J = blockdiag(I − [δθ/2]×, I). Nothing in the filter is an Euler
+//! angle, so pitch ±90° is an attitude like any other.
+//!
+//! Magnetometer updates go through an [`estimator_core::Gate`]: an update whose NIS exceeds
+//! the χ² quantile is rejected and logged ([`Ahrs::gate_log`]), which keeps a magnetic
+//! disturbance from pulling the heading off.
+//!
+//! [`simulate`] produces a truth attitude trajectory with a biased noisy gyro, a noisy
+//! accelerometer and a magnetometer with declination and optional disturbance, from the same
+//! model.
+//!
+//! # Example
+//!
+//! ```
+//! use approx::assert_relative_eq;
+//! use estimator_models::ahrs::{simulate, Ahrs, AhrsConfig, SimConfig};
+//!
+//! let sim = SimConfig::default();
+//! let data = simulate(&sim, 7);
+//! let cfg = sim.filter_config();
+//! let mut ahrs = Ahrs::from_first_sample(&data[0].acc, &data[0].mag, cfg).unwrap();
+//! for s in &data[1..] {
+//!     ahrs.predict(&s.gyro_prev, sim.dt).unwrap();
+//!     ahrs.update_accelerometer(&s.acc).unwrap();
+//!     ahrs.update_magnetometer(&s.mag, s.t).unwrap();
+//! }
+//! let last = data.last().unwrap();
+//! // Attitude error below a degree, the gyro bias found to a fraction of its size.
+//! assert!(ahrs.attitude().angle_to(&last.q) < 1f64.to_radians());
+//! assert_relative_eq!(ahrs.gyro_bias(), last.gyro_bias, epsilon = 1e-3);
+//! assert_eq!(ahrs.gate_log().total(), data.len() - 1);
+//! ```
+#![allow(non_snake_case)]
+
+pub mod broad;
+mod config;
+mod filter;
+mod sim;
+#[cfg(test)]
+mod tests;
+mod tilt;
+
+pub use config::{broad_config, AhrsConfig, MagMode};
+pub use filter::{attitude_from_acc_mag, euler_zyx, wrap_angle, Ahrs, AhrsStats, MagOutcome};
+pub use sim::{simulate, Disturbance, Sample, SimConfig};
+pub use tilt::{specific_force_at_rest, tilt_from_specific_force, tilt_jacobian, TiltKf};
+
+use estimator_core::model;
+
+/// Standard gravity (m/s²).
+pub const GRAVITY: f64 = 9.80665;
+
+// ---------------------------------------------------------------------------------------------
+// (b) The error-state AHRS: its model (the filter is in filter.rs).
+// ---------------------------------------------------------------------------------------------
+
+/// The error-state AHRS model: attitude error δθ (body frame, R = R̂ Exp(δθ)) and gyro-bias
+/// error δb, with the nominal attitude and rates as runtime parameters. No noise is declared:
+/// [`Ahrs`] supplies Q and R from its [`AhrsConfig`].
+// ANCHOR: real_ahrs_error_state
+// ANCHOR: ahrs_error_model
+#[model]
+pub mod error_state {
+    use estimator_core::nalgebra::{Matrix3, Vector3};
+
+    /// The error state: zero after every reset.
+    pub struct State {
+        /// Small body-frame rotation from the nominal to the true attitude (rad).
+        pub dtheta: Vector3<f64>,
+        /// Gyro-bias error b − b̂ (rad/s).
+        pub db: Vector3<f64>,
+    }
+
+    /// The gyro's white noise, the noise input of the process (zero in the filter).
+    pub struct Input {
+        /// Rate noise (rad/s) on one reading.
+        pub ng: Vector3<f64>,
+    }
+
+    /// δθ' = δθ − ω̂ × δθ dt − (δb + n_g) dt, δb' = δb (first order in dt), ω̂ the corrected rate.
+    #[process]
+    pub fn step(x: &State, u: &Input, w: &Vector3<f64>, dt: f64) -> State {
+        State {
+            dtheta: x.dtheta - w.cross(&x.dtheta) * dt - (x.db + u.ng) * dt,
+            db: x.db,
+        }
+    }
+
+    /// A reference vector v_n (ENU) seen in the body frame: (I − \[δθ]×) R̂ᵀ v_n.
+    pub fn seen_in_body(x: &State, r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        let b = r.transpose() * v;
+        b - x.dtheta.cross(&b)
+    }
+
+    /// The accelerometer at rest: the specific force Rᵀ (0, 0, g), `g_n` = (0, 0, g).
+    #[measurement]
+    pub fn accelerometer(x: &State, r: &Matrix3<f64>, g_n: &Vector3<f64>) -> Vector3<f64> {
+        seen_in_body(x, r, g_n)
+    }
+
+    /// The magnetometer: the Earth field `m_n` (ENU) in the body frame, Rᵀ m_n.
+    #[measurement]
+    pub fn magnetometer(x: &State, r: &Matrix3<f64>, m_n: &Vector3<f64>) -> Vector3<f64> {
+        seen_in_body(x, r, m_n)
+    }
+
+    /// The heading (rad, from north towards east) of the measured field `m_b` rotated into
+    /// ENU by R ≈ R̂ (I + \[δθ]×); it reads the declination.
+    #[measurement]
+    pub fn mag_heading(x: &State, r: &Matrix3<f64>, m_b: &Vector3<f64>) -> f64 {
+        let n = r * (m_b + x.dtheta.cross(m_b));
+        n[0].atan2(n[1])
+    }
+
+    /// The heading of the measured field taken as a measurement of the rotation about the
+    /// navigation vertical alone: with R = Exp(φ) R̂ (φ = R̂ δθ the error in ENU), the field
+    /// rotated by R̂ reads the heading `psi` + φ_z, `psi` the declination. Its H is
+    /// e_zᵀ R̂ on δθ, so a heading innovation turns the attitude about the vertical and never
+    /// tilts it.
+    #[measurement]
+    pub fn mag_yaw(x: &State, r: &Matrix3<f64>, psi: f64) -> f64 {
+        let phi = r * x.dtheta;
+        psi + phi[2]
+    }
+
+    /// The gyro at rest: it reads its bias b̂ + δb alone (a zero-rate update).
+    #[measurement]
+    pub fn gyro_at_rest(x: &State, b: &Vector3<f64>) -> Vector3<f64> {
+        b + x.db
+    }
+}
+// ANCHOR_END: ahrs_error_model
+// ANCHOR_END: real_ahrs_error_state

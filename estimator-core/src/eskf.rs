@@ -297,7 +297,10 @@ mod tests {
             let p = 0.9 * k as f64 * dt + if k % 10 == 0 { 5.0 } else { 0.0 };
             let z = vector![p - f.nominal().0[0]];
             let outcome = f.update(&Fix, &z, &(), &R, Some(&gate)).unwrap();
-            let by_hand = ekf.update_gated(&Fix, &z, &(), &R, &gate).unwrap();
+            let by_hand = ekf
+                .fuse(&Fix, &z, &(), &crate::Update::with_r(&R).gate(gate))
+                .unwrap()
+                .into_gated();
             assert_eq!(outcome, by_hand);
             assert_eq!(outcome.is_accepted(), k % 10 != 0, "epoch {k}");
             if by_hand.is_accepted() {

@@ -6,9 +6,45 @@
 //! measurements and almost every gross outlier. The quantile is computed for the measurement's
 //! dimension ([`crate::chi2::quantile`]), never tabulated.
 //!
-//! A rejection is never silent: [`Ekf::update_gated`] returns [`Gated::Rejected`] with the
-//! innovation and the threshold, leaves the filter unchanged, and a [`GateLog`] counts accepted
+//! A rejection is never silent: [`Ekf::fuse`] with [`Update::gate`] reports it
+//! ([`UpdateReport::accepted`](crate::ekf::UpdateReport::accepted) is `false`, and
+//! [`into_gated`](crate::ekf::UpdateReport::into_gated) gives [`Gated::Rejected`] with the
+//! innovation and the threshold), leaves the filter unchanged, and a [`GateLog`] counts accepted
 //! and rejected measurements and keeps every rejection with its NIS.
+//!
+//! # Example
+//!
+//! ```
+//! use estimator_core::gating::{Gate, GateLog};
+//! use estimator_core::model;
+//! use estimator_core::nalgebra::{Matrix1, Vector1};
+//! use estimator_core::{Ekf, Update};
+//!
+//! #[model]
+//! mod level {
+//!     pub struct State {
+//!         pub h: f64,
+//!     }
+//!     #[measurement(std = 0.1)]
+//!     pub fn gauge(x: &State) -> f64 {
+//!         x.h
+//!     }
+//! }
+//!
+//! let mut ekf = Ekf::new(Vector1::new(1.0), Matrix1::new(0.01)).unwrap();
+//! let gate = Gate::new(0.99).unwrap();
+//! let R = Matrix1::new(0.01);
+//! let mut log = GateLog::new();
+//! for (t, z) in [(0.0, 1.05), (1.0, 7.0), (2.0, 0.98)] {
+//!     let update = Update::with_r(&R).gate(gate);
+//!     let outcome = ekf.fuse(&level::Gauge, &Vector1::new(z), &(), &update).unwrap();
+//!     log.record("gauge", t, &outcome.into_gated());
+//! }
+//! // The 7.0 reading is 42σ off: rejected, with its NIS kept.
+//! assert_eq!(log.accepted, 2);
+//! assert_eq!(log.rejections[0].t, 1.0);
+//! assert!(log.rejections[0].nis > log.rejections[0].threshold);
+//! ```
 #![allow(non_snake_case)]
 
 use nalgebra::{SMatrix, SVector};
@@ -158,38 +194,13 @@ impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
     ///
     /// Fails as `update` does (non-finite z or R, S not positive definite, …).
     ///
-    /// # Example
-    ///
-    /// ```
-    /// use estimator_core::gating::{Gate, GateLog};
-    /// use estimator_core::model;
-    /// use estimator_core::nalgebra::{Matrix1, Vector1};
-    /// use estimator_core::Ekf;
-    ///
-    /// #[model]
-    /// mod level {
-    ///     pub struct State {
-    ///         pub h: f64,
-    ///     }
-    ///     #[measurement(std = 0.1)]
-    ///     pub fn gauge(x: &State) -> f64 {
-    ///         x.h
-    ///     }
-    /// }
-    ///
-    /// let mut ekf = Ekf::new(Vector1::new(1.0), Matrix1::new(0.01)).unwrap();
-    /// let gate = Gate::new(0.99).unwrap();
-    /// let R = Matrix1::new(0.01);
-    /// let mut log = GateLog::new();
-    /// for (t, z) in [(0.0, 1.05), (1.0, 7.0), (2.0, 0.98)] {
-    ///     let outcome = ekf.update_gated(&level::Gauge, &Vector1::new(z), &(), &R, &gate).unwrap();
-    ///     log.record("gauge", t, &outcome);
-    /// }
-    /// // The 7.0 reading is 42σ off: rejected, with its NIS kept.
-    /// assert_eq!(log.accepted, 2);
-    /// assert_eq!(log.rejections[0].t, 1.0);
-    /// assert!(log.rejections[0].nis > log.rejections[0].threshold);
-    /// ```
+    /// Deprecated: it is [`fuse`](Ekf::fuse) with one choice, bit for bit:
+    /// `ekf.fuse(model, z, params, &Update::with_r(R).gate(*gate))?.into_gated()` (see the
+    /// [module example](self)).
+    #[deprecated(
+        since = "0.1.0",
+        note = "use `Ekf::fuse(model, z, params, &Update::with_r(R).gate(*gate))` and its `.into_gated()`"
+    )]
     pub fn update_gated<M: Measurement<NX, NZ>, const NZ: usize>(
         &mut self,
         model: &M,

@@ -13,6 +13,52 @@
 //! ‖z − h(x)‖²_R⁻¹ + ‖x − x⁻‖²_P⁻⁻¹, the prior acting as a pseudo-measurement (Bell and Cathey,
 //! 1993): the iterates, the stopping rule and the iteration count are those of
 //! [`crate::lsq::gauss_newton`] started at x⁻. One iteration is the plain [`Ekf::update`].
+//!
+//! # Example
+//!
+//! Through [`Ekf::fuse`] with [`Method::Iterated`], the form to use. A range r = ‖p‖ to a
+//! beacon at the origin, measured to σ = 1 mm, from a prior whose range is 0.74 m too long
+//! and whose uncertainty is larger across the range than along it. The plain update,
+//! linearised at the prior, misses the measured range by almost 9σ; the iterated update meets
+//! it.
+//!
+//! ```
+//! use estimator_core::iterated::IteratedOptions;
+//! use estimator_core::nalgebra::{matrix, vector, SMatrix, SVector};
+//! use estimator_core::{Ekf, Measurement, Method, Observation, Update};
+//! # use estimator_core::symbolic::SymbolicFunction;
+//!
+//! struct Range;
+//! impl Measurement<2, 1> for Range {
+//!     type Params = ();
+//!     const NAME: &'static str = "range";
+//!     fn observe(&self, x: &SVector<f64, 2>, _: &()) -> Observation<2, 1> {
+//!         let r = x.norm();
+//!         Observation { z: vector![r], H: matrix![x[0] / r, x[1] / r] }
+//!     }
+//! #   fn value(&self, x: &SVector<f64, 2>, _: &()) -> SVector<f64, 1> { vector![x.norm()] }
+//! #   fn h_mul<const C: usize>(&self, H: &SMatrix<f64, 1, 2>, M: &SMatrix<f64, 2, C>) -> SMatrix<f64, 1, C> { H * M }
+//! #   fn mul_ht<const C: usize>(&self, M: &SMatrix<f64, C, 2>, H: &SMatrix<f64, 1, 2>) -> SMatrix<f64, C, 1> { M * H.transpose() }
+//! #   fn default_variance(&self) -> Option<SVector<f64, 1>> { None }
+//! #   fn symbolic(&self) -> &'static SymbolicFunction { unimplemented!() }
+//! }
+//!
+//! # fn main() -> estimator_core::Result<()> {
+//! let prior = Ekf::new(vector![1.0, 2.0], matrix![0.5, 0.0; 0.0, 1.0])?;
+//! let (z, R) = (vector![1.5], matrix![1e-6]);
+//! let mut iterated = prior.clone();
+//! let update = Update::with_r(&R).method(Method::Iterated(IteratedOptions::default()));
+//! let result = iterated.fuse(&Range, &z, &(), &update)?;
+//! assert!(result.converged && result.iterations > 2);
+//! assert!((iterated.state().norm() - 1.5).abs() < 1e-5);
+//! let mut plain = prior.clone();
+//! let innovation = plain.update(&Range, &z, &(), &R)?;
+//! assert!((plain.state().norm() - 1.5).abs() > 8e-3);
+//! // Both report the innovation at the prior.
+//! assert_eq!(result.innovation, innovation);
+//! # Ok(())
+//! # }
+//! ```
 #![allow(non_snake_case)]
 
 use nalgebra::{Cholesky, SMatrix, SVector};
@@ -24,7 +70,7 @@ use crate::model::{Measurement, Observation};
 use crate::smoother::Observer;
 use crate::Ekf;
 
-/// Stopping rule of [`Ekf::update_iterated`].
+/// Stopping rule of the iterated update, [`Method::Iterated`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IteratedOptions {
     /// Maximum number of linearisations, at least 1. With 1 the update is the plain EKF update.
@@ -33,7 +79,7 @@ pub struct IteratedOptions {
     /// [`crate::lsq::GaussNewtonOptions`]. Finite and nonnegative.
     pub tol: f64,
     /// What to do when `max_iter` linearisations do not reach `tol`: with `false`, keep the last
-    /// iterate and report [`IteratedUpdate::converged`] = `false`; with `true`, fail with
+    /// iterate and report [`UpdateReport::converged`](crate::ekf::UpdateReport::converged) = `false`; with `true`, fail with
     /// [`Error::NotConverged`] and leave the filter unchanged.
     pub require_convergence: bool,
 }
@@ -49,7 +95,8 @@ impl Default for IteratedOptions {
     }
 }
 
-/// The outcome of an iterated update.
+/// The outcome of [`Ekf::update_iterated`] (the [`UpdateReport`](crate::ekf::UpdateReport) of
+/// [`Ekf::fuse`] holds the same).
 #[derive(Debug, Clone, PartialEq)]
 pub struct IteratedUpdate<const NZ: usize> {
     /// The innovation at the prior, as [`Ekf::update`] returns it: nu = z − h(x⁻),
@@ -74,49 +121,14 @@ impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
     /// `options.require_convergence`) with [`Error::NotConverged`]. On error the filter is
     /// unchanged.
     ///
-    /// # Example
-    ///
-    /// A range r = ‖p‖ to a beacon at the origin, measured to σ = 1 mm, from a prior whose
-    /// range is 0.74 m too long and whose uncertainty is larger across the range than along
-    /// it. The plain update, linearised at the prior, misses the measured range by almost 9σ; the
-    /// iterated update meets it.
-    ///
-    /// ```
-    /// use estimator_core::iterated::IteratedOptions;
-    /// use estimator_core::nalgebra::{matrix, vector, SMatrix, SVector};
-    /// use estimator_core::{Ekf, Measurement, Observation};
-    /// # use estimator_core::symbolic::SymbolicFunction;
-    ///
-    /// struct Range;
-    /// impl Measurement<2, 1> for Range {
-    ///     type Params = ();
-    ///     const NAME: &'static str = "range";
-    ///     fn observe(&self, x: &SVector<f64, 2>, _: &()) -> Observation<2, 1> {
-    ///         let r = x.norm();
-    ///         Observation { z: vector![r], H: matrix![x[0] / r, x[1] / r] }
-    ///     }
-    /// #   fn value(&self, x: &SVector<f64, 2>, _: &()) -> SVector<f64, 1> { vector![x.norm()] }
-    /// #   fn h_mul<const C: usize>(&self, H: &SMatrix<f64, 1, 2>, M: &SMatrix<f64, 2, C>) -> SMatrix<f64, 1, C> { H * M }
-    /// #   fn mul_ht<const C: usize>(&self, M: &SMatrix<f64, C, 2>, H: &SMatrix<f64, 1, 2>) -> SMatrix<f64, C, 1> { M * H.transpose() }
-    /// #   fn default_variance(&self) -> Option<SVector<f64, 1>> { None }
-    /// #   fn symbolic(&self) -> &'static SymbolicFunction { unimplemented!() }
-    /// }
-    ///
-    /// # fn main() -> estimator_core::Result<()> {
-    /// let prior = Ekf::new(vector![1.0, 2.0], matrix![0.5, 0.0; 0.0, 1.0])?;
-    /// let (z, R) = (vector![1.5], matrix![1e-6]);
-    /// let mut iterated = prior.clone();
-    /// let result = iterated.update_iterated(&Range, &z, &(), &R, &IteratedOptions::default())?;
-    /// assert!(result.converged && result.iterations > 2);
-    /// assert!((iterated.state().norm() - 1.5).abs() < 1e-5);
-    /// let mut plain = prior.clone();
-    /// let innovation = plain.update(&Range, &z, &(), &R)?;
-    /// assert!((plain.state().norm() - 1.5).abs() > 8e-3);
-    /// // Both report the innovation at the prior.
-    /// assert_eq!(result.innovation, innovation);
-    /// # Ok(())
-    /// # }
-    /// ```
+    /// Deprecated: it is [`fuse`](Ekf::fuse) with one choice, bit for bit:
+    /// `ekf.fuse(model, z, params, &Update::with_r(R).method(Method::Iterated(*options)))`,
+    /// whose [`UpdateReport`](crate::ekf::UpdateReport) holds the innovation, the iterations,
+    /// `converged` and `last_step`; the [module example](crate::iterated) shows it.
+    #[deprecated(
+        since = "0.1.0",
+        note = "use `Ekf::fuse(model, z, params, &Update::with_r(R).method(Method::Iterated(*options)))`; its `UpdateReport` has `innovation`, `iterations`, `converged` and `last_step`"
+    )]
     pub fn update_iterated<M: Measurement<NX, NZ>, const NZ: usize>(
         &mut self,
         model: &M,
@@ -285,7 +297,12 @@ mod tests {
         let (xp, p, z, r) = (1.5, 0.5, 4.0, 0.01);
         let mut ekf = Ekf::new(vector![xp], matrix![p]).unwrap();
         let out = ekf
-            .update_iterated(&Square, &vector![z], &(), &matrix![r], &Default::default())
+            .fuse(
+                &Square,
+                &vector![z],
+                &(),
+                &Update::with_r(&matrix![r]).method(Method::Iterated(Default::default())),
+            )
             .unwrap();
         assert!(out.converged);
         let x = ekf.state()[0];
@@ -311,11 +328,16 @@ mod tests {
         };
         let mut a = prior.clone();
         let out = a
-            .update_iterated(&Square, &vector![4.0], &(), &matrix![0.01], &opts)
+            .fuse(
+                &Square,
+                &vector![4.0],
+                &(),
+                &Update::with_r(&matrix![0.01]).method(Method::Iterated(opts)),
+            )
             .unwrap();
         assert!(!out.converged);
         assert_eq!(out.iterations, 2);
-        assert!(out.last_step > 0.0);
+        assert!(out.last_step.unwrap() > 0.0);
         assert_ne!(a, prior);
 
         let mut b = prior.clone();
@@ -324,7 +346,12 @@ mod tests {
             ..opts
         };
         assert!(matches!(
-            b.update_iterated(&Square, &vector![4.0], &(), &matrix![0.01], &strict),
+            b.fuse(
+                &Square,
+                &vector![4.0],
+                &(),
+                &Update::with_r(&matrix![0.01]).method(Method::Iterated(strict))
+            ),
             Err(Error::NotConverged { iterations: 2, .. })
         ));
         assert_eq!(b, prior);
@@ -339,30 +366,33 @@ mod tests {
             ..Default::default()
         };
         assert!(matches!(
-            ekf.update_iterated(&Square, &vector![4.0], &(), &matrix![0.01], &zero),
+            ekf.fuse(
+                &Square,
+                &vector![4.0],
+                &(),
+                &Update::with_r(&matrix![0.01]).method(Method::Iterated(zero))
+            ),
             Err(Error::InvalidArgument {
                 what: "max_iter",
                 ..
             })
         ));
         assert!(matches!(
-            ekf.update_iterated(
+            ekf.fuse(
                 &Square,
                 &vector![f64::NAN],
                 &(),
-                &matrix![0.01],
-                &Default::default()
+                &Update::with_r(&matrix![0.01]).method(Method::Iterated(Default::default()))
             ),
             Err(Error::NonFinite { .. })
         ));
         // A negative R (it would make S negative at the prior) is refused.
         assert_eq!(
-            ekf.update_iterated(
+            ekf.fuse(
                 &Square,
                 &vector![4.0],
                 &(),
-                &matrix![-100.0],
-                &Default::default()
+                &Update::with_r(&matrix![-100.0]).method(Method::Iterated(Default::default()))
             ),
             Err(Error::InvalidArgument {
                 what: "measurement noise R",

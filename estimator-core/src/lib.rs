@@ -191,7 +191,9 @@ pub use model::{wrap_angle, Layout, Measurement, Observation, Process, ProcessNo
 pub use monte_carlo::MonteCarlo;
 pub use nalgebra;
 pub use noise::van_loan;
-pub use smoother::{Observer, Recorder, Recording};
+#[allow(deprecated)]
+pub use smoother::Recorder;
+pub use smoother::{Observer, Recording};
 pub use ukf::{unscented_transform, Ukf, UnscentedParameters};
 
 /// Items used by generated code. Not a public API: names and contents may change at any time.

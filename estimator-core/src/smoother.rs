@@ -20,7 +20,8 @@
 //! x_{k+1}⁻ = f(x_k⁺)); for the [`crate::Ukf`] the unscented RTS smoother (Särkkä, 2008), which
 //! equals the exact one on a linear model.
 //!
-//! A [`Recorder`] is the older form: it wraps an [`Ekf`] or a [`Kf`] and records the same way.
+//! A [`Recorder`] is the older, deprecated form: it wraps an [`Ekf`] or a [`Kf`] and records
+//! the same way, bit for bit.
 //!
 //! An epoch is what a `predict` starts: the record holds one epoch before the first `predict`
 //! and one more after each. Any number of updates may be made at an epoch, none included, so
@@ -95,6 +96,86 @@ impl<const NX: usize> Observer<NX> for () {
 /// let smoothed = kf.observer().smooth(kf.estimate()).unwrap();
 /// assert!((smoothed[0].x[0] - 0.5).abs() < 1e-15); // the one-step case worked by hand
 /// assert!((smoothed[0].P[(0, 0)] - 0.75).abs() < 1e-15);
+/// ```
+///
+/// A scalar random walk x_{k+1} = x_k + w observed directly, with a gap in the measurements.
+/// Smoothing the run shrinks the variance at every epoch but the last, where the filter already
+/// had all the data.
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// use estimator_core::nalgebra::{matrix, vector};
+/// use estimator_core::smoother::Recording;
+/// use estimator_core::Kf;
+///
+/// # fn main() -> estimator_core::Result<()> {
+/// let (F, Q, H, R) = (matrix![1.0], matrix![0.1], matrix![1.0], matrix![1.0]);
+/// let mut kf = Kf::with_observer(vector![0.0], matrix![10.0], Recording::new())?;
+/// let readings = [0.3, 0.1, 0.4, f64::NAN, f64::NAN, 0.2, 0.5, 0.3];
+/// for z in readings {
+///     kf.predict(&F, &Q)?;
+///     if z.is_finite() {
+///         kf.update(&H, &vector![z], &R)?;
+///     } // else a predict-only epoch
+/// }
+/// assert_eq!(kf.observer().epochs(), readings.len() + 1);
+/// let filtered = kf.observer().filtered(kf.estimate());
+/// let smoothed = kf.observer().smooth(kf.estimate())?;
+/// for k in 0..readings.len() {
+///     assert!(smoothed[k].P[(0, 0)] < filtered[k].P[(0, 0)]);
+/// }
+/// let last = readings.len();
+/// assert_relative_eq!(smoothed[last].x, filtered[last].x);
+/// assert_relative_eq!(smoothed[last].P, filtered[last].P);
+/// # Ok(())
+/// # }
+/// ```
+///
+/// An [`Ekf`] run of a `#[model]`: a cart observed by its range to a beacon 2 m beside the
+/// track, smoothed by the extended RTS smoother. The smoothed speed at the start, which the
+/// filter knew only from its prior, is learned from the whole run.
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// use estimator_core::nalgebra::{matrix, vector, Vector1};
+/// use estimator_core::smoother::Recording;
+/// use estimator_core::{model, Ekf, Process};
+///
+/// #[model]
+/// mod cart {
+///     pub struct State {
+///         pub p: f64,
+///         #[random_walk(std = 0.01)]
+///         pub v: f64,
+///     }
+///
+///     #[process]
+///     pub fn step(x: &State, dt: f64) -> State {
+///         State { p: x.p + x.v * dt, v: x.v }
+///     }
+///
+///     #[measurement(std = 0.01)]
+///     pub fn range(x: &State) -> f64 {
+///         (x.p * x.p + 4.0).sqrt()
+///     }
+/// }
+///
+/// # fn main() -> estimator_core::Result<()> {
+/// let (x0, P0) = (vector![1.0, 0.0], matrix![0.25, 0.0; 0.0, 1.0]);
+/// let mut ekf = Ekf::with_observer(x0, P0, Recording::new())?;
+/// let (params, noise) = (cart::StepParams { dt: 0.1 }, cart::Step.default_noise());
+/// for k in 1..=50 {
+///     ekf.predict(&cart::Step, &Default::default(), &params, &noise)?;
+///     let p = 1.5 + 0.1 * k as f64; // the truth: 1 m/s from 1.5 m
+///     ekf.update_default(&cart::Range, &Vector1::new((p * p + 4.0).sqrt()), &())?;
+/// }
+/// let record = ekf.observer();
+/// let (filtered, smoothed) = (record.filtered(ekf.estimate()), record.smooth(ekf.estimate())?);
+/// assert!((filtered[0].x[1] - 1.0).abs() > 0.9); // the prior's speed, 0
+/// assert_relative_eq!(smoothed[0].x[1], 1.0, epsilon = 0.05);
+/// assert!(smoothed[0].P[(1, 1)] < 1e-2 * filtered[0].P[(1, 1)]);
+/// # Ok(())
+/// # }
 /// ```
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Recording<const NX: usize> {
@@ -175,91 +256,21 @@ struct Step<const NX: usize> {
 /// [`update_with`](Recorder::update_with). Predictions must go through the recorder: the filter
 /// itself is only lent out immutably ([`filter`](Recorder::filter)).
 ///
-/// # Example
-///
-/// A scalar random walk x_{k+1} = x_k + w observed directly, with a gap in the measurements.
-/// Smoothing the run shrinks the variance at every epoch but the last, where the filter already
-/// had all the data.
-///
-/// ```
-/// use approx::assert_relative_eq;
-/// use estimator_core::nalgebra::{matrix, vector};
-/// use estimator_core::smoother::Recorder;
-/// use estimator_core::Kf;
-///
-/// # fn main() -> estimator_core::Result<()> {
-/// let (F, Q, H, R) = (matrix![1.0], matrix![0.1], matrix![1.0], matrix![1.0]);
-/// let mut run = Recorder::new(Kf::new(vector![0.0], matrix![10.0])?);
-/// let readings = [0.3, 0.1, 0.4, f64::NAN, f64::NAN, 0.2, 0.5, 0.3];
-/// for z in readings {
-///     run.predict(&F, &Q)?;
-///     if z.is_finite() {
-///         run.update(&H, &vector![z], &R)?;
-///     } // else a predict-only epoch
-/// }
-/// assert_eq!(run.epochs(), readings.len() + 1);
-/// let filtered = run.filtered();
-/// let smoothed = run.smooth()?;
-/// for k in 0..readings.len() {
-///     assert!(smoothed[k].P[(0, 0)] < filtered[k].P[(0, 0)]);
-/// }
-/// let last = readings.len();
-/// assert_relative_eq!(smoothed[last].x, filtered[last].x);
-/// assert_relative_eq!(smoothed[last].P, filtered[last].P);
-/// # Ok(())
-/// # }
-/// ```
-///
-/// An [`Ekf`] run of a `#[model]`: a cart observed by its range to a beacon 2 m beside the
-/// track, smoothed by the extended RTS smoother. The smoothed speed at the start, which the
-/// filter knew only from its prior, is learned from the whole run.
-///
-/// ```
-/// use approx::assert_relative_eq;
-/// use estimator_core::nalgebra::{matrix, vector, Vector1};
-/// use estimator_core::smoother::Recorder;
-/// use estimator_core::{model, Ekf, Process};
-///
-/// #[model]
-/// mod cart {
-///     pub struct State {
-///         pub p: f64,
-///         #[random_walk(std = 0.01)]
-///         pub v: f64,
-///     }
-///
-///     #[process]
-///     pub fn step(x: &State, dt: f64) -> State {
-///         State { p: x.p + x.v * dt, v: x.v }
-///     }
-///
-///     #[measurement(std = 0.01)]
-///     pub fn range(x: &State) -> f64 {
-///         (x.p * x.p + 4.0).sqrt()
-///     }
-/// }
-///
-/// # fn main() -> estimator_core::Result<()> {
-/// let mut run = Recorder::new(Ekf::new(vector![1.0, 0.0], matrix![0.25, 0.0; 0.0, 1.0])?);
-/// let (params, noise) = (cart::StepParams { dt: 0.1 }, cart::Step.default_noise());
-/// for k in 1..=50 {
-///     run.predict(&cart::Step, &Default::default(), &params, &noise)?;
-///     let p = 1.5 + 0.1 * k as f64; // the truth: 1 m/s from 1.5 m
-///     run.update_default(&cart::Range, &Vector1::new((p * p + 4.0).sqrt()), &())?;
-/// }
-/// let (filtered, smoothed) = (run.filtered(), run.smooth()?);
-/// assert!((filtered[0].x[1] - 1.0).abs() > 0.9); // the prior's speed, 0
-/// assert_relative_eq!(smoothed[0].x[1], 1.0, epsilon = 0.05);
-/// assert!(smoothed[0].P[(1, 1)] < 1e-2 * filtered[0].P[(1, 1)]);
-/// # Ok(())
-/// # }
-/// ```
+/// Deprecated: [`Recording`] does the same as the filter's [`Observer`], bit for bit, and needs
+/// no forwarding: `Ekf::with_observer(x0, P0, Recording::new())` (or [`Kf::with_observer`]), the
+/// filter's own `predict` and updates (any kind, [`Ekf::fuse`] included), then
+/// `filter.observer().smooth(filter.estimate())` and `filter.observer().filtered(filter.estimate())`.
+#[deprecated(
+    since = "0.1.0",
+    note = "use `Recording` as the filter's observer: `Ekf::with_observer(x0, P0, Recording::new())` (or `Kf::with_observer`), then `filter.observer().smooth(filter.estimate())`"
+)]
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recorder<Filt, const NX: usize> {
     filter: Filt,
     steps: Vec<Step<NX>>,
 }
 
+#[allow(deprecated)]
 impl<Filt, const NX: usize> Recorder<Filt, NX> {
     /// Starts a record at the filter's current estimate, epoch 0.
     pub fn new(filter: Filt) -> Self {
@@ -293,8 +304,8 @@ impl<Filt, const NX: usize> Recorder<Filt, NX> {
     }
 
     /// A measurement update of any kind, made by `update` on the filter at the current epoch
-    /// (e.g. [`Ekf::update_sequential`] or a gated or iterated update). Returns what `update`
-    /// returns.
+    /// (e.g. [`Ekf::fuse`] with a sequential, gated or iterated [`Update`](crate::Update)).
+    /// Returns what `update` returns.
     ///
     /// `update` must not predict: a prediction made here is not recorded, and the smoother
     /// would silently treat the two epochs as one.
@@ -304,6 +315,7 @@ impl<Filt, const NX: usize> Recorder<Filt, NX> {
 }
 
 /// Reading the record, for any filter holding a Gaussian estimate.
+#[allow(deprecated)]
 impl<Filt: GaussianEstimate<NX>, const NX: usize> Recorder<Filt, NX> {
     /// The filtered estimates x̂_{k|k}, P_{k|k} at every epoch k = 0, …, N.
     pub fn filtered(&self) -> Vec<Estimate<NX>> {
@@ -338,6 +350,7 @@ impl<Filt: GaussianEstimate<NX>, const NX: usize> Recorder<Filt, NX> {
     }
 }
 
+#[allow(deprecated)]
 impl<const NX: usize> Recorder<Ekf<NX>, NX> {
     /// [`Ekf::predict`], recorded: starts a new epoch.
     pub fn predict<M: Process<NX, NU>, const NU: usize>(
@@ -393,6 +406,7 @@ impl<const NX: usize> Recorder<Ekf<NX>, NX> {
     }
 }
 
+#[allow(deprecated)]
 impl<const NX: usize> Recorder<Kf<NX>, NX> {
     /// [`Kf::predict`], recorded: starts a new epoch.
     pub fn predict(&mut self, F: &SMatrix<f64, NX, NX>, Q: &SMatrix<f64, NX, NX>) -> Result<()> {
@@ -472,12 +486,16 @@ mod tests {
     fn predict_only_run_is_its_own_smoothing() {
         let F = matrix![1.0, 0.5; 0.0, 1.0];
         let Q = matrix![0.01, 0.02; 0.02, 0.08];
-        let mut run =
-            Recorder::new(Kf::new(vector![1.0, -2.0], matrix![2.0, 0.3; 0.3, 1.0]).unwrap());
+        let (x0, P0) = (vector![1.0, -2.0], matrix![2.0, 0.3; 0.3, 1.0]);
+        let mut run = Kf::with_observer(x0, P0, Recording::new()).unwrap();
         for _ in 0..10 {
             run.predict(&F, &Q).unwrap();
         }
-        let (f, s) = (run.filtered(), run.smooth().unwrap());
+        let record = run.observer();
+        let (f, s) = (
+            record.filtered(run.estimate()),
+            record.smooth(run.estimate()).unwrap(),
+        );
         assert_eq!(s.len(), 11);
         for k in 0..11 {
             assert_relative_eq!(s[k].x, f[k].x, max_relative = 1e-12);
@@ -490,11 +508,11 @@ mod tests {
     /// P_{0|1} = 1 + (1 − 2)/4 = 3/4.
     #[test]
     fn one_step_by_hand() {
-        let mut run = Recorder::new(Kf::new(vector![0.0], matrix![1.0]).unwrap());
+        let mut run = Kf::with_observer(vector![0.0], matrix![1.0], Recording::new()).unwrap();
         run.predict(&matrix![1.0], &matrix![1.0]).unwrap();
         run.update(&matrix![1.0], &vector![2.0], &matrix![2.0])
             .unwrap();
-        let s = run.smooth().unwrap();
+        let s = run.observer().smooth(run.estimate()).unwrap();
         assert_relative_eq!(s[1].x[0], 1.0, epsilon = 1e-15);
         assert_relative_eq!(s[1].P[(0, 0)], 1.0, epsilon = 1e-15);
         assert_relative_eq!(s[0].x[0], 0.5, epsilon = 1e-15);
@@ -503,12 +521,12 @@ mod tests {
 
     #[test]
     fn singular_predicted_covariance_is_an_error() {
-        let mut run = Recorder::new(Kf::new(vector![1.0], matrix![1.0]).unwrap());
+        let mut run = Kf::with_observer(vector![1.0], matrix![1.0], Recording::new()).unwrap();
         run.predict(&matrix![1.0], &matrix![0.5]).unwrap();
         // F = 0 and Q = 0: the predicted covariance is 0.
         run.predict(&matrix![0.0], &matrix![0.0]).unwrap();
         assert_eq!(
-            run.smooth(),
+            run.observer().smooth(run.estimate()),
             Err(Error::NotPositiveDefinite {
                 what: "predicted covariance P⁻"
             })
@@ -518,7 +536,7 @@ mod tests {
     /// A failed prediction records nothing and leaves the filter as it was.
     #[test]
     fn failed_prediction_is_not_recorded() {
-        let mut run = Recorder::new(Kf::new(vector![1.0], matrix![1.0]).unwrap());
+        let mut run = Kf::with_observer(vector![1.0], matrix![1.0], Recording::new()).unwrap();
         run.predict(&matrix![1.0], &matrix![0.5]).unwrap();
         let before = run.clone();
         assert!(run.predict(&matrix![f64::NAN], &matrix![0.5]).is_err());

@@ -14,9 +14,10 @@
 //!   rejected and the prior returned unchanged;
 //! - **commit**: the caller stores the posterior (an [`Ekf`] does so only on `Ok`).
 //!
-//! The named methods of [`Ekf`] (`update`, `update_default`, `update_sequential`,
-//! `update_gated`, `update_iterated`, `predict`, `predict_with_q`) are this kernel with one
-//! choice of values each; [`Ekf::fuse`] and [`Ekf::propagate`] take the values themselves.
+//! The named methods of [`Ekf`] (`update`, `update_default`, `predict`, `predict_with_q`, and
+//! the deprecated `update_sequential`, `update_gated` and `update_iterated`) are this kernel
+//! with one choice of values each; [`Ekf::fuse`] and [`Ekf::propagate`] take the values
+//! themselves.
 #![allow(non_snake_case)]
 
 use nalgebra::{Cholesky, SMatrix, SVector};

@@ -135,7 +135,7 @@ pub struct Ekf<const NX: usize, O = ()> {
 /// A filter holding a Gaussian estimate: the state x and its covariance P.
 ///
 /// Implemented by [`Ekf`], [`crate::Kf`] and [`crate::Ukf`]; tools that only read the estimate
-/// (the [`crate::smoother::Recorder`], state records) work with any of them.
+/// (state records, the deprecated [`crate::smoother::Recorder`]) work with any of them.
 pub trait GaussianEstimate<const NX: usize> {
     /// The state estimate x.
     fn state(&self) -> &SVector<f64, NX>;
@@ -354,6 +354,13 @@ impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
     /// The returned [`Innovation`] is that of the whole measurement at the prior (full nu,
     /// S = H P⁻ Hᵀ + R and NIS), as `update` returns. Fails as `update` does, and also if an
     /// entry of `r_diag` is negative.
+    ///
+    /// Deprecated: it is [`fuse`](Ekf::fuse) with one choice, bit for bit:
+    /// `ekf.fuse(model, z, params, &Update::with_variances(r_diag).method(Method::Sequential))?.innovation`.
+    #[deprecated(
+        since = "0.1.0",
+        note = "use `Ekf::fuse(model, z, params, &Update::with_variances(r_diag).method(Method::Sequential))` and its `.innovation`"
+    )]
     pub fn update_sequential<M: Measurement<NX, NZ>, const NZ: usize>(
         &mut self,
         model: &M,

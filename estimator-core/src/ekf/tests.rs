@@ -254,9 +254,11 @@ fn sequential_update_equals_batch_update() {
         let a = batch
             .update(&RangeSpeedHeight, &z, &height, &SMatrix::from_diagonal(&r))
             .unwrap();
+        let update = Update::with_variances(&r).method(Method::Sequential);
         let b = sequential
-            .update_sequential(&RangeSpeedHeight, &z, &height, &r)
-            .unwrap();
+            .fuse(&RangeSpeedHeight, &z, &height, &update)
+            .unwrap()
+            .innovation;
         assert_relative_eq!(sequential.state(), batch.state(), max_relative = 1e-10);
         assert_relative_eq!(
             sequential.covariance(),
@@ -391,7 +393,12 @@ fn nan_measurement_is_refused_and_leaves_the_filter_unchanged() {
         })
     );
     assert!(matches!(
-        ekf.update_sequential(&Height, &z, &(), &vector![0.25]),
+        ekf.fuse(
+            &Height,
+            &z,
+            &(),
+            &Update::with_variances(&vector![0.25]).method(Method::Sequential)
+        ),
         Err(Error::NonFinite { .. })
     ));
     assert!(matches!(
@@ -450,7 +457,12 @@ fn non_positive_definite_covariances_are_refused() {
         })
     );
     assert!(matches!(
-        ekf.update_sequential(&Height, &vector![7.0], &(), &vector![-1.0]),
+        ekf.fuse(
+            &Height,
+            &vector![7.0],
+            &(),
+            &Update::with_variances(&vector![-1.0]).method(Method::Sequential)
+        ),
         Err(Error::InvalidArgument { .. })
     ));
     assert!(ekf.set_covariance(bad).is_err());
@@ -591,6 +603,7 @@ fn one_method_models_run_on_the_dense_defaults() {
 /// Every named update is the kernel with one choice of values, bit for bit; the pure form
 /// leaves the prior as it was and gives what the in-place filter holds after the call.
 #[test]
+#[allow(deprecated)] // the deprecated named updates are checked against the kernel
 fn named_updates_are_the_kernel_with_one_choice_each() {
     use crate::gating::Gate;
     use crate::iterated::IteratedOptions;
@@ -706,11 +719,11 @@ fn kernel_refuses_what_a_method_cannot_do() {
         &Update::with_r(&D).method(Method::Sequential),
     )
     .unwrap();
-    b.update_sequential(
+    b.fuse(
         &RangeSpeedHeight,
         &vector![9.0, 0.5, 8.0],
         &2.0,
-        &D.diagonal(),
+        &Update::with_variances(&D.diagonal()).method(Method::Sequential),
     )
     .unwrap();
     assert_eq!(a, b);
@@ -776,6 +789,7 @@ fn angle_innovations_are_wrapped_by_the_model() {
 /// The observer is told of every step; the recording of an EKF run smooths to what the older
 /// `Recorder` gives, bit for bit.
 #[test]
+#[allow(deprecated)] // the deprecated `Recorder` is checked against the observer
 fn recording_observer_smooths_as_the_recorder_does() {
     use crate::smoother::{Recorder, Recording};
     let noise = ProcessNoise {

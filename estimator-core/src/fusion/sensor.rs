@@ -95,7 +95,8 @@ where
                 Ok(SensorOutcome::Accepted((&innovation).into()))
             }
             Some(gate) => {
-                let outcome = ekf.update_gated(&self.model, &z, params, &self.R, gate)?;
+                let update = crate::Update::with_r(&self.R).gate(*gate);
+                let outcome = ekf.fuse(&self.model, &z, params, &update)?.into_gated();
                 log.record(name, t, &outcome);
                 Ok(match &outcome {
                     Gated::Accepted(i) => SensorOutcome::Accepted(i.into()),

@@ -17,7 +17,7 @@ use clap::{Parser, Subcommand};
 use estimator_core::nalgebra::{SMatrix, SVector};
 use estimator_core::spec::{MeasurementVisitor, ModelSpec, ParamSet};
 use estimator_core::symbolic::SymbolicFunction;
-use estimator_core::{Ekf, Gate, Gated, Measurement, Process, ProcessNoise};
+use estimator_core::{Ekf, Gate, Gated, Measurement, Process, ProcessNoise, Update};
 
 use crate::registry::{
     param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim,
@@ -774,7 +774,10 @@ where
                 let nu = ekf.update(&self.0, &z, &params, &R)?;
                 Ok((nu.nis, false))
             }
-            Some(g) => match ekf.update_gated(&self.0, &z, &params, &R, g)? {
+            Some(g) => match ekf
+                .fuse(&self.0, &z, &params, &Update::with_r(&R).gate(*g))?
+                .into_gated()
+            {
                 Gated::Accepted(nu) => Ok((nu.nis, false)),
                 Gated::Rejected { innovation, .. } => Ok((innovation.nis, true)),
             },

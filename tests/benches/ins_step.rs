@@ -128,6 +128,9 @@ fn generated(c: &mut Criterion, s: &Scenario) {
             })
         })
     });
+    // The bench measures the named `update_sequential` path itself (the figure of the book's
+    // performance chapter), the deprecated wrapper of `fuse` with `Method::Sequential`.
+    #[allow(deprecated)]
     group.bench_function("generated/update_sequential", |b| {
         b.iter_custom(|iters| {
             time_steps(&start, iters, |ekf| {

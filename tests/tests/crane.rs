@@ -335,7 +335,7 @@ fn typed_filter_is_the_generic_filter_with_the_models_types() {
     assert!(typed.update_range_with(f64::NAN, &R).is_err());
     assert_eq!(typed.ekf(), before.ekf());
     // fuse_range takes every choice of the step kernel: a gated outlier 10 m off is rejected
-    // and changes nothing; the sequential method is the generic update_sequential.
+    // and changes nothing; the sequential method is the generic `Ekf::fuse` with it.
     let gate = estimator_core::Gate::new(0.999).unwrap();
     let report = typed
         .fuse_range(
@@ -351,8 +351,9 @@ fn typed_filter_is_the_generic_filter_with_the_models_types() {
     let (mut a, mut b) = (typed.clone(), typed.ekf().clone());
     let report = a.fuse_range(last.d, &sequential).unwrap();
     let innovation = b
-        .update_sequential(&crane::Range, &Vector1::new(last.d), &(), &r)
-        .unwrap();
+        .fuse(&crane::Range, &Vector1::new(last.d), &(), &sequential)
+        .unwrap()
+        .innovation;
     assert_eq!(report.innovation, innovation);
     assert_eq!(a.ekf(), &b);
     // with_sigma: P0 = diag(σ²).

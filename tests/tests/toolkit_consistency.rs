@@ -10,7 +10,7 @@ use estimator_core::consistency::{whiteness, whiteness_scalar};
 use estimator_core::gating::{Gate, GateLog, Gated};
 use estimator_core::monte_carlo::{aggregate, Aggregate, ChaCha8Rng, MonteCarlo, RunRecord};
 use estimator_core::nalgebra::{Matrix1, Matrix3, Vector1, Vector2, Vector3};
-use estimator_core::{Ekf, ProcessNoise};
+use estimator_core::{Ekf, ProcessNoise, Update};
 use estimator_models::crane::{crane, simulate, Sample, SimConfig};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -404,8 +404,10 @@ fn gate_rejects_good_measurements_at_one_percent_and_every_outlier() {
                     } else {
                         z
                     };
-                    let outcome: Gated<1> =
-                        ekf.update_gated(&crane::Range, &Vector1::new(z), &(), &R, &gate)?;
+                    let update = Update::with_r(&R).gate(gate);
+                    let outcome: Gated<1> = ekf
+                        .fuse(&crane::Range, &Vector1::new(z), &(), &update)?
+                        .into_gated();
                     let log = if outlier { &mut bad } else { &mut good };
                     log.record("laser", w[1].t, &outcome);
                 }

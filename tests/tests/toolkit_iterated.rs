@@ -10,7 +10,7 @@ use estimator_core::iterated::IteratedOptions;
 use estimator_core::lsq::{gauss_newton, GaussNewtonOptions};
 use estimator_core::model;
 use estimator_core::nalgebra::{matrix, vector, DMatrix, DVector, Matrix2, Vector2};
-use estimator_core::{Ekf, Kf, Measurement};
+use estimator_core::{Ekf, Kf, Measurement, Method, Update};
 use estimator_models::crane::constant_velocity;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -131,12 +131,11 @@ fn iterated_update_equals_gauss_newton_with_the_prior_as_pseudo_measurement() {
             require_convergence: true,
         };
         let out = ekf
-            .update_iterated(
+            .fuse(
                 &beacons::Ranges,
                 &p.z,
                 &p.params,
-                &Matrix2::from_diagonal(&p.r),
-                &options,
+                &Update::with_r(&Matrix2::from_diagonal(&p.r)).method(Method::Iterated(options)),
             )
             .unwrap();
         assert!(out.converged);
@@ -173,7 +172,12 @@ fn one_iteration_is_the_plain_ekf_update() {
             ..Default::default()
         };
         let out = iterated
-            .update_iterated(&beacons::Ranges, &p.z, &p.params, &R, &once)
+            .fuse(
+                &beacons::Ranges,
+                &p.z,
+                &p.params,
+                &Update::with_r(&R).method(Method::Iterated(once)),
+            )
             .unwrap();
         let innovation = plain.update(&beacons::Ranges, &p.z, &p.params, &R).unwrap();
         assert_eq!(iterated, plain);
@@ -192,7 +196,12 @@ fn linear_measurement_converges_in_two_iterations_to_the_kalman_update() {
     let (z, R) = (vector![3.2], matrix![0.04]);
     let mut ekf = Ekf::new(x, P).unwrap();
     let out = ekf
-        .update_iterated(&constant_velocity::Range, &z, &(), &R, &Default::default())
+        .fuse(
+            &constant_velocity::Range,
+            &z,
+            &(),
+            &Update::with_r(&R).method(Method::Iterated(Default::default())),
+        )
         .unwrap();
     assert!(out.converged);
     assert_eq!(out.iterations, 2);

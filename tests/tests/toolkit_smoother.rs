@@ -6,7 +6,7 @@
 use approx::assert_relative_eq;
 use estimator_core::lsq::wls_full;
 use estimator_core::nalgebra::{matrix, vector, DMatrix, DVector, Matrix2, SVector, Vector2};
-use estimator_core::smoother::{Estimate, Recorder};
+use estimator_core::smoother::{Estimate, Recording};
 use estimator_core::{Ekf, Kf};
 use estimator_models::crane::constant_velocity;
 use rand::rngs::StdRng;
@@ -42,7 +42,8 @@ fn scalar_random_walk_steady_state_matches_closed_forms() {
         let v = Normal::new(0.0, r.sqrt()).unwrap();
         let n = 400;
         let mut truth = 0.0;
-        let mut run = Recorder::with_capacity(Kf::new(vector![0.0], matrix![25.0]).unwrap(), n);
+        let record = Recording::with_capacity(n);
+        let mut run = Kf::with_observer(vector![0.0], matrix![25.0], record).unwrap();
         for _ in 0..n {
             truth += w.sample(&mut rng);
             run.predict(&matrix![1.0], &matrix![q]).unwrap();
@@ -53,8 +54,8 @@ fn scalar_random_walk_steady_state_matches_closed_forms() {
             )
             .unwrap();
         }
-        let filtered = run.filtered();
-        let smoothed = run.smooth().unwrap();
+        let filtered = run.observer().filtered(run.estimate());
+        let smoothed = run.observer().smooth(run.estimate()).unwrap();
         assert_eq!(smoothed.len(), n + 1);
         // The filter reaches its steady state ...
         assert_relative_eq!(filtered[n / 2].P[(0, 0)], P_post, max_relative = 1e-12);
@@ -216,7 +217,7 @@ fn kf_smoothing_equals_batch_map_solution() {
     for seed in [1, 2, 3] {
         let run = constant_velocity_run(seed);
         let H = matrix![1.0, 0.0];
-        let mut rec = Recorder::new(Kf::new(run.x0, run.P0).unwrap());
+        let mut rec = Kf::with_observer(run.x0, run.P0, Recording::new()).unwrap();
         for (k, z) in run.readings.iter().enumerate() {
             if k > 0 {
                 rec.predict(&run.F, &run.Q).unwrap();
@@ -225,10 +226,10 @@ fn kf_smoothing_equals_batch_map_solution() {
                 rec.update(&H, &vector![*z], &matrix![run.r]).unwrap();
             }
         }
-        let smoothed = rec.smooth().unwrap();
+        let smoothed = rec.observer().smooth(rec.estimate()).unwrap();
         assert_equals_batch(&smoothed, &run);
         // Smoothing never loses information: P_{k|N} ≤ P_{k|k} (the difference is PSD).
-        for (s, f) in smoothed.iter().zip(rec.filtered()) {
+        for (s, f) in smoothed.iter().zip(rec.observer().filtered(rec.estimate())) {
             let gap = f.P - s.P;
             assert!(gap.symmetric_eigenvalues().min() > -1e-12);
         }
@@ -243,7 +244,7 @@ fn ekf_smoothing_of_a_linear_model_equals_batch_map_solution() {
     let run = constant_velocity_run(4);
     let step = constant_velocity::StepParams { dt: run.dt };
     let none = SVector::<f64, 0>::zeros();
-    let mut rec = Recorder::new(Ekf::new(run.x0, run.P0).unwrap());
+    let mut rec = Ekf::with_observer(run.x0, run.P0, Recording::new()).unwrap();
     let mut plain = Ekf::new(run.x0, run.P0).unwrap();
     for (k, z) in run.readings.iter().enumerate() {
         if k > 0 {
@@ -265,6 +266,6 @@ fn ekf_smoothing_of_a_linear_model_equals_batch_map_solution() {
         }
     }
     // Recording does not change the filter.
-    assert_eq!(rec.filter(), &plain);
-    assert_equals_batch(&rec.smooth().unwrap(), &run);
+    assert_eq!(rec.estimate(), plain.estimate());
+    assert_equals_batch(&rec.observer().smooth(rec.estimate()).unwrap(), &run);
 }

@@ -17,7 +17,7 @@ use estimator_core::monte_carlo::{ChaCha8Rng, MonteCarlo};
 use estimator_core::nalgebra::{
     Matrix1, Matrix2, Matrix3, Matrix4, SMatrix, SVector, Vector1, Vector2, Vector3, Vector4,
 };
-use estimator_core::smoother::Recorder;
+use estimator_core::smoother::Recording;
 use estimator_core::{chi2, Ekf, Error, Innovation, Kf, Process, ProcessNoise, Result};
 use estimator_models::crane::{crane, four_state, simulate, Sample, SimConfig};
 use rand::Rng;
@@ -787,20 +787,20 @@ pub fn prediction_filtering_smoothing(
     let R = Matrix1::new(cfg.range_std.powi(2));
     let params = crane::StepParams { dt: cfg.dt };
     // ANCHOR: kalman_checking_smoother
-    let mut run = Recorder::with_capacity(Ekf::new(x0, P0)?, data.len());
+    let mut ekf = Ekf::with_observer(x0, P0, Recording::with_capacity(data.len()))?;
     // (epoch, x̂⁻, P⁻) at each laser reading.
     let mut predicted: Vec<Predicted> = Vec::new();
     for (k, w) in data.windows(2).enumerate() {
         let u = crane::Input { f: w[0].accel }.to_vector();
-        run.predict(&crane::Step, &u, &params, &noise)?;
+        ekf.predict(&crane::Step, &u, &params, &noise)?;
         if let Some(z) = w[1].range {
-            predicted.push((k + 1, *run.filter().state(), *run.filter().covariance()));
-            run.update(&crane::Range, &Vector1::new(z), &(), &R)?;
+            predicted.push((k + 1, *ekf.state(), *ekf.covariance()));
+            ekf.update(&crane::Range, &Vector1::new(z), &(), &R)?;
         }
     }
     // x̂(k|k), from the readings up to k, and x̂(k|N), from all of them.
-    let filtered = run.filtered();
-    let smoothed = run.smooth()?;
+    let filtered = ekf.observer().filtered(ekf.estimate());
+    let smoothed = ekf.observer().smooth(ekf.estimate())?;
     // ANCHOR_END: kalman_checking_smoother
 
     // Statistics after the first 10 s, when the initial error is forgotten.

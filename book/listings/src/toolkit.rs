@@ -12,13 +12,13 @@
 use std::fmt::Write;
 
 use estimator_core::consistency::{mean_bounds, nees};
-use estimator_core::iterated::{IteratedOptions, IteratedUpdate};
+use estimator_core::iterated::IteratedOptions;
 use estimator_core::model;
 use estimator_core::monte_carlo::RunRecord;
 use estimator_core::nalgebra::{Matrix2, SMatrix, SVector, Vector2};
-use estimator_core::smoother::Recorder;
+use estimator_core::smoother::Recording;
 use estimator_core::ukf::Ukf;
-use estimator_core::{Ekf, Measurement, Process};
+use estimator_core::{Ekf, Measurement, Method, Process, Update, UpdateReport};
 use estimator_models::car::{both, simulate, Sample, SimConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -89,19 +89,14 @@ fn three_updates(
     P0: Matrix2<f64>,
     z: &Vector2<f64>,
     R: &Matrix2<f64>,
-) -> (Ekf<2>, Ekf<2>, IteratedUpdate<2>, Ukf<2>) {
+) -> (Ekf<2>, Ekf<2>, UpdateReport<2>, Ukf<2>) {
     let mut ekf = Ekf::new(x0, P0).expect("a valid prior");
     ekf.update(&tracker::RangeBearing, z, &(), R)
         .expect("the EKF update");
     let mut iekf = Ekf::new(x0, P0).expect("a valid prior");
+    let iterated = Update::with_r(R).method(Method::Iterated(IteratedOptions::default()));
     let it = iekf
-        .update_iterated(
-            &tracker::RangeBearing,
-            z,
-            &(),
-            R,
-            &IteratedOptions::default(),
-        )
+        .fuse(&tracker::RangeBearing, z, &(), &iterated)
         .expect("the iterated update");
     let mut ukf = Ukf::new(x0, P0).expect("a valid prior");
     ukf.update(&tracker::RangeBearing, z, &(), R)
@@ -352,7 +347,8 @@ pub fn car_run(
                 }
                 CarFilter::Iterated => {
                     let options = IteratedOptions::default();
-                    ekf.update_iterated(&both::RangesAndHeading, &z, &params, &R, &options)?;
+                    let update = Update::with_r(&R).method(Method::Iterated(options));
+                    ekf.fuse(&both::RangesAndHeading, &z, &params, &update)?;
                     record.record_filter(&truth, &ekf)?;
                 }
                 CarFilter::Ukf => {
@@ -439,7 +435,7 @@ pub struct Smoothed {
 pub const OUTAGE: (f64, f64) = (10.0, 20.0);
 
 /// Case 3 of the car on the figure-of-eight for `seconds`, with no ranges and no compass during
-/// [`OUTAGE`]: the EKF run forward through a [`Recorder`], then smoothed.
+/// [`OUTAGE`]: the EKF run forward with a [`Recording`] observer, then smoothed.
 ///
 /// # Errors
 ///
@@ -458,19 +454,19 @@ pub fn smoothed_car(
     let in_outage = |t: f64| t >= OUTAGE.0 && t < OUTAGE.1;
     // ANCHOR: toolkit_smoother
     // The forward pass: the EKF, every prediction recorded (x⁺, P⁺, F, x⁻, P⁻).
-    let mut run = Recorder::with_capacity(Ekf::new(x0, P0)?, data.len());
+    let mut ekf = Ekf::with_observer(x0, P0, Recording::with_capacity(data.len()))?;
     for w in data.windows(2) {
-        run.predict(&both::Step, &imu(&w[0]), &step, &noise)?;
+        ekf.predict(&both::Step, &imu(&w[0]), &step, &noise)?;
         if in_outage(w[1].t) {
             continue; // an outage: predict only
         }
-        if let Some(z) = ranges_and_compass(&w[1], run.filter().state()) {
-            run.update_default(&both::RangesAndHeading, &z, &params)?;
+        if let Some(z) = ranges_and_compass(&w[1], ekf.state()) {
+            ekf.update_default(&both::RangesAndHeading, &z, &params)?;
         }
     }
     // The backward pass: x̂_{k|N}, P_{k|N} for every epoch k, from all the data.
-    let filtered = run.filtered();
-    let smoothed = run.smooth()?;
+    let filtered = ekf.observer().filtered(ekf.estimate());
+    let smoothed = ekf.observer().smooth(ekf.estimate())?;
     // ANCHOR_END: toolkit_smoother
     let mut out = Smoothed {
         t: Vec::with_capacity(data.len()),

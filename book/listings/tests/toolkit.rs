@@ -17,7 +17,7 @@ use estimator_core::consistency::mean_bounds;
 use estimator_core::iterated::IteratedOptions;
 use estimator_core::monte_carlo::{aggregate, MonteCarlo};
 use estimator_core::nalgebra::{Matrix2, Vector2};
-use estimator_core::{Ekf, Measurement};
+use estimator_core::{Ekf, Measurement, Method, Update};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -62,14 +62,9 @@ fn iterated_update_minimises_the_map_cost() {
         let truth = x0 + Vector2::new(g.gen_range(-4.0..4.0), g.gen_range(-60.0..60.0));
         let z = tracker::RangeBearing.value(&truth, &());
         let mut iekf = Ekf::new(x0, P0).unwrap();
+        let iterated = Update::with_r(&R).method(Method::Iterated(IteratedOptions::default()));
         let out = iekf
-            .update_iterated(
-                &tracker::RangeBearing,
-                &z,
-                &(),
-                &R,
-                &IteratedOptions::default(),
-            )
+            .fuse(&tracker::RangeBearing, &z, &(), &iterated)
             .unwrap();
         let x = *iekf.state();
         let h = |x: &Vector2<f64>| tracker::RangeBearing.value(x, &());
@@ -206,7 +201,7 @@ fn exercise_2_the_mean_range() {
 #[test]
 fn exercise_3_smoothed_random_walk() {
     use estimator_core::nalgebra::{matrix, vector};
-    use estimator_core::smoother::Recorder;
+    use estimator_core::smoother::Recording;
     use estimator_core::Kf;
     let (q, r) = (0.1_f64, 2.0_f64);
     let p_prior = (q + (q * q + 4.0 * q * r).sqrt()) / 2.0;
@@ -216,14 +211,14 @@ fn exercise_3_smoothed_random_walk() {
     assert!((k - 0.2).abs() < 1e-15 && (p_post - 0.4).abs() < 1e-15);
     let p_smooth = p_post * p_prior / (p_post + p_prior);
     assert!((p_smooth - 2.0 / 9.0).abs() < 1e-15);
-    let mut run = Recorder::new(Kf::new(vector![0.0], matrix![25.0]).unwrap());
+    let mut kf = Kf::with_observer(vector![0.0], matrix![25.0], Recording::new()).unwrap();
     for i in 0..200 {
-        run.predict(&matrix![1.0], &matrix![q]).unwrap();
-        run.update(&matrix![1.0], &vector![(i as f64 * 0.1).sin()], &matrix![r])
+        kf.predict(&matrix![1.0], &matrix![q]).unwrap();
+        kf.update(&matrix![1.0], &vector![(i as f64 * 0.1).sin()], &matrix![r])
             .unwrap();
     }
-    let smoothed = run.smooth().unwrap();
-    let filtered = run.filtered();
+    let smoothed = kf.observer().smooth(kf.estimate()).unwrap();
+    let filtered = kf.observer().filtered(kf.estimate());
     assert!((filtered[100].P[(0, 0)] - p_post).abs() < 1e-12);
     assert!((smoothed[100].P[(0, 0)] - p_smooth).abs() < 1e-12);
 }

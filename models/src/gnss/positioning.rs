@@ -45,7 +45,7 @@ use std::fmt;
 
 use estimator_core::gating::Gate;
 use estimator_core::lsq::{gauss_newton, GaussNewtonOptions};
-use estimator_core::{chi2, Ekf, Measurement};
+use estimator_core::{chi2, Ekf, Measurement, Update};
 use nalgebra::{DMatrix, DVector, Matrix1, Matrix4, SMatrix, SVector, Vector1, Vector3};
 
 use super::corrections::{
@@ -772,11 +772,14 @@ pub fn run_ekf(
                 // ANCHOR_END: ekf_gnss_positioning
                 // ANCHOR_END: real_spp_ekf_update
                 match &gate {
-                    Some(g) => match ekf.update_gated(&pv::Pseudorange, &z, &params, &R, g) {
-                        Ok(outcome) if outcome.is_accepted() => used += 1,
-                        Ok(_) => rejected += 1,
-                        Err(_) => {}
-                    },
+                    Some(g) => {
+                        match ekf.fuse(&pv::Pseudorange, &z, &params, &Update::with_r(&R).gate(*g))
+                        {
+                            Ok(report) if report.accepted => used += 1,
+                            Ok(_) => rejected += 1,
+                            Err(_) => {}
+                        }
+                    }
                     None => {
                         if ekf.update(&pv::Pseudorange, &z, &params, &R).is_ok() {
                             used += 1;

@@ -40,9 +40,9 @@
 //! the RTS recursion x_{k|N} = x_k⁺ + C_k (x_{k+1|N} − x_{k+1}⁻) written in the frame of the
 //! nominal states (x_k⁺ = 0 and x_{k+1}⁻ = 0 about the nominal before the injection, where
 //! x_{k+1|N} = δx_{k+1} + e_{k+1}; the reset Jacobian is taken as identity, as in the filter).
-//! [`estimator_core::smoother::Recorder`] cannot be used directly: it wraps an `Ekf` whose state
-//! is the whole state, while [`Ins`](crate::strapdown::Ins) owns its `Ekf` and resets it after
-//! every injection.
+//! The [`estimator_core::smoother::Recording`] observer cannot be used directly: it records an
+//! `Ekf` whose state is the whole state, while [`Ins`](crate::strapdown::Ins) owns its `Ekf` and
+//! resets it after every injection.
 //!
 //! # Example
 //!

@@ -228,8 +228,9 @@ pub mod compass {
         )
     }
 
-    /// The compass: the heading itself (σ = 0.035 rad, 2°).
-    #[measurement(std = 0.035)]
+    /// The compass: the heading itself (σ = 0.035 rad, 2°), an angle: the filters wrap its
+    /// innovation to (−π, π], so a reading in (−π, π] is fused as it comes.
+    #[measurement(std = 0.035, angle)]
     pub fn heading(x: &State) -> f64 {
         x.theta
     }
@@ -396,8 +397,9 @@ pub mod both {
         )
     }
 
-    /// The compass: the heading itself (σ = 0.035 rad, 2°).
-    #[measurement(std = 0.035)]
+    /// The compass: the heading itself (σ = 0.035 rad, 2°), an angle: the filters wrap its
+    /// innovation to (−π, π], so a reading in (−π, π] is fused as it comes.
+    #[measurement(std = 0.035, angle)]
     pub fn heading(x: &State) -> f64 {
         x.theta
     }
@@ -488,6 +490,12 @@ pub mod mounted {
 /// The angle nearest `predicted` that equals `reading` modulo 2π: how a compass reading in
 /// (−π, π] is compared with a heading estimate that may have turned past ±π.
 ///
+/// The compass alone (`Heading`, `#[measurement(angle)]`) needs none of it: the filters wrap
+/// its innovation. `RangesAndHeading` does: its z holds four ranges and the heading, and the
+/// model language marks angles per measurement (or per field of a measurement struct), so the
+/// heading is taken nearest the prediction before the update. So does dead reckoning, which
+/// has no filter.
+///
 /// # Example
 ///
 /// ```
@@ -504,15 +512,12 @@ pub fn heading_near(reading: f64, predicted: f64) -> f64 {
     reading + tau * ((predicted - reading) / tau).round()
 }
 
-/// An angle wrapped to (−π, π].
+/// An angle wrapped to (−π, π]: [`estimator_core::wrap_angle`]. It equals the former formula
+/// here, θ − 2π ⌊(θ + π)/2π⌋, bit for bit for |θ| < 64 rad (every heading the simulator
+/// makes); beyond, it is exact where that formula lost digits.
+#[deprecated(since = "0.1.0", note = "use `estimator_core::wrap_angle`")]
 pub fn wrap_angle(angle: f64) -> f64 {
-    let pi = std::f64::consts::PI;
-    let wrapped = angle - std::f64::consts::TAU * ((angle + pi) / std::f64::consts::TAU).floor();
-    if wrapped == -pi {
-        pi
-    } else {
-        wrapped
-    }
+    estimator_core::wrap_angle(angle)
 }
 
 /// R(angle) = [cos −sin; sin cos], as in the models.
@@ -803,8 +808,8 @@ pub fn simulate(cfg: &SimConfig, seed: u64) -> Vec<Sample> {
             b2: ba[1],
             bg,
         };
-        let compass =
-            (k % compass_every == 0).then(|| wrap_angle(x.theta + gauss(cfg.compass_std)));
+        let compass = (k % compass_every == 0)
+            .then(|| estimator_core::wrap_angle(x.theta + gauss(cfg.compass_std)));
         let ranges = (k % range_every == 0).then(|| {
             let mut d = [0.0; 4];
             for (i, d) in d.iter_mut().enumerate() {
@@ -856,7 +861,7 @@ mod tests {
             let v = s.truth.vx.hypot(s.truth.vy);
             let along = s.truth.vy.atan2(s.truth.vx);
             assert!(
-                wrap_angle(along - s.truth.theta).abs() < 1e-9,
+                estimator_core::wrap_angle(along - s.truth.theta).abs() < 1e-9,
                 "t = {}: velocity at {along}, heading {}",
                 s.t,
                 s.truth.theta
@@ -929,7 +934,7 @@ mod tests {
         // The car slides: its velocity is not along its heading.
         let s = data.last().unwrap();
         let along = s.truth.vy.atan2(s.truth.vx);
-        assert!(wrap_angle(along - s.truth.theta).abs() > 1e-3);
+        assert!(estimator_core::wrap_angle(along - s.truth.theta).abs() > 1e-3);
     }
 
     #[test]
@@ -956,6 +961,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(deprecated)] // the deprecated `car::wrap_angle` still works
     fn wrap_angle_is_in_the_half_open_interval() {
         use std::f64::consts::PI;
         assert_eq!(wrap_angle(PI), PI);

@@ -773,8 +773,8 @@ pub fn run_ekf(
                 // ANCHOR_END: real_spp_ekf_update
                 match &gate {
                     Some(g) => {
-                        match ekf.fuse(&pv::Pseudorange, &z, &params, &Update::with_r(&R).gate(*g))
-                        {
+                        let update = Update::with_r(&R).gate(*g);
+                        match ekf.fuse(&pv::Pseudorange, &z, &params, &update) {
                             Ok(report) if report.accepted => used += 1,
                             Ok(_) => rejected += 1,
                             Err(_) => {}

@@ -273,13 +273,12 @@ fn parse_struct(
 
 /// Flatten the embedded structs of every struct into its `leaves`, and give each embedding
 /// field the shape of its components. A struct that embeds itself, directly or not, is an
-/// error at the embedding field.
-fn resolve_leaves(structs: &mut [Struct], errors: &mut Errors) {
+/// error of the struct, reported where it is used.
+fn resolve_leaves(structs: &mut [Struct]) {
     fn leaves_of(
         structs: &[Struct],
         name: &str,
         stack: &mut Vec<String>,
-        errors: &mut Errors,
     ) -> Option<Vec<LeafField>> {
         let s = structs.iter().find(|s| s.ident == name)?;
         if stack.iter().any(|n| n == name) {
@@ -293,7 +292,7 @@ fn resolve_leaves(structs: &mut [Struct], errors: &mut Errors) {
                     path: Vec::new(),
                     field: f.clone(),
                 }),
-                Some(inner) => match leaves_of(structs, inner, stack, errors) {
+                Some(inner) => match leaves_of(structs, inner, stack) {
                     Some(inner) => out.extend(inner.into_iter().map(|mut l| {
                         l.path.insert(0, f.ident.clone());
                         l
@@ -311,7 +310,7 @@ fn resolve_leaves(structs: &mut [Struct], errors: &mut Errors) {
     let all = structs.to_vec();
     for s in structs.iter_mut() {
         let name = s.ident.to_string();
-        match leaves_of(&all, &name, &mut Vec::new(), errors) {
+        match leaves_of(&all, &name, &mut Vec::new()) {
             Some(leaves) => s.leaves = leaves,
             None => {
                 // A cycle through one of its embedded fields (reported when the struct is used).
@@ -329,7 +328,7 @@ fn resolve_leaves(structs: &mut [Struct], errors: &mut Errors) {
         }
         for f in &mut s.fields {
             if let Some(inner) = &f.embed {
-                let len = leaves_of(&all, inner, &mut vec![name.clone()], &mut Errors::default())
+                let len = leaves_of(&all, inner, &mut vec![name.clone()])
                     .map_or(0, |l| l.iter().map(|l| l.field.shape.len()).sum());
                 f.shape = Shape::Matrix(len, 1);
             }
@@ -508,8 +507,8 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
             st.ident = quote::format_ident!("__estimator_import{i}_{own}");
         }
     }
-    for k in 0..imports.len() {
-        canonical_types(k, &mut imports[k], &mut imported_structs);
+    for (k, import) in imports.iter_mut().enumerate() {
+        canonical_types(k, import, &mut imported_structs);
     }
 
     let mut structs = Vec::new();
@@ -678,7 +677,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
     }
 
     structs.extend(imported_structs);
-    resolve_leaves(&mut structs, errors);
+    resolve_leaves(&mut structs);
     let model = Model {
         module: module.clone(),
         structs,

@@ -54,6 +54,41 @@ pub struct Kf<const NX: usize, O = ()> {
 
 crate::ekf::gaussian_estimate!(Kf);
 
+impl<const NX: usize> Kf<NX> {
+    /// The pure form of [`predict_with_input`](Kf::predict_with_input): (x, P) → (x⁻, P⁻),
+    /// with the same checks and the same numbers; `prior` is left as it is.
+    pub fn predicted<const NU: usize>(
+        prior: &Estimate<NX>,
+        F: &SMatrix<f64, NX, NX>,
+        G: &SMatrix<f64, NX, NU>,
+        u: &SVector<f64, NU>,
+        Q: &SMatrix<f64, NX, NX>,
+    ) -> Result<Estimate<NX>> {
+        let mut kf = Kf {
+            est: prior.clone(),
+            observer: (),
+        };
+        kf.predict_with_input(F, G, u, Q)?;
+        Ok(kf.est)
+    }
+
+    /// The pure form of [`update`](Kf::update): (x⁻, P⁻) → (x⁺, P⁺) and the innovation at the
+    /// prior, with the same checks and the same numbers; `prior` is left as it is.
+    pub fn updated<const NZ: usize>(
+        prior: &Estimate<NX>,
+        H: &SMatrix<f64, NZ, NX>,
+        z: &SVector<f64, NZ>,
+        R: &SMatrix<f64, NZ, NZ>,
+    ) -> Result<(Estimate<NX>, Innovation<NZ>)> {
+        let mut kf = Kf {
+            est: prior.clone(),
+            observer: (),
+        };
+        let innovation = kf.update(H, z, R)?;
+        Ok((kf.est, innovation))
+    }
+}
+
 impl<const NX: usize, O: Observer<NX>> Kf<NX, O> {
     /// Prediction without input: x⁻ = F x, P⁻ = F P Fᵀ + Q.
     ///
@@ -112,6 +147,39 @@ impl<const NX: usize, O: Observer<NX>> Kf<NX, O> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The pure forms give the in-place filter's numbers bit for bit and leave their prior as
+    /// it was; an error leaves it too.
+    #[test]
+    fn pure_forms_equal_the_in_place_steps() {
+        let F = nalgebra::matrix![1.0, 0.1; 0.0, 1.0];
+        let G = nalgebra::matrix![0.005; 0.1];
+        let Q = nalgebra::matrix![1e-4, 2e-5; 2e-5, 4e-4];
+        let (H, R) = (nalgebra::matrix![1.0, 0.0], nalgebra::matrix![0.25]);
+        let mut kf = Kf::new(
+            nalgebra::vector![1.0, -0.5],
+            nalgebra::matrix![2.0, 0.3; 0.3, 1.0],
+        )
+        .unwrap();
+        let prior = kf.estimate().clone();
+        let u = nalgebra::vector![0.7];
+        let predicted = Kf::predicted(&prior, &F, &G, &u, &Q).unwrap();
+        kf.predict_with_input(&F, &G, &u, &Q).unwrap();
+        assert_eq!(&predicted, kf.estimate());
+        let z = nalgebra::vector![1.3];
+        let (updated, innovation) = Kf::updated(&predicted, &H, &z, &R).unwrap();
+        assert_eq!(innovation, kf.update(&H, &z, &R).unwrap());
+        assert_eq!(&updated, kf.estimate());
+        assert_eq!(
+            prior,
+            Estimate {
+                x: nalgebra::vector![1.0, -0.5],
+                P: nalgebra::matrix![2.0, 0.3; 0.3, 1.0]
+            }
+        );
+        let bad = nalgebra::matrix![f64::NAN];
+        assert!(Kf::updated(&predicted, &H, &z, &bad).is_err());
+    }
     use crate::error::Error;
     use crate::lsq::wls;
     use approx::assert_relative_eq;

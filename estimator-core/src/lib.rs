@@ -136,10 +136,10 @@
 //! |---|---|
 //! | [`ekf`] | the extended Kalman filter on one step kernel ([`ekf::kernel`], pure (x, P) → (x′, P′)): noise and method (Joseph, sequential, iterated) as values, an optional gate |
 //! | [`eskf`] | the closed-loop error-state filter: a nominal state, an EKF on its error, inject and reset |
-//! | [`kf`] | the linear Kalman filter with F, G, H given as matrices |
+//! | [`kf`] | the linear Kalman filter with F, G, H given as matrices (pure forms [`Kf::predicted`], [`Kf::updated`]) |
 //! | [`lsq`] | batch weighted least squares, Gauss–Newton, sequential least squares |
 //! | [`iterated`] | the iterated EKF update, re-linearising about the updated state |
-//! | [`ukf`] | the unscented transform and the UKF, from the model's values alone |
+//! | [`ukf`] | the unscented transform and the UKF, from the model's values alone (pure forms [`Ukf::predicted`], [`Ukf::updated`]) |
 //! | [`smoother`] | the filters' [`Observer`]s; [`Recording`] and the fixed-interval RTS smoother (extended, unscented, exact) |
 //! | [`fusion`] | time-ordered fusion of inputs and measurements from sensors at different rates |
 //! | [`gating`] | rejecting measurements whose NIS exceeds a χ² quantile, with a log of rejections |

@@ -453,6 +453,39 @@ impl<const NX: usize> Ukf<NX> {
     }
 }
 
+impl<const NX: usize> Ukf<NX> {
+    /// The pure form of [`predict`](Ukf::predict): (x, P) → (x⁻, P⁻) with the sigma-point
+    /// `parameters`, the same checks and the same numbers as a filter at `prior`; `prior` is
+    /// left as it is. Also fails as [`with_parameters`](Ukf::with_parameters) does on `prior`.
+    pub fn predicted<M: Process<NX, NU>, const NU: usize>(
+        prior: &Estimate<NX>,
+        parameters: &UnscentedParameters,
+        model: &M,
+        u: &SVector<f64, NU>,
+        params: &M::Params,
+        noise: &ProcessNoise<NX, NU>,
+    ) -> Result<Estimate<NX>> {
+        let mut ukf = Ukf::with_parameters(prior.x, prior.P, *parameters)?;
+        ukf.predict(model, u, params, noise)?;
+        Ok(ukf.est)
+    }
+
+    /// The pure form of [`update`](Ukf::update): (x⁻, P⁻) → (x⁺, P⁺) and the innovation, with
+    /// the same checks and the same numbers as a filter at `prior`; `prior` is left as it is.
+    pub fn updated<M: Measurement<NX, NZ>, const NZ: usize>(
+        prior: &Estimate<NX>,
+        parameters: &UnscentedParameters,
+        model: &M,
+        z: &SVector<f64, NZ>,
+        params: &M::Params,
+        R: &SMatrix<f64, NZ, NZ>,
+    ) -> Result<(Estimate<NX>, Innovation<NZ>)> {
+        let mut ukf = Ukf::with_parameters(prior.x, prior.P, *parameters)?;
+        let innovation = ukf.update(model, z, params, R)?;
+        Ok((ukf.est, innovation))
+    }
+}
+
 impl<const NX: usize, O: Observer<NX>> Ukf<NX, O> {
     /// A filter at x0 with covariance P0 and the given sigma-point parameters, telling
     /// `observer` of every step (e.g. a [`Recording`](crate::smoother::Recording) for the
@@ -819,6 +852,33 @@ mod tests {
                 H: matrix![1.0, 0.0],
             }
         }
+    }
+
+    /// The pure forms give the in-place filter's numbers bit for bit and leave their prior as
+    /// it was.
+    #[test]
+    fn pure_forms_equal_the_in_place_steps() {
+        let parameters = UnscentedParameters::default();
+        let prior = Estimate {
+            x: vector![0.5, 1.0],
+            P: matrix![4.0, 0.5; 0.5, 1.0],
+        };
+        let mut ukf = Ukf::with_parameters(prior.x, prior.P, parameters).unwrap();
+        let noise = ProcessNoise {
+            input_variance: vector![0.04],
+            random_walk: vector![0.0, 0.0],
+        };
+        let predicted =
+            Ukf::predicted(&prior, &parameters, &Cart, &vector![0.2], &(), &noise).unwrap();
+        ukf.predict(&Cart, &vector![0.2], &(), &noise).unwrap();
+        assert_eq!(&predicted, ukf.estimate());
+        let (z, R) = (vector![0.7], matrix![0.09]);
+        let (updated, innovation) =
+            Ukf::updated(&predicted, &parameters, &Position, &z, &(), &R).unwrap();
+        assert_eq!(innovation, ukf.update(&Position, &z, &(), &R).unwrap());
+        assert_eq!(&updated, ukf.estimate());
+        assert_eq!(prior.x, vector![0.5, 1.0]);
+        assert!(Ukf::updated(&predicted, &parameters, &Position, &z, &(), &matrix![-1.0]).is_err());
     }
 
     /// On a linear model the unscented RTS smoother (the UKF with a `Recording`) is the exact

@@ -59,7 +59,8 @@ pub fn callback(input: TokenStream) -> TokenStream {
         .map(|(_, items)| share::model_paths(items))
         .unwrap_or_default();
     if let Some(next) = paths.get(raw.len()) {
-        return share::invocation(&module, next, &raw);
+        // Inside the shell of the first stage: the next model's macro, without another shell.
+        return share::call(&module, next, &raw);
     }
     expand_module(module, &arrivals, Errors::default(), Output::Items)
 }

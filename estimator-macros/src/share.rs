@@ -206,6 +206,20 @@ impl syn::parse::Parse for CallbackInput {
 /// The module's shell around an invocation of the macro of the model at `path`, handing it the
 /// module and what arrived so far; that macro calls the callback with its own helpers appended.
 pub fn invocation(module: &ItemMod, path: &syn::Path, raw: &[TokenStream]) -> TokenStream {
+    let mut shell = module.clone();
+    shell.content = Some((
+        Default::default(),
+        vec![Item::Verbatim(call(module, path, raw))],
+    ));
+    // Outer attributes stay on the shell; inner ones (`#![…]`) too, and the module inside the
+    // invocation is only read.
+    quote!(#shell)
+}
+
+/// The invocation of the macro of the model at `path` alone, handing it the module and what
+/// arrived so far: the callback gives it for the second and later models, inside the shell
+/// the first stage left.
+pub fn call(module: &ItemMod, path: &syn::Path, raw: &[TokenStream]) -> TokenStream {
     // The macro's name carries the span of the model path, so that a path that names no model
     // is reported there.
     let span = path
@@ -214,14 +228,9 @@ pub fn invocation(module: &ItemMod, path: &syn::Path, raw: &[TokenStream]) -> To
         .map_or_else(Span::call_site, |s| s.ident.span());
     let name = Ident::new(REEXPORT, span);
     let callback = quote!(::estimator_core::__private::model_with_helpers);
-    let mut shell = module.clone();
-    let call = quote_spanned! {span=>
+    quote_spanned! {span=>
         #path :: #name ! { [#callback] { #module } #(#raw)* }
-    };
-    shell.content = Some((Default::default(), vec![Item::Verbatim(call)]));
-    // Outer attributes stay on the shell; inner ones (`#![…]`) too, and the module inside the
-    // invocation is only read.
-    quote!(#shell)
+    }
 }
 
 /// Where a span is, as `file:line:column` (empty outside a macro expansion, in unit tests).

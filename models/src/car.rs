@@ -201,6 +201,16 @@ pub mod compass {
         ((sx - x) * (sx - x) + (sy - y) * (sy - y)).sqrt()
     }
 
+    /// The distances d1…d4 from (x, y) to the stations, column i of `stations` being station i.
+    pub fn distances(x: f64, y: f64, stations: &Matrix2x4<f64>) -> Vector4<f64> {
+        Vector4::new(
+            distance(x, y, stations[(0, 0)], stations[(1, 0)]),
+            distance(x, y, stations[(0, 1)], stations[(1, 1)]),
+            distance(x, y, stations[(0, 2)], stations[(1, 2)]),
+            distance(x, y, stations[(0, 3)], stations[(1, 3)]),
+        )
+    }
+
     /// The course's process: position by the velocity, velocity by the rotated, bias-corrected
     /// accelerometer, heading and biases constant but for their random walks.
     #[process]
@@ -220,12 +230,7 @@ pub mod compass {
     /// The ranges d1…d4 to the stations, column i of `stations` being station i (σ = 0.1 m).
     #[measurement(std = 0.1)]
     pub fn ranges(x: &State, stations: &Matrix2x4<f64>) -> Vector4<f64> {
-        Vector4::new(
-            distance(x.x, x.y, stations[(0, 0)], stations[(1, 0)]),
-            distance(x.x, x.y, stations[(0, 1)], stations[(1, 1)]),
-            distance(x.x, x.y, stations[(0, 2)], stations[(1, 2)]),
-            distance(x.x, x.y, stations[(0, 3)], stations[(1, 3)]),
-        )
+        distances(x.x, x.y, stations)
     }
 
     /// The compass: the heading itself (σ = 0.035 rad, 2°), an angle: the filters wrap its
@@ -238,13 +243,8 @@ pub mod compass {
     /// The course's z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass at once.
     #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035])]
     pub fn ranges_and_heading(x: &State, stations: &Matrix2x4<f64>) -> Vector5<f64> {
-        Vector5::new(
-            distance(x.x, x.y, stations[(0, 0)], stations[(1, 0)]),
-            distance(x.x, x.y, stations[(0, 1)], stations[(1, 1)]),
-            distance(x.x, x.y, stations[(0, 2)], stations[(1, 2)]),
-            distance(x.x, x.y, stations[(0, 3)], stations[(1, 3)]),
-            x.theta,
-        )
+        let d = distances(x.x, x.y, stations);
+        Vector5::new(d[0], d[1], d[2], d[3], x.theta)
     }
 }
 // ANCHOR_END: ekf_car_compass
@@ -291,9 +291,9 @@ pub mod gyro {
         pub w: f64,
     }
 
-    /// R(θ) (a rotation by θ) and the distance to a station, as in [`compass`].
+    /// R(θ) (a rotation by θ) and the distances to the stations, as in [`compass`].
     #[helpers]
-    pub use super::compass::{distance, rotation};
+    pub use super::compass::{distance, distances, rotation};
 
     // ANCHOR: ekf_car_gyro_step
     /// The course's process with θₖ = θₖ₋₁ + (ω − bg) Δt.
@@ -316,12 +316,7 @@ pub mod gyro {
     /// The ranges d1…d4 to the stations, column i of `stations` being station i (σ = 0.1 m).
     #[measurement(std = 0.1)]
     pub fn ranges(x: &State, stations: &Matrix2x4<f64>) -> Vector4<f64> {
-        Vector4::new(
-            distance(x.x, x.y, stations[(0, 0)], stations[(1, 0)]),
-            distance(x.x, x.y, stations[(0, 1)], stations[(1, 1)]),
-            distance(x.x, x.y, stations[(0, 2)], stations[(1, 2)]),
-            distance(x.x, x.y, stations[(0, 3)], stations[(1, 3)]),
-        )
+        distances(x.x, x.y, stations)
     }
 }
 
@@ -330,45 +325,13 @@ pub mod gyro {
 pub mod both {
     use estimator_core::nalgebra::{Matrix2x4, Vector2, Vector4, Vector5};
 
-    /// x = [x y θ b1 b2 vx vy bg]ᵀ.
-    pub struct State {
-        /// East position x (m).
-        pub x: f64,
-        /// North position y (m).
-        pub y: f64,
-        /// Heading θ (rad), counter-clockwise from the x axis.
-        pub theta: f64,
-        /// Bias of accelerometer axis 1 (m/s²), a slow random walk.
-        #[random_walk(std = 1e-4)]
-        pub b1: f64,
-        /// Bias of accelerometer axis 2 (m/s²), a slow random walk.
-        #[random_walk(std = 1e-4)]
-        pub b2: f64,
-        /// East velocity (m/s).
-        pub vx: f64,
-        /// North velocity (m/s).
-        pub vy: f64,
-        /// Gyro bias (rad/s), a slow random walk.
-        #[random_walk(std = 1e-5)]
-        pub bg: f64,
-    }
-
-    /// The IMU in the body frame: the 2-axis accelerometer and the single-axis (vertical) gyro.
-    pub struct Input {
-        /// Specific force along body axis 1, forward (m/s²).
-        #[noise(std = 0.05)]
-        pub a1: f64,
-        /// Specific force along body axis 2, left (m/s²).
-        #[noise(std = 0.05)]
-        pub a2: f64,
-        /// Turn rate about the vertical, counter-clockwise (rad/s).
-        #[noise(std = 0.003)]
-        pub w: f64,
-    }
-
-    /// R(θ) (a rotation by θ) and the distance to a station, as in [`compass`].
+    /// The state x = [x y θ b1 b2 vx vy bg]ᵀ and the IMU input of case 2 ([`gyro`]).
     #[helpers]
-    pub use super::compass::{distance, rotation};
+    pub use super::gyro::{Input, State};
+
+    /// R(θ) (a rotation by θ) and the distances to the stations, as in [`compass`].
+    #[helpers]
+    pub use super::compass::{distance, distances, rotation};
 
     /// The process of case 2.
     #[process]
@@ -389,12 +352,7 @@ pub mod both {
     /// The ranges d1…d4 to the stations, column i of `stations` being station i (σ = 0.1 m).
     #[measurement(std = 0.1)]
     pub fn ranges(x: &State, stations: &Matrix2x4<f64>) -> Vector4<f64> {
-        Vector4::new(
-            distance(x.x, x.y, stations[(0, 0)], stations[(1, 0)]),
-            distance(x.x, x.y, stations[(0, 1)], stations[(1, 1)]),
-            distance(x.x, x.y, stations[(0, 2)], stations[(1, 2)]),
-            distance(x.x, x.y, stations[(0, 3)], stations[(1, 3)]),
-        )
+        distances(x.x, x.y, stations)
     }
 
     /// The compass: the heading itself (σ = 0.035 rad, 2°), an angle: the filters wrap its
@@ -407,13 +365,8 @@ pub mod both {
     /// z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass at once.
     #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035])]
     pub fn ranges_and_heading(x: &State, stations: &Matrix2x4<f64>) -> Vector5<f64> {
-        Vector5::new(
-            distance(x.x, x.y, stations[(0, 0)], stations[(1, 0)]),
-            distance(x.x, x.y, stations[(0, 1)], stations[(1, 1)]),
-            distance(x.x, x.y, stations[(0, 2)], stations[(1, 2)]),
-            distance(x.x, x.y, stations[(0, 3)], stations[(1, 3)]),
-            x.theta,
-        )
+        let d = distances(x.x, x.y, stations);
+        Vector5::new(d[0], d[1], d[2], d[3], x.theta)
     }
 }
 
@@ -424,40 +377,14 @@ pub mod both {
 pub mod mounted {
     use estimator_core::nalgebra::{Matrix2x4, Vector2, Vector5};
 
-    /// x = [x y θ b1 b2 vx vy]ᵀ, θ the heading of the car frame.
-    pub struct State {
-        /// East position x (m).
-        pub x: f64,
-        /// North position y (m).
-        pub y: f64,
-        /// Heading θ of the car (rad), counter-clockwise from the x axis; a random walk.
-        #[random_walk(std = 0.1)]
-        pub theta: f64,
-        /// Bias of accelerometer axis 1, in the body frame (m/s²), a slow random walk.
-        #[random_walk(std = 1e-4)]
-        pub b1: f64,
-        /// Bias of accelerometer axis 2, in the body frame (m/s²), a slow random walk.
-        #[random_walk(std = 1e-4)]
-        pub b2: f64,
-        /// East velocity (m/s).
-        pub vx: f64,
-        /// North velocity (m/s).
-        pub vy: f64,
-    }
-
-    /// The 2-axis accelerometer, in its own (body) frame.
-    pub struct Input {
-        /// Specific force along body axis 1 (m/s²).
-        #[noise(std = 0.05)]
-        pub a1: f64,
-        /// Specific force along body axis 2 (m/s²).
-        #[noise(std = 0.05)]
-        pub a2: f64,
-    }
-
-    /// R(θ) (a rotation by θ) and the distance to a station, as in [`compass`].
+    /// The state x = [x y θ b1 b2 vx vy]ᵀ (θ the heading of the car frame) and the 2-axis
+    /// accelerometer input (in its own, body, frame) of case 1 ([`compass`]).
     #[helpers]
-    pub use super::compass::{distance, rotation};
+    pub use super::compass::{Input, State};
+
+    /// R(θ) (a rotation by θ) and the distances to the stations, as in [`compass`].
+    #[helpers]
+    pub use super::compass::{distance, distances, rotation};
 
     /// Case 1's process with R_b^n = R_c^n(θ) R_b^c(α).
     #[process]
@@ -477,13 +404,8 @@ pub mod mounted {
     /// z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass (the car's heading).
     #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035])]
     pub fn ranges_and_heading(x: &State, stations: &Matrix2x4<f64>) -> Vector5<f64> {
-        Vector5::new(
-            distance(x.x, x.y, stations[(0, 0)], stations[(1, 0)]),
-            distance(x.x, x.y, stations[(0, 1)], stations[(1, 1)]),
-            distance(x.x, x.y, stations[(0, 2)], stations[(1, 2)]),
-            distance(x.x, x.y, stations[(0, 3)], stations[(1, 3)]),
-            x.theta,
-        )
+        let d = distances(x.x, x.y, stations);
+        Vector5::new(d[0], d[1], d[2], d[3], x.theta)
     }
 }
 

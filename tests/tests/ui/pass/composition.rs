@@ -3,6 +3,7 @@
 //! with `#[flatten]`, adds a component and calls the imported step. The embedded components
 //! keep their names, offsets, units and random walks; the composed Jacobians are the imported
 //! ones with the new component's block, and match central differences of the user's functions.
+//! `biased` also imports a helper of a third model (`ranging`): imports from several models.
 
 use estimator_core::check::{self, CheckOptions};
 use estimator_core::model;
@@ -49,6 +50,26 @@ pub mod kinematics {
     }
 }
 
+/// A model with a helper only, imported next to `kinematics`: a module may import from
+/// several models.
+#[model]
+pub mod ranging {
+    use estimator_core::nalgebra::Vector2;
+
+    pub struct State {
+        pub p: Vector2<f64>,
+    }
+
+    pub fn range_to(p: &Vector2<f64>, beacon: &Vector2<f64>) -> f64 {
+        (p - beacon).norm()
+    }
+
+    #[measurement]
+    pub fn range(x: &State, beacon: &Vector2<f64>) -> f64 {
+        range_to(&x.p, beacon)
+    }
+}
+
 #[model]
 pub mod biased {
     use estimator_core::nalgebra::Vector2;
@@ -57,6 +78,8 @@ pub mod biased {
     pub use super::kinematics::{Drag, Input};
     #[helpers]
     use super::kinematics::{step as kinematic_step, State as Kinematics};
+    #[helpers]
+    use super::ranging::range_to;
 
     pub struct State {
         #[flatten]
@@ -76,7 +99,7 @@ pub mod biased {
 
     #[measurement]
     pub fn range(x: &State, beacon: &Vector2<f64>) -> f64 {
-        (x.k.p - beacon).norm() + x.bias
+        range_to(&x.k.p, beacon) + x.bias
     }
 }
 

@@ -237,13 +237,21 @@ mod tests {
     }
 
     /// What the helper macro of model `a` does with an invocation: append `a`'s payload.
+    /// What the macro of model `a` does with an invocation: the first stage gives a shell
+    /// module holding the invocation, a later one the invocation alone (inside that shell).
     fn hop(invocation: TokenStream, a: &ItemMod) -> TokenStream {
-        let shell: ItemMod = syn::parse2(invocation).expect("a shell module");
-        let Some((_, items)) = shell.content else {
-            panic!("the shell has content")
-        };
-        let [Item::Macro(call)] = items.as_slice() else {
-            panic!("the shell holds one invocation: {items:?}")
+        let call = match syn::parse2::<Item>(invocation).expect("an item") {
+            Item::Mod(shell) => {
+                let Some((_, items)) = shell.content else {
+                    panic!("the shell has content")
+                };
+                let [Item::Macro(call)] = items.as_slice() else {
+                    panic!("the shell holds one invocation: {items:?}")
+                };
+                call.clone()
+            }
+            Item::Macro(call) => call,
+            other => panic!("a shell or an invocation: {other:?}"),
         };
         let mut tokens = call.mac.tokens.clone().into_iter();
         let _callback = tokens.next();
@@ -382,6 +390,12 @@ mod tests {
             second
                 .to_string()
                 .contains("crate :: c :: __estimator_helpers !"),
+            "{second}"
+        );
+        // The second model's macro is called inside the first stage's shell, not in another
+        // one (where `super::` would name the shell).
+        assert!(
+            syn::parse2::<syn::ItemMacro>(second.clone()).is_ok(),
             "{second}"
         );
         let done = callback(hop(second, &c)).to_string();

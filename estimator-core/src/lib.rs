@@ -61,11 +61,17 @@
 //!   `DIM`, `NAMES` (flattened component names, declaration order, matrices column-major), one
 //!   offset constant per field (the field name in upper case), `to_vector` and `from_vector`.
 //! - **`#[process]`**: `fn step(x: &State, u: &Input, dt: f64, …) -> State`. The input is optional;
-//!   the remaining arguments are runtime parameters (f64 or fixed-size types). A parameter named
-//!   `dt` is the step length.
+//!   the remaining arguments are runtime parameters (f64, fixed-size types or a struct of them).
+//!   A parameter named `dt` is the step length.
 //! - **`#[measurement]`**: `fn name(x: &State, params…) -> f64 | VectorN<f64> | Struct`. Any
 //!   number of them.
 //! - **Plain functions**, called from model functions and inlined symbolically, and **consts**.
+//! - **Other models**, composed: `#[helpers] use path::to::model::{State as Ins15, step, …};`
+//!   brings in another `#[model]`'s structs, process, measurements, helpers and consts.
+//!   `#[flatten] pub ins: Ins15` embeds its state (its components, names, offset constants,
+//!   units and random walks at that place); an imported struct may also be the state or input
+//!   as it is, or a struct of runtime parameters (`n: &StepNominal`, given field by field).
+//!   Imports are not transitive.
 //! - **Bodies**: `let` (also `let (a, b) = (…, …);`), blocks, float literals, consts, `+ - * /`
 //!   and unary `-` with nalgebra's meaning on scalars, vectors and matrices, field access and
 //!   indexing (`x.p`, `x.p[0]`, `x.p.x`, `m[(0, 1)]`), the f64 methods `sin cos tan asin acos

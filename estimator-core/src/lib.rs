@@ -71,7 +71,7 @@
 //!   `#[flatten] pub ins: Ins15` embeds its state (its components, names, offset constants,
 //!   units and random walks at that place); an imported struct may also be the state or input
 //!   as it is, or a struct of runtime parameters (`n: &StepNominal`, given field by field).
-//!   Imports are not transitive.
+//!   What the imported model imports itself comes along.
 //! - **Bodies**: `let` (also `let (a, b) = (…, …);`), blocks, float literals, consts, `+ - * /`
 //!   and unary `-` with nalgebra's meaning on scalars, vectors and matrices, field access and
 //!   indexing (`x.p`, `x.p[0]`, `x.p.x`, `m[(0, 1)]`), the f64 methods `sin cos tan asin acos

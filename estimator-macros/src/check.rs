@@ -208,16 +208,16 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
         }
         k += 1;
     }
-    // Another model's struct whose fields this model cannot read (one that embeds a struct of
-    // a third model: imports are not transitive) cannot be used.
+    // Another model's struct whose fields this model cannot read cannot be used.
     for s in used.iter().filter(|s| s.origin.is_some()) {
         if let (Some((k, own)), Some(first)) = (&s.origin, s.errors.first()) {
             let path = model
                 .origin(crate::model::Ns::Imported(*k))
                 .unwrap_or_default();
-            errors.at(s.ident.span(), format!(
-                "`{own}` of model `{path}` cannot be used here: {first} (imports are not transitive: import the structs it is made of from their own model)"
-            ));
+            errors.at(
+                s.ident.span(),
+                format!("`{own}` of model `{path}` cannot be used here: {first}"),
+            );
         }
     }
     for s in used.iter().filter(|s| s.origin.is_none()) {

@@ -34,7 +34,7 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
             }
         }
     }
-    expand_module(module, &[], errors, Output::Module)
+    expand_module(module, &[], &[], errors, Output::Module)
 }
 
 /// Expand the callback that the helper macros of imported models call: fetch the next model's
@@ -62,7 +62,7 @@ pub fn callback(input: TokenStream) -> TokenStream {
         // Inside the shell of the first stage: the next model's macro, without another shell.
         return share::call(&module, next, &raw);
     }
-    expand_module(module, &arrivals, Errors::default(), Output::Items)
+    expand_module(module, &arrivals, &raw, Errors::default(), Output::Items)
 }
 
 /// What [`expand_module`] gives back.
@@ -78,6 +78,7 @@ enum Output {
 fn expand_module(
     module: ItemMod,
     arrivals: &[share::Arrival],
+    raw: &[TokenStream],
     mut errors: Errors,
     output: Output,
 ) -> TokenStream {
@@ -85,7 +86,24 @@ fn expand_module(
         let e = errors.combined().map(|e| e.to_compile_error());
         return quote!(#e #module);
     };
-    let export = share::export(&module, &share::location(module.ident.span()));
+    // What this module imports is handed on with it, so that a model importing its functions
+    // and structs can resolve theirs.
+    let reexport = share::Reexport {
+        raw,
+        bindings: model
+            .bindings
+            .iter()
+            .filter(|b| b.import < raw.len())
+            .map(|b| (b.local.clone(), b.import, b.name.clone()))
+            .collect(),
+        globs: model
+            .globs
+            .iter()
+            .copied()
+            .filter(|&k| k < raw.len())
+            .collect(),
+    };
+    let export = share::export(&module, &share::location(module.ident.span()), &reexport);
 
     let mut generated = TokenStream::new();
     if let Some(c) = check::check(&model, &mut errors) {
@@ -256,7 +274,11 @@ mod tests {
         let mut tokens = call.mac.tokens.clone().into_iter();
         let _callback = tokens.next();
         let mut state: TokenStream = tokens.collect();
-        state.extend(share::payload(a));
+        state.extend(share::payload(
+            a,
+            &quote::format_ident!("__estimator_model_{}", a.ident),
+            &share::Reexport::default(),
+        ));
         state
     }
 

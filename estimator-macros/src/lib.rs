@@ -58,8 +58,10 @@ use proc_macro::TokenStream;
 /// parameters, or embedded in a struct with `#[flatten]`: its components come first at that
 /// place, under their own names (with offset constants of those names), units, angles and
 /// random walks. A runtime parameter may be a struct of f64 and fixed-size nalgebra fields
-/// (`n: &StepNominal` above), given field by field to the generated parameter set. Imports are
-/// not transitive. A name both imported by name and defined in the module is an error at the
+/// (`n: &StepNominal` above), given field by field to the generated parameter set. What the
+/// imported model imports itself comes along: its step may call a helper of a third model, its
+/// state may embed a third model's, and the names it binds can be imported from it (each
+/// model once, however it is reached). A name both imported by name and defined in the module is an error at the
 /// definition; a glob import is shadowed by the module's own items, as in Rust.
 #[proc_macro_attribute]
 pub fn model(attr: TokenStream, item: TokenStream) -> TokenStream {

@@ -154,22 +154,79 @@ pub fn model_paths(items: &[Item]) -> Vec<syn::Path> {
     out
 }
 
-/// The items of one imported model, as its macro hands them over: `{ items… }`.
+/// What one imported model's macro hands over:
+/// `{ id [ nested… ] [ bindings… ] { items… } }` — the model's identity (the name of its
+/// macro), what its own `#[helpers] use`s brought it (each an arrival, in the order of its
+/// model paths), the names those bind (`local = k name;`, `* k;` for a glob, `k` an index into
+/// the nested arrivals), and its structs, functions and consts.
 pub struct Arrival {
+    /// The model's identity: two arrivals of one id are one model.
+    pub id: String,
+    /// The arrivals of the models it imports itself.
+    pub nested: Vec<Arrival>,
+    /// The names its `#[helpers] use`s bind: (name in it, nested index, name there).
+    pub bindings: Vec<(String, usize, String)>,
+    /// The nested models it imports with a glob.
+    pub globs: Vec<usize>,
     /// Its structs, functions and consts.
     pub items: Vec<Item>,
 }
 
 impl syn::parse::Parse for Arrival {
     fn parse(input: syn::parse::ParseStream<'_>) -> syn::Result<Self> {
+        let body;
+        syn::braced!(body in input);
+        let id: Ident = body.parse()?;
+        let nested_tokens;
+        syn::bracketed!(nested_tokens in body);
+        let mut nested = Vec::new();
+        while !nested_tokens.is_empty() {
+            nested.push(nested_tokens.parse::<Arrival>()?);
+        }
+        let binding_tokens;
+        syn::bracketed!(binding_tokens in body);
+        let mut bindings = Vec::new();
+        let mut globs = Vec::new();
+        while !binding_tokens.is_empty() {
+            if binding_tokens.peek(syn::Token![*]) {
+                let _: syn::Token![*] = binding_tokens.parse()?;
+                let k: syn::LitInt = binding_tokens.parse()?;
+                globs.push(k.base10_parse()?);
+            } else {
+                let local: Ident = binding_tokens.parse()?;
+                let _: syn::Token![=] = binding_tokens.parse()?;
+                let k: syn::LitInt = binding_tokens.parse()?;
+                let name: Ident = binding_tokens.parse()?;
+                bindings.push((local.to_string(), k.base10_parse()?, name.to_string()));
+            }
+            let _: syn::Token![;] = binding_tokens.parse()?;
+        }
         let items;
-        syn::braced!(items in input);
+        syn::braced!(items in body);
         let mut list = Vec::new();
         while !items.is_empty() {
             list.push(items.parse::<Item>()?);
         }
-        Ok(Arrival { items: list })
+        Ok(Arrival {
+            id: id.to_string(),
+            nested,
+            bindings,
+            globs,
+            items: list,
+        })
     }
+}
+
+/// What a module hands on of its own imports, in its payload: the arrivals it received (as
+/// tokens) and the names its `#[helpers] use`s bind in them.
+#[derive(Default)]
+pub struct Reexport<'a> {
+    /// The arrivals, in the order of its model paths.
+    pub raw: &'a [TokenStream],
+    /// (name here, arrival index, name there).
+    pub bindings: Vec<(String, usize, String)>,
+    /// Arrival indices imported with a glob.
+    pub globs: Vec<usize>,
 }
 
 /// The input of the callback: the module and the helpers that arrived so far, one group per
@@ -251,12 +308,27 @@ fn has_dollar(ts: TokenStream) -> bool {
     })
 }
 
-/// What a model hands over to the callback (an [`Arrival`]): its structs, functions (helpers, the process and the measurements) and consts, as the user
-/// wrote them (doc comments dropped). `original` is the module with our attributes still on,
-/// which carry the structs' noise, units and angles and the functions' roles over.
-pub fn payload(original: &ItemMod) -> TokenStream {
+/// What a model hands over to the callback (an [`Arrival`]): its identity `id`, what it
+/// imports itself (`imports`), and its structs, functions (helpers, the process and the
+/// measurements) and consts, as the user wrote them (doc comments dropped). `original` is the
+/// module with our attributes still on, which carry the structs' noise, units and angles and
+/// the functions' roles over.
+pub fn payload(original: &ItemMod, id: &Ident, imports: &Reexport<'_>) -> TokenStream {
+    let raw = imports.raw;
+    let bindings = imports.bindings.iter().map(|(local, k, name)| {
+        let (local, name) = (
+            Ident::new(local, Span::call_site()),
+            Ident::new(name, Span::call_site()),
+        );
+        let k = proc_macro2::Literal::usize_unsuffixed(*k);
+        quote!(#local = #k #name;)
+    });
+    let globs = imports.globs.iter().map(|k| {
+        let k = proc_macro2::Literal::usize_unsuffixed(*k);
+        quote!(* #k;)
+    });
     let Some((_, items)) = &original.content else {
-        return quote!({});
+        return quote!({ #id [#(#raw)*] [#(#bindings)* #(#globs)*] {} });
     };
     let doc = |a: &syn::Attribute| !a.path().is_ident("doc");
     let mut shared = TokenStream::new();
@@ -277,14 +349,13 @@ pub fn payload(original: &ItemMod) -> TokenStream {
             shared.extend(tokens);
         }
     }
-    quote!({ #shared })
+    quote!({ #id [#(#raw)*] [#(#bindings)* #(#globs)*] { #shared } })
 }
 
 /// The hidden macro that hands the module's helpers to a callback, and its re-export as
 /// `__estimator_helpers` (both to be placed inside the module). `original` is the module as the
 /// user wrote it; `location` tells apart two modules with the same tokens in one crate.
-pub fn export(original: &ItemMod, location: &str) -> TokenStream {
-    let payload = payload(original);
+pub fn export(original: &ItemMod, location: &str, imports: &Reexport<'_>) -> TokenStream {
     let mut hasher = std::collections::hash_map::DefaultHasher::new();
     original.to_token_stream().to_string().hash(&mut hasher);
     location.hash(&mut hasher);
@@ -294,6 +365,7 @@ pub fn export(original: &ItemMod, location: &str) -> TokenStream {
         ident.trim_start_matches("r#"),
         hasher.finish()
     );
+    let payload = payload(original, &name, imports);
     let reexport = Ident::new(REEXPORT, Span::call_site());
     quote! {
         #[doc(hidden)]
@@ -392,7 +464,7 @@ mod tests {
             }
         })
         .expect("a module");
-        let payload = payload(&m);
+        let payload = payload(&m, &format_ident!("__id"), &Reexport::default());
         assert!(!payload.to_string().contains("Documented"));
         let arrival: Arrival = syn::parse2(payload).expect("the payload parses");
         let names: Vec<String> = arrival
@@ -409,8 +481,8 @@ mod tests {
         assert_eq!(names, ["State", "K", "twice", "step"]);
         // Another location, another macro.
         assert_ne!(
-            export(&m, "here").to_string(),
-            export(&m, "there").to_string()
+            export(&m, "here", &Reexport::default()).to_string(),
+            export(&m, "there", &Reexport::default()).to_string()
         );
     }
 }

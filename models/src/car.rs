@@ -323,30 +323,23 @@ pub mod gyro {
 /// Case 3: ranges, gyro and compass.
 #[model]
 pub mod both {
-    use estimator_core::nalgebra::{Matrix2x4, Vector2, Vector4, Vector5};
+    use estimator_core::nalgebra::{Matrix2x4, Vector4, Vector5};
 
-    /// The state x = [x y θ b1 b2 vx vy bg]ᵀ and the IMU input of case 2 ([`gyro`]).
+    #[helpers]
+    use super::gyro::step as gyro_step;
+    /// The state x = [x y θ b1 b2 vx vy bg]ᵀ, the IMU input and the process of case 2
+    /// ([`gyro`]).
     #[helpers]
     pub use super::gyro::{Input, State};
 
-    /// R(θ) (a rotation by θ) and the distances to the stations, as in [`compass`].
+    /// The distances to the stations, as in [`compass`].
     #[helpers]
     pub use super::compass::{distance, distances, rotation};
 
     /// The process of case 2.
     #[process]
     pub fn step(x: &State, u: &Input, dt: f64) -> State {
-        let a = rotation(x.theta) * Vector2::new(u.a1 - x.b1, u.a2 - x.b2);
-        State {
-            x: x.x + x.vx * dt,
-            y: x.y + x.vy * dt,
-            theta: x.theta + (u.w - x.bg) * dt,
-            b1: x.b1,
-            b2: x.b2,
-            vx: x.vx + a.x * dt,
-            vy: x.vy + a.y * dt,
-            bg: x.bg,
-        }
+        gyro_step(x, u, dt)
     }
 
     /// The ranges d1…d4 to the stations, column i of `stations` being station i (σ = 0.1 m).

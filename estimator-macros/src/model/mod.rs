@@ -270,6 +270,14 @@ pub struct Model {
 pub struct Imported {
     /// The model's path as the `use` writes it, for diagnostics.
     pub path: String,
+    /// Its identity (the name of its helper macro): a model imported twice, directly and
+    /// through another, is one.
+    pub id: String,
+    /// The names its own `#[helpers] use`s bind: (name in it, the model's index in
+    /// `Model::imports`, name there).
+    pub links: Vec<(String, usize, String)>,
+    /// The models (indices in `Model::imports`) it imports with a glob.
+    pub glob_links: Vec<usize>,
     /// Its consts.
     pub consts: Vec<Const>,
     /// The names of its structs (in `Model::structs` with their `origin`).
@@ -312,11 +320,30 @@ impl Model {
     pub fn resolve_struct(&self, ns: Ns, name: &str) -> Option<&Struct> {
         match ns {
             Ns::Local => self.struct_named(name),
-            Ns::Imported(k) => self
-                .structs
-                .iter()
-                .find(|s| s.origin.as_ref().is_some_and(|(i, n)| *i == k && n == name)),
+            Ns::Imported(k) => self.resolve_struct_in(k, name, 0),
         }
+    }
+
+    /// The struct `name` of imported model `k`, or the one its own imports bind under that
+    /// name, followed to the model that defines it.
+    pub fn resolve_struct_in(&self, k: usize, name: &str, depth: usize) -> Option<&Struct> {
+        if let Some(s) = self
+            .structs
+            .iter()
+            .find(|s| s.origin.as_ref().is_some_and(|(i, n)| *i == k && n == name))
+        {
+            return Some(s);
+        }
+        let here = self.imports.get(k).filter(|_| depth <= 16)?;
+        let bound = here
+            .links
+            .iter()
+            .filter(|(l, _, _)| l == name)
+            .map(|(_, j, n)| (*j, n.as_str()));
+        let globbed = here.glob_links.iter().map(|&j| (j, name));
+        bound
+            .chain(globbed)
+            .find_map(|(j, n)| self.resolve_struct_in(j, n, depth + 1))
     }
 
     /// Whether the struct `name` and every struct it embeds have no errors.
@@ -366,14 +393,22 @@ impl Model {
                 .filter(|n| !n.starts_with("__estimator_import"))
                 .map(|n| (n.clone(), n))
                 .collect(),
-            Ns::Imported(k) => self
-                .structs
-                .iter()
-                .filter_map(|s| match &s.origin {
-                    Some((i, n)) if *i == k => Some((n.clone(), s.ident.to_string())),
-                    _ => None,
-                })
-                .collect(),
+            Ns::Imported(k) => {
+                let mut out: Vec<(String, String)> = self
+                    .structs
+                    .iter()
+                    .filter_map(|s| match &s.origin {
+                        Some((i, n)) if *i == k => Some((n.clone(), s.ident.to_string())),
+                        _ => None,
+                    })
+                    .collect();
+                for (l, _, _) in self.imports.get(k).map_or(&[][..], |i| &i.links) {
+                    if let Some(s) = self.resolve_struct_in(k, l, 0) {
+                        out.push((l.clone(), s.ident.to_string()));
+                    }
+                }
+                out
+            }
         }
     }
 
@@ -399,7 +434,7 @@ impl Model {
         imported: impl Fn(&'a Imported, &str) -> Option<T>,
     ) -> Option<(Ns, T)> {
         match ns {
-            Ns::Imported(k) => imported(self.imports.get(k)?, name).map(|t| (ns, t)),
+            Ns::Imported(k) => self.resolve_in(k, name, &imported, 0),
             Ns::Local => {
                 if let Some(t) = local(name) {
                     return Some((Ns::Local, t));
@@ -409,9 +444,36 @@ impl Model {
                 explicit
                     .map(|b| (b.import, b.name.as_str()))
                     .chain(globs)
-                    .find_map(|(k, n)| Some((Ns::Imported(k), imported(self.imports.get(k)?, n)?)))
+                    .find_map(|(k, n)| self.resolve_in(k, n, &imported, 0))
             }
         }
+    }
+
+    /// `name` in imported model `k`: its own item, else what its own imports bind (by name or
+    /// glob), followed to the model that defines it.
+    fn resolve_in<'a, T: 'a>(
+        &'a self,
+        k: usize,
+        name: &str,
+        imported: &impl Fn(&'a Imported, &str) -> Option<T>,
+        depth: usize,
+    ) -> Option<(Ns, T)> {
+        let here = self.imports.get(k)?;
+        if let Some(t) = imported(here, name) {
+            return Some((Ns::Imported(k), t));
+        }
+        if depth > 16 {
+            return None;
+        }
+        let bound = here
+            .links
+            .iter()
+            .filter(|(l, _, _)| l == name)
+            .map(|(_, j, n)| (*j, n.as_str()));
+        let globbed = here.glob_links.iter().map(|&j| (j, name));
+        bound
+            .chain(globbed)
+            .find_map(|(j, n)| self.resolve_in(j, n, imported, depth + 1))
     }
 
     /// The function `name` as seen from a body in `ns`.

@@ -349,6 +349,9 @@ fn parse_imported(k: usize, path: String, arrival: &Arrival) -> (Imported, Vec<S
             _ => None,
         })
         .collect();
+    // Types may also name the structs its own imports bind (resolved through its links).
+    let mut type_names = names.clone();
+    type_names.extend(arrival.bindings.iter().map(|(l, _, _)| l.clone()));
     let consts = parse_consts(&items, &names);
     let mut structs = Vec::new();
     let mut functions = Vec::new();
@@ -357,7 +360,7 @@ fn parse_imported(k: usize, path: String, arrival: &Arrival) -> (Imported, Vec<S
         match item {
             Item::Struct(st) => {
                 // Its problems were reported in its own model.
-                let mut parsed = parse_struct(st, &names, &consts, &mut ignored);
+                let mut parsed = parse_struct(st, &type_names, &consts, &mut ignored);
                 parsed.origin = Some((k, st.ident.to_string()));
                 structs.push(parsed);
             }
@@ -370,7 +373,7 @@ fn parse_imported(k: usize, path: String, arrival: &Arrival) -> (Imported, Vec<S
                     }
                 }
                 let mut local = Errors::default();
-                match parse_function(f, FnKind::Helper, None, &names, &consts, &mut local) {
+                match parse_function(f, FnKind::Helper, None, &type_names, &consts, &mut local) {
                     Some(func) => functions.push(func),
                     None => helper_errors.push((f.sig.ident.to_string(), local.list)),
                 }
@@ -380,23 +383,96 @@ fn parse_imported(k: usize, path: String, arrival: &Arrival) -> (Imported, Vec<S
     }
     let imported = Imported {
         path,
+        id: arrival.id.clone(),
         consts,
         structs: names,
         functions,
         helper_errors,
+        links: Vec::new(),
+        glob_links: Vec::new(),
     };
     (imported, structs)
 }
 
+/// The struct (an index into `structs`) that imported model `k` binds as `name` through its
+/// own imports, if `name` is not one of its own structs.
+fn linked_struct(imports: &[Imported], structs: &[Struct], k: usize, name: &str) -> Option<usize> {
+    let mut at = (k, name.to_owned());
+    for _ in 0..16 {
+        if let Some(j) = structs.iter().position(|s| {
+            s.origin
+                .as_ref()
+                .is_some_and(|(i, n)| *i == at.0 && *n == at.1)
+        }) {
+            return (at.0 != k).then_some(j);
+        }
+        let (_, t, n) = imports
+            .get(at.0)?
+            .links
+            .iter()
+            .find(|(l, _, _)| *l == at.1)?;
+        at = (*t, n.clone());
+    }
+    None
+}
+
+/// A model's name from its identity `__estimator_model_<name>_<hash>`, for diagnostics.
+fn model_name(id: &str) -> String {
+    let rest = id.trim_start_matches("__estimator_model_");
+    match rest.rsplit_once('_') {
+        Some((name, _)) => name.to_owned(),
+        None => rest.to_owned(),
+    }
+}
+
 /// Rename the struct types of an imported model's functions and embedded fields from their
 /// names there to their canonical names here.
-fn canonical_types(k: usize, imported: &mut Imported, structs: &mut [Struct]) {
-    let canonical: Vec<(String, String)> = structs
+fn canonical_types(
+    k: usize,
+    imported: &mut Imported,
+    links: &[Vec<(String, usize, String)>],
+    structs: &mut [Struct],
+) {
+    // A struct of model `k` by its name there, or one its own imports bind under that name.
+    fn find(
+        k: usize,
+        name: &str,
+        links: &[Vec<(String, usize, String)>],
+        structs: &[Struct],
+        depth: usize,
+    ) -> Option<String> {
+        if let Some(s) = structs
+            .iter()
+            .find(|s| s.origin.as_ref().is_some_and(|(i, n)| *i == k && n == name))
+        {
+            return Some(s.ident.to_string());
+        }
+        if depth > 16 {
+            return None;
+        }
+        links
+            .get(k)?
+            .iter()
+            .filter(|(l, _, _)| l == name)
+            .find_map(|(_, j, n)| find(*j, n, links, structs, depth + 1))
+    }
+    let mut wanted: Vec<String> = structs
         .iter()
         .filter_map(|s| match &s.origin {
-            Some((i, n)) if *i == k => Some((n.clone(), s.ident.to_string())),
+            Some((i, n)) if *i == k => Some(n.clone()),
             _ => None,
         })
+        .collect();
+    wanted.extend(
+        links
+            .get(k)
+            .into_iter()
+            .flatten()
+            .map(|(l, _, _)| l.clone()),
+    );
+    let canonical: Vec<(String, String)> = wanted
+        .into_iter()
+        .filter_map(|n| find(k, &n, links, structs, 0).map(|c| (n, c)))
         .collect();
     let rename = |ty: &mut Ty| {
         if let Ty::Struct(n) = ty {
@@ -452,11 +528,62 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
     let paths = share::model_paths(items);
     let mut imports: Vec<Imported> = Vec::new();
     let mut imported_structs: Vec<Struct> = Vec::new();
+    // The models named here first, in the order of their paths (their indices are those of the
+    // paths), then the models they import themselves, once each.
+    let empty = Arrival {
+        id: String::new(),
+        nested: Vec::new(),
+        bindings: Vec::new(),
+        globs: Vec::new(),
+        items: Vec::new(),
+    };
+    let mut todo: Vec<(usize, &Arrival)> = Vec::new();
     for (k, p) in paths.iter().enumerate() {
-        let empty = Arrival { items: Vec::new() };
-        let (i, st) = parse_imported(k, share::key(p), arrivals.get(k).unwrap_or(&empty));
+        let arrival = arrivals.get(k).unwrap_or(&empty);
+        let (i, st) = parse_imported(k, share::key(p), arrival);
         imports.push(i);
         imported_structs.extend(st);
+        todo.push((k, arrival));
+    }
+    let mut at = 0;
+    while at < todo.len() {
+        let (k, arrival) = todo[at];
+        at += 1;
+        let mut targets = Vec::new();
+        for nested in &arrival.nested {
+            let found = imports
+                .iter()
+                .position(|i| !nested.id.is_empty() && i.id == nested.id);
+            let j = match found {
+                Some(j) => j,
+                None => {
+                    let j = imports.len();
+                    let label = format!(
+                        "{} (imported by `{}`)",
+                        model_name(&nested.id),
+                        imports[k].path
+                    );
+                    let (i, st) = parse_imported(j, label, nested);
+                    imports.push(i);
+                    imported_structs.extend(st);
+                    todo.push((j, nested));
+                    j
+                }
+            };
+            targets.push(j);
+        }
+        let links: Vec<(String, usize, String)> = arrival
+            .bindings
+            .iter()
+            .filter_map(|(l, n, name)| Some((l.clone(), *targets.get(*n)?, name.clone())))
+            .collect();
+        let globs: Vec<usize> = arrival
+            .globs
+            .iter()
+            .filter_map(|n| targets.get(*n).copied())
+            .collect();
+        imports[k].links = links;
+        imports[k].glob_links = globs;
     }
     let mut uses: Vec<(usize, Vec<share::Leaf>)> = Vec::new();
     for (index, item) in items.iter().enumerate() {
@@ -484,12 +611,21 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
         else {
             continue;
         };
+        // A name the model binds from its own imports is the struct it names there.
+        let through = match &leaf.kind {
+            share::LeafKind::Name { name, .. } => {
+                linked_struct(&imports, &imported_structs, k, &name.to_string())
+            }
+            share::LeafKind::Glob(_) => None,
+        };
         for (j, st) in imported_structs.iter_mut().enumerate() {
             let Some((i, own)) = st.origin.clone() else {
                 continue;
             };
             let local = match &leaf.kind {
-                _ if i != k || named[j] => continue,
+                _ if named[j] => continue,
+                share::LeafKind::Name { local, .. } if through == Some(j) => local.clone(),
+                _ if i != k => continue,
                 share::LeafKind::Name { name, local } if *name == own => local.clone(),
                 share::LeafKind::Glob(_) => st.ident.clone(),
                 share::LeafKind::Name { .. } => continue,
@@ -507,8 +643,10 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
             st.ident = quote::format_ident!("__estimator_import{i}_{own}");
         }
     }
+    let links: Vec<Vec<(String, usize, String)>> =
+        imports.iter().map(|i| i.links.clone()).collect();
     for (k, import) in imports.iter_mut().enumerate() {
-        canonical_types(k, import, &mut imported_structs);
+        canonical_types(k, import, &links, &mut imported_structs);
     }
 
     let mut structs = Vec::new();
@@ -635,6 +773,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
             if let share::LeafKind::Name { name, local } = &leaf.kind {
                 let known = from.functions.iter().any(|f| f.ident == *name)
                     || from.structs.iter().any(|n| name == n)
+                    || from.links.iter().any(|(l, _, _)| name == l)
                     || from.consts.iter().any(|c| c.ident == *name)
                     || from.helper_errors.iter().any(|(n, _)| name == n);
                 if !known {

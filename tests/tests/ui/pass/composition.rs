@@ -3,7 +3,8 @@
 //! with `#[flatten]`, adds a component and calls the imported step. The embedded components
 //! keep their names, offsets, units and random walks; the composed Jacobians are the imported
 //! ones with the new component's block, and match central differences of the user's functions.
-//! `biased` also imports a helper of a third model (`ranging`): imports from several models.
+//! `biased` also imports a helper of a third model (`ranging`): imports from several models;
+//! `reuse` takes `biased`'s state and step, which use `kinematics`' in turn.
 
 use estimator_core::check::{self, CheckOptions};
 use estimator_core::model;
@@ -103,6 +104,21 @@ pub mod biased {
     }
 }
 
+/// A fourth model reuses `biased`'s state (which embeds `kinematics`') and its step (which
+/// calls `kinematics`' step): a model's imports carry what the imported model imports itself.
+#[model]
+pub mod reuse {
+    #[helpers]
+    pub use super::biased::{Drag, Input, State};
+    #[helpers]
+    use super::biased::step as biased_step;
+
+    #[process]
+    pub fn step(x: &State, u: &Input, dt: f64, d: &Drag) -> State {
+        biased_step(x, u, dt, d)
+    }
+}
+
 fn main() {
     // Names, offsets and units carry over; the embedding field has its offset too.
     assert_eq!(
@@ -157,6 +173,17 @@ fn main() {
     assert_eq!(t.x[4], 0.25);
     assert_eq!(t.F.row(4).iter().copied().collect::<Vec<_>>(), [0.0, 0.0, 0.0, 0.0, 1.0]);
     assert!(t.F.fixed_view::<4, 1>(0, 4).iter().all(|&v| v == 0.0));
+
+    // The reused step is the composed one, bit for bit.
+    let r = reuse::Step.transition(
+        &xv,
+        &u,
+        &reuse::StepParams {
+            dt: params.dt,
+            d: params.d,
+        },
+    );
+    assert_eq!((r.x, r.F, r.G), (t.x, t.F, t.G));
 
     // F, G and H against central differences of the value.
     let report = check::process_jacobians(&biased::Step, &xv, &u, &params, &CheckOptions::default())

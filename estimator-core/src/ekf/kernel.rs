@@ -24,7 +24,7 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 
 use super::numerics::{
     check_finite, check_noise_covariance, check_process_noise, check_result, check_variances,
-    finish_prediction, joseph_update, symmetrise, StructuredH,
+    joseph_update, joseph_update_in_place, symmetrise, StructuredH,
 };
 use crate::error::{Error, Result};
 use crate::gating::{Gate, Gated};
@@ -201,6 +201,27 @@ pub(crate) fn predict_parts<M: Process<NX, NU>, const NX: usize, const NU: usize
     params: &M::Params,
     noise: QNoise<'_, NX, NU>,
 ) -> Result<(Estimate<NX>, SMatrix<f64, NX, NX>)> {
+    let (x, P, F) = predict_unsymmetrised(prior, model, u, params, noise)?;
+    Ok((
+        Estimate {
+            x,
+            P: symmetrise(P),
+        },
+        F,
+    ))
+}
+
+/// The checked prediction before the last step: x⁻, F P Fᵀ + Q (checked finite, not yet
+/// symmetrised: the caller symmetrises it where it stores it) and F. Inlined, so that a caller
+/// that stores P⁻ in place copies it once, and one that does not use F never copies it.
+#[inline(always)]
+pub(crate) fn predict_unsymmetrised<M: Process<NX, NU>, const NX: usize, const NU: usize>(
+    prior: &Estimate<NX>,
+    model: &M,
+    u: &SVector<f64, NU>,
+    params: &M::Params,
+    noise: QNoise<'_, NX, NU>,
+) -> Result<(SVector<f64, NX>, SMatrix<f64, NX, NX>, SMatrix<f64, NX, NX>)> {
     match noise {
         QNoise::Declared => predict_diagonal(prior, model, u, params, &model.default_noise()),
         QNoise::Diagonal(noise) => predict_diagonal(prior, model, u, params, noise),
@@ -211,8 +232,10 @@ pub(crate) fn predict_parts<M: Process<NX, NU>, const NX: usize, const NU: usize
             check_result(&t.x, "predicted state f(x, u)")?;
             check_result(&t.F, "process Jacobian F")?;
             let P = model.propagate_covariance(&t.F, &prior.P) + Q;
-            let (x, P) = finish_prediction(t.x, P)?;
-            Ok((Estimate { x, P }, t.F))
+            // x⁻ = f(x, u) is checked above (the old second check of the same value is gone);
+            // P⁻ is checked here, before its symmetrisation, as `finish_prediction` does.
+            check_result(&P, "predicted covariance")?;
+            Ok((t.x, P, t.F))
         }
     }
 }
@@ -224,7 +247,7 @@ fn predict_diagonal<M: Process<NX, NU>, const NX: usize, const NU: usize>(
     u: &SVector<f64, NU>,
     params: &M::Params,
     noise: &ProcessNoise<NX, NU>,
-) -> Result<(Estimate<NX>, SMatrix<f64, NX, NX>)> {
+) -> Result<(SVector<f64, NX>, SMatrix<f64, NX, NX>, SMatrix<f64, NX, NX>)> {
     let random_walk = check_process_noise(model, u, params, noise)?;
     let t = model.transition(&prior.x, u, params);
     check_result(&t.x, "predicted state f(x, u)")?;
@@ -235,8 +258,8 @@ fn predict_diagonal<M: Process<NX, NU>, const NX: usize, const NU: usize>(
     if let Some(Qrw) = random_walk {
         P += Qrw;
     }
-    let (x, P) = finish_prediction(t.x, P)?;
-    Ok((Estimate { x, P }, t.F))
+    check_result(&P, "predicted covariance")?;
+    Ok((t.x, P, t.F))
 }
 
 /// R resolved from an [`RNoise`] and checked: a full R as given (not copied), or built from
@@ -367,6 +390,26 @@ where
     };
     // Method.
     Ok(match options.method {
+        // The common case: no gate and no observer, so the posterior is stored whenever the
+        // update succeeds, and written in place.
+        Method::Joseph if threshold.is_none() && !Obs::OBSERVES => {
+            let innovation = joseph_update_in_place(
+                &StructuredH(model),
+                &mut estimate.x,
+                &mut estimate.P,
+                nu,
+                &o.H,
+                R.full(),
+            )?;
+            UpdateReport {
+                innovation,
+                accepted: true,
+                threshold: None,
+                iterations: 1,
+                converged: true,
+                last_step: None,
+            }
+        }
         Method::Joseph => {
             let (x, P, innovation) = joseph_update(
                 &StructuredH(model),

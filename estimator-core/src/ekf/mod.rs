@@ -248,16 +248,27 @@ impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
         params: &M::Params,
         noise: QNoise<'_, NX, NU>,
     ) -> Result<()> {
-        let (predicted, F) = kernel::predict_parts(&self.est, model, u, params, noise)?;
-        if O::CROSS {
-            // Cov(x_{k+1}, x_k) = F P_k.
-            let cross_t = F * self.est.P;
-            self.observer
-                .predicted(&self.est, &predicted, Some(&cross_t));
-        } else if O::OBSERVES {
-            self.observer.predicted(&self.est, &predicted, None);
+        let (x, P, F) = kernel::predict_unsymmetrised(&self.est, model, u, params, noise)?;
+        if O::CROSS || O::OBSERVES {
+            let predicted = Estimate {
+                x,
+                P: symmetrise(P),
+            };
+            if O::CROSS {
+                // Cov(x_{k+1}, x_k) = F P_k.
+                let cross_t = F * self.est.P;
+                self.observer
+                    .predicted(&self.est, &predicted, Some(&cross_t));
+            } else {
+                self.observer.predicted(&self.est, &predicted, None);
+            }
+            self.est = predicted;
+        } else {
+            // Without an observer P⁻ is symmetrised where it is stored, and F is not kept.
+            self.est.x = x;
+            self.est.P = P;
+            symmetrise_mut(&mut self.est.P);
         }
-        self.est = predicted;
         Ok(())
     }
 

@@ -109,6 +109,38 @@ pub(crate) fn joseph_update<O: HProducts<NX, NZ>, const NX: usize, const NZ: usi
     H: &SMatrix<f64, NZ, NX>,
     R: &SMatrix<f64, NZ, NZ>,
 ) -> Result<(SVector<f64, NX>, SMatrix<f64, NX, NX>, Innovation<NZ>)> {
+    joseph_posterior(ops, x, P, nu, H, R)
+}
+
+/// [`joseph_update`] in place, for a caller that stores every successful update (no gate, no
+/// observer): x and P are overwritten with the posterior on `Ok` and untouched on error. The
+/// same arithmetic, bit for bit, with the posterior written where it is stored instead of
+/// returned and copied.
+pub(crate) fn joseph_update_in_place<O: HProducts<NX, NZ>, const NX: usize, const NZ: usize>(
+    ops: &O,
+    x: &mut SVector<f64, NX>,
+    P: &mut SMatrix<f64, NX, NX>,
+    nu: SVector<f64, NZ>,
+    H: &SMatrix<f64, NZ, NX>,
+    R: &SMatrix<f64, NZ, NZ>,
+) -> Result<Innovation<NZ>> {
+    let (x_new, P_new, innovation) = joseph_posterior(ops, x, P, nu, H, R)?;
+    *x = x_new;
+    *P = P_new;
+    Ok(innovation)
+}
+
+/// The Joseph-form update itself, inlined into [`joseph_update`] and
+/// [`joseph_update_in_place`].
+#[inline(always)]
+fn joseph_posterior<O: HProducts<NX, NZ>, const NX: usize, const NZ: usize>(
+    ops: &O,
+    x: &SVector<f64, NX>,
+    P: &SMatrix<f64, NX, NX>,
+    nu: SVector<f64, NZ>,
+    H: &SMatrix<f64, NZ, NX>,
+    R: &SMatrix<f64, NZ, NZ>,
+) -> Result<(SVector<f64, NX>, SMatrix<f64, NX, NX>, Innovation<NZ>)> {
     let PHt = ops.mul_ht(P, H);
     let S = symmetrise(ops.h_mul(H, &PHt) + R);
     check_result(&S, "innovation covariance S")?;
@@ -124,7 +156,9 @@ pub(crate) fn joseph_update<O: HProducts<NX, NZ>, const NX: usize, const NZ: usi
     // A P = P − K (H P), (A P) Aᵀ = A P − ((A P) Hᵀ) Kᵀ.
     let AP = P - K * HP;
     let APAt = AP - ops.mul_ht(&AP, H) * Kt;
-    let P_new = symmetrise(APAt + K * R * Kt);
+    // Symmetrised in place (the arithmetic of `symmetrise`, without passing P⁺ by value).
+    let mut P_new = APAt + K * R * Kt;
+    symmetrise_mut(&mut P_new);
     let nis = nu.dot(&cholS.solve(&nu));
     check_result(&x_new, "updated state")?;
     check_result(&P_new, "updated covariance")?;
@@ -133,6 +167,7 @@ pub(crate) fn joseph_update<O: HProducts<NX, NZ>, const NX: usize, const NZ: usi
 }
 
 /// Checks a predicted state and covariance and symmetrises the covariance.
+#[inline(always)]
 pub(crate) fn finish_prediction<const NX: usize>(
     x: SVector<f64, NX>,
     P: SMatrix<f64, NX, NX>,
@@ -156,7 +191,21 @@ pub(crate) fn symmetrise<const N: usize>(mut M: SMatrix<f64, N, N>) -> SMatrix<f
     M
 }
 
+/// [`symmetrise`] in place, M ← (M + Mᵀ)/2 (the same arithmetic), for a covariance symmetrised
+/// where it is stored.
+pub(crate) fn symmetrise_mut<const N: usize>(M: &mut SMatrix<f64, N, N>) {
+    let s = M.as_mut_slice();
+    for j in 0..N {
+        for i in (j + 1)..N {
+            let m = 0.5 * (s[j * N + i] + s[i * N + j]);
+            s[j * N + i] = m;
+            s[i * N + j] = m;
+        }
+    }
+}
+
 /// Fails with [`Error::NonFinite`] on the first NaN or infinite entry (column-major index).
+#[inline]
 pub(crate) fn check_finite<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous>(
     m: &Matrix<f64, R, C, St>,
     what: &'static str,
@@ -176,6 +225,7 @@ pub(crate) trait Finite {
 }
 
 impl<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous> Finite for Matrix<f64, R, C, St> {
+    #[inline]
     fn all_finite(&self) -> bool {
         all_finite(self)
     }
@@ -183,6 +233,7 @@ impl<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous> Finite for Matrix
 
 /// Whether every entry is finite, without a branch per entry (an OR of flags, which vectorises),
 /// on the contiguous slice (nalgebra's strided matrix iterator costs several times more).
+#[inline]
 fn all_finite<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous>(
     m: &Matrix<f64, R, C, St>,
 ) -> bool {
@@ -192,6 +243,7 @@ fn all_finite<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous>(
 }
 
 impl Finite for f64 {
+    #[inline]
     fn all_finite(&self) -> bool {
         self.is_finite()
     }
@@ -216,6 +268,7 @@ pub(crate) fn check_noise_covariance<const N: usize>(
 }
 
 /// Fails with [`Error::NumericalFailure`] if a computed quantity is not finite.
+#[inline]
 pub(crate) fn check_result<T: Finite + ?Sized>(value: &T, what: &'static str) -> Result<()> {
     if value.all_finite() {
         Ok(())

@@ -372,66 +372,47 @@ fn car_truth8(t: &car::Truth) -> Vec<f64> {
     vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy, t.bg]
 }
 
-fn sim_crane_accelerating(opts: &SimOptions) -> Result<Sim, CliError> {
-    #[allow(unused_imports)]
-    use crane::crane as m;
-    let cfg = crane::SimConfig::default();
-    let rows = crane_sim(opts)?
-        .iter()
-        .map(|s| {
-            let range = s.range.filter(|_| !opts.out(s.t));
-            vec![
-                Some(s.t),
-                Some(s.accel),
-                range,
-                Some(s.d),
-                Some(s.v),
-                Some(cfg.accel_bias),
-            ]
-        })
-        .collect();
+/// A crane log of the simulator `sim`: of each sample the data `cells` with its range (none in
+/// an outage), then the `truth` of the model's state `S`.
+fn crane_log<S: Layout>(
+    opts: &SimOptions,
+    sim: fn(&SimOptions) -> Result<Vec<crane::Sample>, CliError>,
+    data: &[&str],
+    cells: impl Fn(&crane::Sample, Option<f64>) -> Vec<Option<f64>>,
+    truth: impl Fn(&crane::Sample) -> Vec<f64>,
+) -> Result<Sim, CliError> {
+    let row = |s: &crane::Sample| {
+        let mut r = cells(s, s.range.filter(|_| !opts.out(s.t)));
+        r.extend(truth(s).into_iter().map(Some));
+        r
+    };
     Ok(Sim {
-        columns: columns(&["t", "f", "range"], <m::State as Layout>::NAMES),
-        rows,
+        columns: columns(data, S::NAMES),
+        rows: sim(opts)?.iter().map(row).collect(),
     })
+}
+
+fn sim_crane_accelerating(opts: &SimOptions) -> Result<Sim, CliError> {
+    use crane::crane as m;
+    let b = crane::SimConfig::default().accel_bias;
+    let cells = |s: &crane::Sample, range| vec![Some(s.t), Some(s.accel), range];
+    let truth = |s: &crane::Sample| vec![s.d, s.v, b];
+    crane_log::<m::State>(opts, crane_sim, &["t", "f", "range"], cells, truth)
 }
 
 fn sim_crane_four_state(opts: &SimOptions) -> Result<Sim, CliError> {
-    #[allow(unused_imports)]
     use crane::four_state as m;
-    let cfg = crane::SimConfig::default();
-    let rows = crane_sim(opts)?
-        .iter()
-        .map(|s| {
-            let range = s.range.filter(|_| !opts.out(s.t));
-            vec![
-                Some(s.t),
-                range,
-                Some(s.accel),
-                Some(s.d),
-                Some(s.v),
-                Some(s.a),
-                Some(cfg.accel_bias),
-            ]
-        })
-        .collect();
-    Ok(Sim {
-        columns: columns(&["t", "range", "f"], <m::State as Layout>::NAMES),
-        rows,
-    })
+    let b = crane::SimConfig::default().accel_bias;
+    let cells = |s: &crane::Sample, range| vec![Some(s.t), range, Some(s.accel)];
+    let truth = |s: &crane::Sample| vec![s.d, s.v, s.a, b];
+    crane_log::<m::State>(opts, crane_sim, &["t", "range", "f"], cells, truth)
 }
 
 fn sim_crane_stationary(opts: &SimOptions) -> Result<Sim, CliError> {
-    #[allow(unused_imports)]
     use crane::stationary as m;
-    let rows = crane_sim_stationary(opts)?
-        .iter()
-        .map(|s| vec![Some(s.t), s.range.filter(|_| !opts.out(s.t)), Some(s.d)])
-        .collect();
-    Ok(Sim {
-        columns: columns(&["t", "range"], <m::State as Layout>::NAMES),
-        rows,
-    })
+    let cells = |s: &crane::Sample, range| vec![Some(s.t), range];
+    let truth = |s: &crane::Sample| vec![s.d];
+    crane_log::<m::State>(opts, crane_sim_stationary, &["t", "range"], cells, truth)
 }
 
 fn sim_crane_constant_velocity(opts: &SimOptions) -> Result<Sim, CliError> {
@@ -470,21 +451,41 @@ fn sim_crane_constant_velocity(opts: &SimOptions) -> Result<Sim, CliError> {
     })
 }
 
-fn sim_car_compass(opts: &SimOptions) -> Result<Sim, CliError> {
-    #[allow(unused_imports)]
-    use car::compass as m;
-    let t = |t: &car::Truth| vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy];
+/// The data columns of a car log: `t`, `a1`, `a2` (and `w`), the ranges (and `heading`).
+fn car_columns(gyro: bool, compass: bool) -> Vec<&'static str> {
+    let mut c = vec!["t", "a1", "a2"];
+    if gyro {
+        c.push("w");
+    }
+    c.extend(["d1", "d2", "d3", "d4"]);
+    if compass {
+        c.push("heading");
+    }
+    c
+}
+
+/// A car log of the model state `S`: the rows of [`car_rows`] under [`car_columns`].
+fn car_log<S: Layout>(
+    opts: &SimOptions,
+    gyro: bool,
+    compass: bool,
+    truth: fn(&car::Truth) -> Vec<f64>,
+) -> Result<Sim, CliError> {
     Ok(Sim {
-        columns: columns(
-            &["t", "a1", "a2", "d1", "d2", "d3", "d4", "heading"],
-            <car::compass::State as Layout>::NAMES,
-        ),
-        rows: car_rows(opts, false, true, t)?,
+        columns: columns(&car_columns(gyro, compass), S::NAMES),
+        rows: car_rows(opts, gyro, compass, truth)?,
     })
 }
 
+fn car_truth7(t: &car::Truth) -> Vec<f64> {
+    vec![t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy]
+}
+
+fn sim_car_compass(opts: &SimOptions) -> Result<Sim, CliError> {
+    car_log::<car::compass::State>(opts, false, true, car_truth7)
+}
+
 fn sim_car_mounted(opts: &SimOptions) -> Result<Sim, CliError> {
-    #[allow(unused_imports)]
     use car::mounted as m;
     let cfg = car_mounted_config(opts)?;
     let rows = car::simulate(&cfg, opts.seed)
@@ -496,42 +497,22 @@ fn sim_car_mounted(opts: &SimOptions) -> Result<Sim, CliError> {
                 r.push(z.map(|(d, _)| d[i]));
             }
             r.push(z.map(|(_, h)| h));
-            let t = &s.truth;
-            r.extend([t.x, t.y, t.theta, t.b1, t.b2, t.vx, t.vy].map(Some));
+            r.extend(car_truth7(&s.truth).into_iter().map(Some));
             r
         })
         .collect();
     Ok(Sim {
-        columns: columns(
-            &["t", "a1", "a2", "d1", "d2", "d3", "d4", "heading"],
-            <m::State as Layout>::NAMES,
-        ),
+        columns: columns(&car_columns(false, true), <m::State as Layout>::NAMES),
         rows,
     })
 }
 
 fn sim_car_gyro(opts: &SimOptions) -> Result<Sim, CliError> {
-    #[allow(unused_imports)]
-    use car::gyro as m;
-    Ok(Sim {
-        columns: columns(
-            &["t", "a1", "a2", "w", "d1", "d2", "d3", "d4"],
-            <car::gyro::State as Layout>::NAMES,
-        ),
-        rows: car_rows(opts, true, false, car_truth8)?,
-    })
+    car_log::<car::gyro::State>(opts, true, false, car_truth8)
 }
 
 fn sim_car_both(opts: &SimOptions) -> Result<Sim, CliError> {
-    #[allow(unused_imports)]
-    use car::both as m;
-    Ok(Sim {
-        columns: columns(
-            &["t", "a1", "a2", "w", "d1", "d2", "d3", "d4", "heading"],
-            <car::both::State as Layout>::NAMES,
-        ),
-        rows: car_rows(opts, true, true, car_truth8)?,
-    })
+    car_log::<car::both::State>(opts, true, true, car_truth8)
 }
 
 fn sim_gnss_pv(opts: &SimOptions) -> Result<Sim, CliError> {

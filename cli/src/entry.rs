@@ -20,8 +20,8 @@ use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::{Ekf, Gate, Gated, Measurement, Process, ProcessNoise, Update};
 
 use crate::registry::{
-    param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim,
-    SimOptions, Var,
+    each_row, param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params,
+    SensorInfo, Sim, SimOptions, Var,
 };
 use crate::tuning::{Tuning, Value};
 use crate::CliError;
@@ -195,10 +195,7 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU>
     /// zeros, no simulator.
     pub fn of(spec: S) -> Self {
         let _ = spec;
-        let mut collect = Collect(Vec::new());
-        S::measurements(&mut collect);
-        let sensors = collect
-            .0
+        let sensors = sensors_of::<S, NX, NU>(None)
             .into_iter()
             .map(|s| {
                 let spec = SensorSpec::new(s.symbolic().name);
@@ -379,16 +376,8 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU>
 
     /// Every runtime parameter of the functions used, with its size, in order of first use.
     fn fields(&self) -> Vec<(&'static str, usize)> {
-        let mut all: Vec<(&'static str, usize)> = Vec::new();
-        let used = self.used();
-        let lists = std::iter::once(<S::Process as Process<NX, NU>>::Params::FIELDS)
-            .chain(used.iter().map(|s| s.0.fields()));
-        for f in lists.flatten() {
-            if !all.iter().any(|a| a.0 == f.0) {
-                all.push(*f);
-            }
-        }
-        all
+        let sensors: Vec<&dyn DynSensor<NX>> = self.used().iter().map(|s| s.0.as_ref()).collect();
+        fields_of::<S::Process, NX, NU>(&sensors)
     }
 
     /// The parameters that are tuning keys: (name, default, doc).
@@ -461,6 +450,155 @@ fn build<P: ParamSet>(v: &[f64]) -> Result<P, CliError> {
     })
 }
 
+/// Every runtime parameter of the process `P` and of `sensors`, with its size, in order of
+/// first use.
+fn fields_of<P, const NX: usize, const NU: usize>(
+    sensors: &[&dyn DynSensor<NX>],
+) -> Vec<(&'static str, usize)>
+where
+    P: Process<NX, NU, Params: ParamSet>,
+{
+    let mut all: Vec<(&'static str, usize)> = Vec::new();
+    let lists = std::iter::once(P::Params::FIELDS).chain(sensors.iter().map(|s| s.fields()));
+    for f in lists.flatten() {
+        if !all.iter().any(|a| a.0 == f.0) {
+            all.push(*f);
+        }
+    }
+    all
+}
+
+/// The size of parameter `name` among `fields` (1 for a name none of them has).
+fn field_len(fields: &[(&str, usize)], name: &str) -> usize {
+    fields.iter().find(|f| f.0 == name).map_or(1, |f| f.1)
+}
+
+/// `explain --at`: the process at (`x`, `u`) with F and G, then each of `sensors` at `x` with
+/// its H, every parameter by name from `params` (zeros where it has none).
+fn evaluate_at<P, const NX: usize, const NU: usize>(
+    process: &P,
+    sensors: &[&dyn DynSensor<NX>],
+    x: &[f64],
+    u: &[f64],
+    params: &Params,
+) -> Result<Vec<Evaluation>, CliError>
+where
+    P: Process<NX, NU, Params: ParamSet>,
+{
+    let xv = vector::<NX>(x)?;
+    let sp = build(&values(P::Params::FIELDS, |n, len| param(params, n, len)))?;
+    let tr = process.transition(&xv, &vector::<NU>(u)?, &sp);
+    let mut out = vec![Evaluation {
+        function: process.symbolic().name,
+        values: tr.x.iter().copied().collect(),
+        jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
+    }];
+    for s in sensors {
+        let (z, H) = s.evaluate(&xv, &values(s.fields(), |n, len| param(params, n, len)))?;
+        out.push(Evaluation {
+            function: s.symbolic().name,
+            values: z,
+            jacobians: vec![("H", H)],
+        });
+    }
+    Ok(out)
+}
+
+/// The measurements of the `#[model]` module `S`: those named in `functions`, in that order,
+/// or every one in the module's order.
+fn sensors_of<S, const NX: usize, const NU: usize>(
+    functions: Option<&[&str]>,
+) -> Vec<Box<dyn DynSensor<NX>>>
+where
+    S: ModelSpec<NX, NU>,
+{
+    let mut collect = Collect(Vec::new());
+    S::measurements(&mut collect);
+    let mut all = collect.0;
+    match functions {
+        None => all,
+        Some(names) => names
+            .iter()
+            .filter_map(|n| {
+                let i = all.iter().position(|s| s.symbolic().name == *n)?;
+                Some(all.remove(i))
+            })
+            .collect(),
+    }
+}
+
+/// A model written by hand on the `#[model]` module `S` (an error-state filter), with the
+/// measurements `functions` (`None`: all): its [`Model::evaluate`] and [`Model::param_len`],
+/// from what the module generates, as an [`EkfModel`] of it has them.
+pub(crate) struct Spec<S, const NX: usize, const NU: usize> {
+    sensors: Vec<Box<dyn DynSensor<NX>>>,
+    spec: PhantomData<S>,
+}
+
+impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Spec<S, NX, NU> {
+    /// The module's measurements `functions` (`None`: all, in its order).
+    pub(crate) fn new(functions: Option<&[&str]>) -> Self {
+        Spec {
+            sensors: sensors_of::<S, NX, NU>(functions),
+            spec: PhantomData,
+        }
+    }
+
+    fn sensors(&self) -> Vec<&dyn DynSensor<NX>> {
+        self.sensors.iter().map(|s| s.as_ref()).collect()
+    }
+
+    /// [`Model::evaluate`]: the process and the measurements at the point.
+    pub(crate) fn evaluate(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        params: &Params,
+    ) -> Result<Vec<Evaluation>, CliError> {
+        evaluate_at(&S::Process::default(), &self.sensors(), x, u, params)
+    }
+
+    /// [`Model::param_len`]: the size of a parameter of the functions (1 for any other name).
+    pub(crate) fn param_len(&self, name: &str) -> usize {
+        field_len(&fields_of::<S::Process, NX, NU>(&self.sensors()), name)
+    }
+}
+
+/// The [`Model`] methods of `explain --at` (`param_len`, `point_names`, `evaluate`) of a model
+/// written by hand on the `#[model]` module `$es` (an error-state filter), from what the module
+/// generates ([`Spec`]): its process and the measurements `$functions` (`&[…]`, by name; all of
+/// them in the module's order where none are given), at a point of its error state and input.
+macro_rules! explain_by_spec {
+    ($es:ident) => {
+        $crate::entry::explain_by_spec!($es, None);
+    };
+    ($es:ident, $functions:expr) => {
+        fn param_len(&self, name: &str) -> usize {
+            $crate::entry::Spec::<$es::Model, { $es::State::DIM }, { $es::Input::DIM }>::new(
+                $functions,
+            )
+            .param_len(name)
+        }
+
+        fn point_names(&self) -> (Vec<String>, Vec<String>) {
+            $crate::registry::layout_names::<$es::State, $es::Input>()
+        }
+
+        fn evaluate(
+            &self,
+            x: &[f64],
+            u: &[f64],
+            p: &$crate::registry::Params,
+        ) -> Result<Vec<$crate::registry::Evaluation>, $crate::CliError> {
+            $crate::entry::Spec::<$es::Model, { $es::State::DIM }, { $es::Input::DIM }>::new(
+                $functions,
+            )
+            .evaluate(x, u, p)
+        }
+    };
+}
+pub(crate) use explain_by_spec;
+
 impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<S, NX, NU> {
     fn info(&self) -> &Info {
         &self.info
@@ -531,41 +669,12 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
     }
 
     fn param_len(&self, name: &str) -> usize {
-        self.fields()
-            .iter()
-            .find(|f| f.0 == name)
-            .map_or(1, |f| f.1)
+        field_len(&self.fields(), name)
     }
 
     fn evaluate(&self, x: &[f64], u: &[f64], params: &Params) -> Result<Vec<Evaluation>, CliError> {
-        let xv = vector::<NX>(x)?;
-        let uv = vector::<NU>(u)?;
-        let dt = params
-            .get("dt")
-            .and_then(|v| v.first().copied())
-            .unwrap_or(0.0);
-        let fields = <S::Process as Process<NX, NU>>::Params::FIELDS;
-        let sp = build(&values(fields, |n, len| match n {
-            "dt" => vec![dt],
-            _ => param(params, n, len),
-        }))?;
-        let tr = self.process.transition(&xv, &uv, &sp);
-        let symbolic = &self.info.symbolic;
-        let mut out = vec![Evaluation {
-            function: symbolic.first().map_or("step", |s| s.name),
-            values: tr.x.iter().copied().collect(),
-            jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
-        }];
-        for (s, f) in self.used().iter().zip(&symbolic[1..]) {
-            let v = values(s.0.fields(), |n, len| param(params, n, len));
-            let (z, H) = s.0.evaluate(&xv, &v)?;
-            out.push(Evaluation {
-                function: f.name,
-                values: z,
-                jacobians: vec![("H", H)],
-            });
-        }
-        Ok(out)
+        let sensors: Vec<&dyn DynSensor<NX>> = self.used().iter().map(|s| s.0.as_ref()).collect();
+        evaluate_at(&self.process, &sensors, x, u, params)
     }
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
@@ -607,28 +716,23 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
         let mut ekf = Ekf::new(vector::<NX>(&x0)?, P0)?;
         let step_fields = <S::Process as Process<NX, NU>>::Params::FIELDS;
         // ANCHOR: cli_run_loop
-        let mut out = Vec::with_capacity(log.t.len());
         let at = |k: usize, e: CliError| match e {
             CliError::Run(m) => CliError::Run(format!("at t = {} s: {m}", log.t[k])),
             e => e,
         };
-        for k in 0..log.t.len() {
-            progress(k);
-            if k > 0 {
-                let dt = log.t[k] - log.t[k - 1];
-                if dt > 0.0 {
-                    let u = vector::<NU>(&log.u[k - 1])?;
-                    let sp = build(&values(step_fields, |n, len| match n {
-                        "dt" => vec![dt],
-                        _ => param(&params, n, len),
-                    }))?;
-                    match self.exact_q {
-                        None => ekf.predict(&self.process, &u, &sp, &noise),
-                        Some(q) => ekf.predict_with_q(&self.process, &u, &sp, &q(dt, &rw)),
-                    }
-                    .map_err(|e| at(k, e.into()))?;
-                }
+        let predict = |ekf: &mut Ekf<NX>, k: usize, dt: f64, u: &[f64]| {
+            let u = vector::<NU>(u)?;
+            let sp = build(&values(step_fields, |n, len| match n {
+                "dt" => vec![dt],
+                _ => param(&params, n, len),
+            }))?;
+            match self.exact_q {
+                None => ekf.predict(&self.process, &u, &sp, &noise),
+                Some(q) => ekf.predict_with_q(&self.process, &u, &sp, &q(dt, &rw)),
             }
+            .map_err(|e| at(k, e.into()))
+        };
+        let fuse = |ekf: &mut Ekf<NX>, k: usize| {
             let mut nis = Vec::with_capacity(sensors.len());
             for (j, (s, spec)) in sensors.iter().enumerate() {
                 nis.push(match &log.z[k][j] {
@@ -645,7 +749,7 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
                             v.to_vec()
                         });
                         Some(
-                            s.update(&mut ekf, z, &p, &r[j], gate.as_ref(), spec.angle)
+                            s.update(ekf, z, &p, &r[j], gate.as_ref(), spec.angle)
                                 .map_err(|e| at(k, e))?,
                         )
                     }
@@ -662,13 +766,14 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
                     .map_err(|e| at(k, e.into()))?,
                 ),
             };
-            out.push(Estimate {
+            Ok(Estimate {
                 x: ekf.state().iter().copied().collect(),
                 sigma: ekf.standard_deviations().iter().copied().collect(),
                 nis,
                 nees,
-            });
-        }
+            })
+        };
+        let out = each_row(log, &mut ekf, progress, predict, fuse)?;
         // ANCHOR_END: cli_run_loop
         Ok(out)
     }

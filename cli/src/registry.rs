@@ -281,3 +281,33 @@ pub(crate) fn columns(data: &[&str], states: &[&str]) -> Vec<String> {
         .chain(states.iter().map(|s| format!("true_{s}")))
         .collect()
 }
+
+/// A filter over `log` row by row, as every model runs: at each row after the first, `predict`
+/// over the time `dt` since the previous row (when it is positive) with that row's inputs
+/// (an input reading holds over [t, t + dt]), then `fuse` the row's samples into the row's
+/// estimate; `progress` is called with each row's index first.
+pub(crate) fn each_row<F>(
+    log: &Log,
+    filter: &mut F,
+    progress: &mut dyn FnMut(usize),
+    mut predict: impl FnMut(&mut F, usize, f64, &[f64]) -> Result<(), CliError>,
+    mut fuse: impl FnMut(&mut F, usize) -> Result<Estimate, CliError>,
+) -> Result<Vec<Estimate>, CliError> {
+    let mut out = Vec::with_capacity(log.t.len());
+    for k in 0..log.t.len() {
+        progress(k);
+        if k > 0 {
+            let dt = log.t[k] - log.t[k - 1];
+            if dt > 0.0 {
+                predict(filter, k, dt, &log.u[k - 1])?;
+            }
+        }
+        out.push(fuse(filter, k)?);
+    }
+    Ok(out)
+}
+
+/// The error `e` of the filter of model `name` at row `k` of `log`.
+pub(crate) fn at_row(name: &str, log: &Log, k: usize, e: impl std::fmt::Display) -> CliError {
+    CliError::Run(format!("{name} at t = {} s: {e}", log.t[k]))
+}

@@ -14,12 +14,11 @@
 #![allow(non_snake_case)]
 
 use estimator_core::nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
-use estimator_core::{Measurement, Process};
 use estimator_models::ahrs::{self, error_state as es};
 
+use crate::entry::explain_by_spec;
 use crate::registry::{
-    layout_names, param, rows, steps, vars, vector, Estimate, Evaluation, Info, Log, Model, Params,
-    SensorInfo, Sim, SimOptions, Var,
+    at_row, each_row, steps, vars, Estimate, Info, Log, Model, SensorInfo, Sim, SimOptions, Var,
 };
 use crate::tuning::{typed_tuning, Tuning};
 use crate::CliError;
@@ -121,55 +120,8 @@ impl Model for Ahrs {
         AhrsTuning::default().to_tuning()
     }
 
-    fn param_len(&self, name: &str) -> usize {
-        match name {
-            "r" => 9,
-            "w" | "g_n" | "m_n" | "m_b" => 3,
-            _ => 1,
-        }
-    }
-
-    fn point_names(&self) -> (Vec<String>, Vec<String>) {
-        layout_names::<es::State, es::Input>()
-    }
-
-    fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
-        let xv = vector::<6>(x)?;
-        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
-        let r = Matrix3::from_row_slice(&param(p, "r", 9));
-        let dt = param(p, "dt", 1)[0];
-        let tr = es::Step.transition(&xv, &vector::<3>(u)?, &es::StepParams { w: v3("w"), dt });
-        let acc = es::Accelerometer.observe(&xv, &es::AccelerometerParams { r, g_n: v3("g_n") });
-        let mag = es::Magnetometer.observe(&xv, &es::MagnetometerParams { r, m_n: v3("m_n") });
-        let head = es::MagHeading.observe(&xv, &es::MagHeadingParams { r, m_b: v3("m_b") });
-        let eval = |function, values: Vec<f64>, jacobians| Evaluation {
-            function,
-            values,
-            jacobians,
-        };
-        Ok(vec![
-            eval(
-                "step",
-                tr.x.iter().copied().collect(),
-                vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
-            ),
-            eval(
-                "accelerometer",
-                acc.z.iter().copied().collect(),
-                vec![("H", rows(&acc.H))],
-            ),
-            eval(
-                "magnetometer",
-                mag.z.iter().copied().collect(),
-                vec![("H", rows(&mag.H))],
-            ),
-            eval(
-                "mag_heading",
-                head.z.iter().copied().collect(),
-                vec![("H", rows(&head.H))],
-            ),
-        ])
-    }
+    // The accelerometer and the two forms of the magnetometer.
+    explain_by_spec!(es, Some(&["accelerometer", "magnetometer", "mag_heading"]));
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
         let mut cfg = sim_config();
@@ -227,9 +179,7 @@ impl Model for Ahrs {
                     .into(),
             ));
         };
-        let at = |k: usize, e: estimator_core::Error| {
-            CliError::Run(format!("ahrs at t = {} s: {e}", log.t[k]))
-        };
+        let at = |k: usize, e: estimator_core::Error| at_row(self.info().name, log, k, e);
         let field = Vector3::from(t.field);
         let q0 = ahrs::attitude_from_acc_mag(
             &Vector3::from_column_slice(f0),
@@ -244,17 +194,12 @@ impl Model for Ahrs {
             )
         })?;
         let mut filter = ahrs::Ahrs::new(q0, Vector3::zeros(), field, cfg).map_err(|e| at(0, e))?;
-        let mut out = Vec::with_capacity(log.t.len());
-        for k in 0..log.t.len() {
-            progress(k);
-            if k > 0 {
-                let dt = log.t[k] - log.t[k - 1];
-                if dt > 0.0 {
-                    filter
-                        .predict(&Vector3::from_column_slice(&log.u[k - 1]), dt)
-                        .map_err(|e| at(k, e))?;
-                }
-            }
+        let predict = |filter: &mut ahrs::Ahrs, k: usize, dt: f64, u: &[f64]| {
+            filter
+                .predict(&Vector3::from_column_slice(u), dt)
+                .map_err(|e| at(k, e))
+        };
+        let fuse = |filter: &mut ahrs::Ahrs, k: usize| {
             let mut nis = vec![None, None];
             if let Some(f) = &log.z[k][0] {
                 let nu = filter
@@ -287,7 +232,7 @@ impl Model for Ahrs {
                     )
                 }
             };
-            out.push(Estimate {
+            Ok(Estimate {
                 x: euler.iter().chain(b.iter()).copied().collect(),
                 sigma: (0..3)
                     .map(|i| Pe[(i, i)].max(0.0).sqrt())
@@ -295,9 +240,9 @@ impl Model for Ahrs {
                     .collect(),
                 nis,
                 nees,
-            });
-        }
-        Ok(out)
+            })
+        };
+        each_row(log, &mut filter, progress, predict, fuse)
     }
 }
 

@@ -12,98 +12,67 @@
 
 use estimator_core::nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use estimator_core::noise::{AngleRandomWalk, GaussMarkov, VelocityRandomWalk};
-use estimator_core::{Gated, Measurement, Process};
+use estimator_core::Gated;
 use estimator_models::strapdown::{self, error_state as es, ImuNoise, Nominal, Switches};
 
+use crate::entry::explain_by_spec;
 use crate::registry::{
-    layout_names, param, rows, steps, vars, vector, Estimate, Evaluation, Info, Log, Model, Params,
-    SensorInfo, Sim, SimOptions,
+    at_row, each_row, steps, vars, Estimate, Info, Log, Model, SensorInfo, Sim, SimOptions, Var,
 };
-use crate::tuning::{typed_tuning, Tuning};
+use crate::tuning::{typed_tuning, Key, Tuning};
 use crate::CliError;
 
 /// The strapdown INS model.
 pub struct Strapdown;
 
-/// The strapdown step's parameters `$module::StepParams` from `estimator explain --at`'s
-/// parameter lookups (`$s` a scalar, `$v3` a 3-vector, `$c` the rotation): the INS models
-/// (`strapdown`, `lever-arm`, `tight`) share the strapdown process and so its parameters.
-macro_rules! strapdown_step_params {
-    ($module:ident, $s:ident, $v3:ident, $c:expr) => {
-        $module::StepParams {
-            dt: $s("dt"),
-            n: estimator_models::strapdown::error_state::StepNominal {
-                lat: $s("lat"),
-                h: $s("h"),
-                rm: $s("rm"),
-                rn: $s("rn"),
-                v: $v3("v"),
-                c: $c,
-                f: $v3("f"),
-                earth: $s("earth"),
-                transport: $s("transport"),
-                coriolis: $s("coriolis"),
-                phi_a: $s("phi_a"),
-                phi_g: $s("phi_g"),
-            },
-        }
-    };
-}
-pub(crate) use strapdown_step_params;
-
-/// `estimator explain --at` for a loosely coupled INS model `$module` with `$n` error states:
-/// the step with F and G and the GNSS position and velocity with their H.
-macro_rules! loosely_coupled_evaluate {
-    ($module:ident, $n:literal, $x:expr, $u:expr, $p:expr) => {{
-        use $module as es;
-        let p = $p;
-        let xv = vector::<$n>($x)?;
-        let s = |name: &str| param(p, name, 1)[0];
-        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
-        let c = Matrix3::from_row_slice(&param(p, "c", 9));
-        let sp = crate::registry_ins::strapdown_step_params!(es, s, v3, c);
-        let tr = es::Step.transition(&xv, &vector::<6>($u)?, &sp);
-        let pos = es::Position.observe(
-            &xv,
-            &es::PositionParams {
-                c,
-                lever: v3("lever"),
-            },
-        );
-        let vel = es::Velocity.observe(
-            &xv,
-            &es::VelocityParams {
-                c,
-                w: v3("w"),
-                w_in: v3("w_in"),
-                lever: v3("lever"),
-            },
-        );
-        Ok::<Vec<Evaluation>, CliError>(vec![
-            Evaluation {
-                function: "step",
-                values: tr.x.iter().copied().collect(),
-                jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
-            },
-            Evaluation {
-                function: "position",
-                values: pos.z.iter().copied().collect(),
-                jacobians: vec![("H", rows(&pos.H))],
-            },
-            Evaluation {
-                function: "velocity",
-                values: vel.z.iter().copied().collect(),
-                jacobians: vec![("H", rows(&vel.H))],
-            },
-        ])
-    }};
-}
-pub(crate) use loosely_coupled_evaluate;
-
 pub(crate) const STATES: [&str; 15] = [
     "n", "e", "d", "vn", "ve", "vd", "roll", "pitch", "yaw", "bax", "bay", "baz", "bgx", "bgy",
     "bgz",
 ];
+
+/// The units of the log's 15 strapdown values ([`STATES`]).
+const UNITS: [&str; 15] = [
+    "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "m/s²", "m/s²", "m/s²", "rad/s",
+    "rad/s", "rad/s",
+];
+
+/// The states of an INS: the strapdown 15, then `more` in `units`.
+pub(crate) fn ins_states(more: &[&str], units: &[&'static str]) -> Vec<Var> {
+    let mut states = vars(&STATES, &UNITS);
+    states.extend(vars(more, units));
+    states
+}
+
+/// The IMU, the input of every INS.
+pub(crate) fn imu_inputs() -> Vec<Var> {
+    vars(
+        &["fx", "fy", "fz", "wx", "wy", "wz"],
+        &["m/s²", "m/s²", "m/s²", "rad/s", "rad/s", "rad/s"],
+    )
+}
+
+/// The GNSS antenna position and velocity fixes of the loosely coupled INS.
+pub(crate) fn fix_sensors() -> Vec<SensorInfo> {
+    vec![
+        SensorInfo {
+            function: "position",
+            columns: vars(&["gnss_lat", "gnss_lon", "gnss_h"], &["rad", "rad", "m"]),
+            extra: vec![],
+        },
+        SensorInfo {
+            function: "velocity",
+            columns: vars(&["gnss_vn", "gnss_ve", "gnss_vd"], &["m/s"; 3]),
+            extra: vec![],
+        },
+    ]
+}
+
+/// The tuning of an INS: the keys the three share, then `more`.
+pub(crate) fn ins_tuning(more: impl IntoIterator<Item = Vec<Key>>) -> Tuning {
+    let mut keys = InsTuning::default().keys();
+    keys.extend(more.into_iter().flatten());
+    Tuning::from_keys(keys)
+}
 
 fn info() -> &'static Info {
     static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
@@ -112,29 +81,9 @@ fn info() -> &'static Info {
         description: "strapdown INS, 15-state error-state EKF (position, velocity, attitude, \
                       accelerometer and gyro biases) with the IMU as input and GNSS antenna \
                       position and velocity fixes (1 Hz) through the lever arm",
-        states: vars(
-            &STATES,
-            &[
-                "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "m/s²", "m/s²", "m/s²",
-                "rad/s", "rad/s", "rad/s",
-            ],
-        ),
-        inputs: vars(
-            &["fx", "fy", "fz", "wx", "wy", "wz"],
-            &["m/s²", "m/s²", "m/s²", "rad/s", "rad/s", "rad/s"],
-        ),
-        sensors: vec![
-            SensorInfo {
-                function: "position",
-                columns: vars(&["gnss_lat", "gnss_lon", "gnss_h"], &["rad", "rad", "m"]),
-                extra: vec![],
-            },
-            SensorInfo {
-                function: "velocity",
-                columns: vars(&["gnss_vn", "gnss_ve", "gnss_vd"], &["m/s"; 3]),
-                extra: vec![],
-            },
-        ],
+        states: ins_states(&[], &[]),
+        inputs: imu_inputs(),
+        sensors: fix_sensors(),
         symbolic: es::SYMBOLIC.to_vec(),
     })
 }
@@ -382,31 +331,10 @@ impl Model for Strapdown {
     }
 
     fn tuning(&self) -> Tuning {
-        Tuning::from_keys(
-            [
-                InsTuning::default().keys(),
-                FixTuning::default().keys(),
-                LeverTuning::default().keys(),
-            ]
-            .concat(),
-        )
+        ins_tuning([FixTuning::default().keys(), LeverTuning::default().keys()])
     }
 
-    fn param_len(&self, name: &str) -> usize {
-        match name {
-            "c" => 9,
-            "v" | "f" | "lever" | "w" | "w_in" => 3,
-            _ => 1,
-        }
-    }
-
-    fn point_names(&self) -> (Vec<String>, Vec<String>) {
-        layout_names::<es::State, es::Input>()
-    }
-
-    fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
-        loosely_coupled_evaluate!(es, 15, x, u, p)
-    }
+    explain_by_spec!(es);
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
         simulate(opts, false)
@@ -424,62 +352,141 @@ impl Model for Strapdown {
         let lever = Vector3::from(LeverTuning::from_tuning(tuning)?.lever);
         let (Rp, Rv) = FixTuning::from_tuning(tuning)?.r();
         let gate = tuning.gate()?;
-        let at = |k: usize, e: estimator_core::Error| {
-            CliError::Run(format!("strapdown at t = {} s: {e}", log.t[k]))
+        let name = self.info().name;
+        let ins = strapdown::Ins::new(x0, sigmas, noise, Switches::ALL)
+            .map_err(|e| at_row(name, log, 0, e))?;
+        let fuse = |ins: &mut strapdown::Ins, k: usize| {
+            fuse_fixes(
+                ins,
+                &log.z[k],
+                [
+                    &|ins, z| ins.update_position(z, &Rp, &lever, gate.as_ref()),
+                    &|ins, z| ins.update_velocity(z, &Rv, &lever, gate.as_ref()),
+                ],
+            )
+            .map_err(|e| at_row(name, log, k, e))
         };
-        let mut ins =
-            strapdown::Ins::new(x0, sigmas, noise, Switches::ALL).map_err(|e| at(0, e))?;
-        let outcome = |g: Gated<3>| (g.innovation().nis, !g.is_accepted());
-        let mut out = Vec::with_capacity(log.t.len());
-        for k in 0..log.t.len() {
-            progress(k);
-            if k > 0 {
-                let dt = log.t[k] - log.t[k - 1];
-                if dt > 0.0 {
-                    let u = &log.u[k - 1];
-                    ins.predict(
-                        &Vector3::from_column_slice(&u[..3]),
-                        &Vector3::from_column_slice(&u[3..6]),
-                        dt,
-                    )
-                    .map_err(|e| at(k, e))?;
-                }
-            }
-            let mut nis = vec![None, None];
-            if let Some(z) = &log.z[k][0] {
-                let g = ins
-                    .update_position(&Vector3::from_column_slice(z), &Rp, &lever, gate.as_ref())
-                    .map_err(|e| at(k, e))?;
-                nis[0] = Some(outcome(g));
-            }
-            if let Some(z) = &log.z[k][1] {
-                let g = ins
-                    .update_velocity(&Vector3::from_column_slice(z), &Rv, &lever, gate.as_ref())
-                    .map_err(|e| at(k, e))?;
-                nis[1] = Some(outcome(g));
-            }
-            let n = *ins.nominal();
-            let P = *ins.covariance();
-            let nees = match &log.truth {
-                None => None,
-                Some(truth) => {
-                    let e = ins.error_against(&nominal_of(&o, &truth[k]));
-                    Some(
-                        estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
-                            .map_err(|e| at(k, e))?,
-                    )
-                }
-            };
-            let sigma = ins_sigma(&P, &n.q);
-            out.push(Estimate {
-                x: truth_row(&o, &n),
-                sigma,
-                nis,
-                nees,
-            });
-        }
-        Ok(out)
+        let error = |ins: &strapdown::Ins, n: &Nominal, _: &[f64]| ins.error_against(n);
+        run_ins(name, log, progress, &o, ins, fuse, error, |_| vec![])
     }
+}
+
+/// What running an INS needs of its filter, whose error state (`N` components) starts with the
+/// strapdown 15: the strapdown, lever-arm and tight INS.
+pub(crate) trait InsFilter<const N: usize> {
+    /// The nominal state.
+    fn nominal(&self) -> &Nominal;
+    /// The error covariance P.
+    fn covariance(&self) -> &SMatrix<f64, N, N>;
+    /// The step over `dt` with the accelerometer `f` and gyro `w` readings.
+    fn predict(
+        &mut self,
+        f: &Vector3<f64>,
+        w: &Vector3<f64>,
+        dt: f64,
+    ) -> estimator_core::Result<()>;
+}
+
+/// [`InsFilter`] for an INS type of `estimator_models` with `$n` error states.
+macro_rules! ins_filter {
+    ($ty:ty, $n:expr) => {
+        impl $crate::registry_ins::InsFilter<{ $n }> for $ty {
+            fn nominal(&self) -> &estimator_models::strapdown::Nominal {
+                <$ty>::nominal(self)
+            }
+            fn covariance(&self) -> &estimator_core::nalgebra::SMatrix<f64, { $n }, { $n }> {
+                <$ty>::covariance(self)
+            }
+            fn predict(
+                &mut self,
+                f: &estimator_core::nalgebra::Vector3<f64>,
+                w: &estimator_core::nalgebra::Vector3<f64>,
+                dt: f64,
+            ) -> estimator_core::Result<()> {
+                <$ty>::predict(self, f, w, dt)
+            }
+        }
+    };
+}
+pub(crate) use ins_filter;
+
+ins_filter!(strapdown::Ins, es::State::DIM);
+
+/// The NIS of a GNSS update and whether the gate rejected it.
+pub(crate) fn outcome<const M: usize>(g: Gated<M>) -> (f64, bool) {
+    (g.innovation().nis, !g.is_accepted())
+}
+
+/// A GNSS fix update of a loosely coupled INS `F` with the fix z.
+pub(crate) type FixUpdate<'a, F> =
+    &'a dyn Fn(&mut F, &Vector3<f64>) -> estimator_core::Result<Gated<3>>;
+
+/// The GNSS position and velocity fixes of a row (`z`), each fused by its update where the
+/// row has it: their NIS and whether the gate rejected them.
+pub(crate) fn fuse_fixes<F>(
+    ins: &mut F,
+    z: &[Option<Vec<f64>>],
+    updates: [FixUpdate<'_, F>; 2],
+) -> estimator_core::Result<Vec<Option<(f64, bool)>>> {
+    let mut nis = vec![None, None];
+    for (j, update) in updates.into_iter().enumerate() {
+        if let Some(z) = &z[j] {
+            nis[j] = Some(outcome(update(ins, &Vector3::from_column_slice(z))?));
+        }
+    }
+    Ok(nis)
+}
+
+/// The INS `ins` of model `name` over `log` ([`each_row`]): each row's IMU reading predicts,
+/// `fuse` fuses the row's GNSS samples (their NIS and whether the gate rejected them). A row's
+/// estimate is the nominal state's 15 values ([`truth_row`] about the origin `o`), then
+/// `more` of the filter, with σ of P ([`ins_sigma`]) and the NEES of `error` (of the filter
+/// against the true nominal state and the truth's other values) against P.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_ins<F: InsFilter<N>, const N: usize>(
+    name: &str,
+    log: &Log,
+    progress: &mut dyn FnMut(usize),
+    o: &Nominal,
+    mut ins: F,
+    mut fuse: impl FnMut(&mut F, usize) -> Result<Vec<Option<(f64, bool)>>, CliError>,
+    error: impl Fn(&F, &Nominal, &[f64]) -> SVector<f64, N>,
+    more: impl Fn(&F) -> Vec<f64>,
+) -> Result<Vec<Estimate>, CliError> {
+    let at = |k: usize, e: estimator_core::Error| at_row(name, log, k, e);
+    let predict = |ins: &mut F, k: usize, dt: f64, u: &[f64]| {
+        ins.predict(
+            &Vector3::from_column_slice(&u[..3]),
+            &Vector3::from_column_slice(&u[3..6]),
+            dt,
+        )
+        .map_err(|e| at(k, e))
+    };
+    let row = |ins: &mut F, k: usize| {
+        let nis = fuse(ins, k)?;
+        let n = *ins.nominal();
+        let P = *ins.covariance();
+        let nees = match &log.truth {
+            None => None,
+            Some(truth) => {
+                let (x, rest) = truth[k].split_at(STATES.len());
+                let e = error(ins, &nominal_of(o, x), rest);
+                Some(
+                    estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
+                        .map_err(|e| at(k, e))?,
+                )
+            }
+        };
+        let mut x = truth_row(o, &n);
+        x.extend(more(ins));
+        Ok(Estimate {
+            x,
+            sigma: ins_sigma(&P, &n.q),
+            nis,
+            nees,
+        })
+    };
+    each_row(log, &mut ins, progress, predict, row)
 }
 
 /// A strapdown log: IMU, GNSS, the truth; with `lever`, the true lever arm as three more

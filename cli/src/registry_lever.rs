@@ -10,18 +10,15 @@
 
 use std::fmt::Write;
 
-use estimator_core::nalgebra::{Matrix3, SVector, Vector3};
-use estimator_core::{Gated, Measurement, Process};
+use estimator_core::nalgebra::Vector3;
 use estimator_models::lever_arm::{self, error_state as es};
-use estimator_models::strapdown::{self, Switches};
+use estimator_models::strapdown::{self, Nominal, Switches};
 
-use crate::registry::{
-    layout_names, param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params,
-    SensorInfo, Sim, SimOptions,
-};
+use crate::entry::explain_by_spec;
+use crate::registry::{at_row, Estimate, Info, Log, Model, Sim, SimOptions};
 use crate::registry_ins::{
-    imu_noise, initial_sigmas, ins_sigma, nominal_of, origin, start, truth_row, FixTuning,
-    InsTuning, LEVER, STATES,
+    fix_sensors, fuse_fixes, imu_inputs, imu_noise, initial_sigmas, ins_filter, ins_states,
+    ins_tuning, origin, run_ins, start, FixTuning, InsTuning, LEVER,
 };
 use crate::tuning::{typed_tuning, Tuning};
 use crate::CliError;
@@ -63,42 +60,20 @@ impl Default for LeverArmTuning {
 
 fn info() -> &'static Info {
     static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
-    INFO.get_or_init(|| {
-        let mut names: Vec<&str> = STATES.to_vec();
-        names.extend(LEVER);
-        Info {
-            name: "lever-arm",
-            description: "strapdown INS with the lever arm estimated, 18-state error-state EKF \
-                          (the strapdown 15 and the IMU-to-antenna lever arm in the body \
-                          frame) with the IMU as input and GNSS antenna position and velocity \
-                          fixes (1 Hz); simulated on a figure-of-eight",
-            states: vars(
-                &names,
-                &[
-                    "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "m/s²", "m/s²",
-                    "m/s²", "rad/s", "rad/s", "rad/s", "m", "m", "m",
-                ],
-            ),
-            inputs: vars(
-                &["fx", "fy", "fz", "wx", "wy", "wz"],
-                &["m/s²", "m/s²", "m/s²", "rad/s", "rad/s", "rad/s"],
-            ),
-            sensors: vec![
-                SensorInfo {
-                    function: "position",
-                    columns: vars(&["gnss_lat", "gnss_lon", "gnss_h"], &["rad", "rad", "m"]),
-                    extra: vec![],
-                },
-                SensorInfo {
-                    function: "velocity",
-                    columns: vars(&["gnss_vn", "gnss_ve", "gnss_vd"], &["m/s"; 3]),
-                    extra: vec![],
-                },
-            ],
-            symbolic: es::SYMBOLIC.to_vec(),
-        }
+    INFO.get_or_init(|| Info {
+        name: "lever-arm",
+        description: "strapdown INS with the lever arm estimated, 18-state error-state EKF \
+                      (the strapdown 15 and the IMU-to-antenna lever arm in the body \
+                      frame) with the IMU as input and GNSS antenna position and velocity \
+                      fixes (1 Hz); simulated on a figure-of-eight",
+        states: ins_states(&LEVER, &["m"; 3]),
+        inputs: imu_inputs(),
+        sensors: fix_sensors(),
+        symbolic: es::SYMBOLIC.to_vec(),
     })
 }
+
+ins_filter!(lever_arm::Ins, es::State::DIM);
 
 impl Model for LeverArm {
     fn info(&self) -> &Info {
@@ -106,31 +81,13 @@ impl Model for LeverArm {
     }
 
     fn tuning(&self) -> Tuning {
-        Tuning::from_keys(
-            [
-                InsTuning::default().keys(),
-                LeverArmTuning::default().keys(),
-                FixTuning::default().keys(),
-            ]
-            .concat(),
-        )
+        ins_tuning([
+            LeverArmTuning::default().keys(),
+            FixTuning::default().keys(),
+        ])
     }
 
-    fn param_len(&self, name: &str) -> usize {
-        match name {
-            "c" => 9,
-            "v" | "f" | "lever" | "w" | "w_in" => 3,
-            _ => 1,
-        }
-    }
-
-    fn point_names(&self) -> (Vec<String>, Vec<String>) {
-        layout_names::<es::State, es::Input>()
-    }
-
-    fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
-        crate::registry_ins::loosely_coupled_evaluate!(es, 18, x, u, p)
-    }
+    explain_by_spec!(es);
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
         crate::registry_ins::simulate(opts, true)
@@ -155,71 +112,34 @@ impl Model for LeverArm {
         }
         let (Rp, Rv) = FixTuning::from_tuning(tuning)?.r();
         let gate = tuning.gate()?;
-        let at = |k: usize, e: estimator_core::Error| {
-            CliError::Run(format!("lever-arm at t = {} s: {e}", log.t[k]))
+        let name = self.info().name;
+        let ins = lever_arm::Ins::new(x0, lever0, sigmas, noise, walk, Switches::ALL)
+            .map_err(|e| at_row(name, log, 0, e))?;
+        let fuse = |ins: &mut lever_arm::Ins, k: usize| {
+            fuse_fixes(
+                ins,
+                &log.z[k],
+                [
+                    &|ins, z| ins.update_position(z, &Rp, gate.as_ref()),
+                    &|ins, z| ins.update_velocity(z, &Rv, gate.as_ref()),
+                ],
+            )
+            .map_err(|e| at_row(name, log, k, e))
         };
-        let mut ins = lever_arm::Ins::new(x0, lever0, sigmas, noise, walk, Switches::ALL)
-            .map_err(|e| at(0, e))?;
-        let outcome = |g: Gated<3>| (g.innovation().nis, !g.is_accepted());
-        let mut out = Vec::with_capacity(log.t.len());
-        for k in 0..log.t.len() {
-            progress(k);
-            if k > 0 {
-                let dt = log.t[k] - log.t[k - 1];
-                if dt > 0.0 {
-                    let u = &log.u[k - 1];
-                    ins.predict(
-                        &Vector3::from_column_slice(&u[..3]),
-                        &Vector3::from_column_slice(&u[3..6]),
-                        dt,
-                    )
-                    .map_err(|e| at(k, e))?;
-                }
-            }
-            let mut nis = vec![None, None];
-            if let Some(z) = &log.z[k][0] {
-                let g = ins
-                    .update_position(&Vector3::from_column_slice(z), &Rp, gate.as_ref())
-                    .map_err(|e| at(k, e))?;
-                nis[0] = Some(outcome(g));
-            }
-            if let Some(z) = &log.z[k][1] {
-                let g = ins
-                    .update_velocity(&Vector3::from_column_slice(z), &Rv, gate.as_ref())
-                    .map_err(|e| at(k, e))?;
-                nis[1] = Some(outcome(g));
-            }
-            let n = *ins.nominal();
-            let P = *ins.covariance();
-            let nees = match &log.truth {
-                None => None,
-                Some(truth) => {
-                    let (x, lever) = truth[k].split_at(STATES.len());
-                    let e =
-                        ins.error_against(&nominal_of(&o, x), &Vector3::from_column_slice(lever));
-                    Some(
-                        estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
-                            .map_err(|e| at(k, e))?,
-                    )
-                }
-            };
-            let sigma = ins_sigma(&P, &n.q);
-            let mut x = truth_row(&o, &n);
-            x.extend(ins.lever().iter());
-            out.push(Estimate {
-                x,
-                sigma,
-                nis,
-                nees,
-            });
-        }
-        Ok(out)
+        let error = |ins: &lever_arm::Ins, n: &Nominal, lever: &[f64]| {
+            ins.error_against(n, &Vector3::from_column_slice(lever))
+        };
+        let lever = |ins: &lever_arm::Ins| ins.lever().iter().copied().collect();
+        run_ins(name, log, progress, &o, ins, fuse, error, lever)
     }
 
     fn report(&self, last: &Estimate) -> Option<String> {
         let mut s = String::from("estimated lever arm (body frame, IMU to antenna):");
         for (i, name) in LEVER.iter().enumerate() {
-            let (v, sg) = (last.x.get(15 + i)?, last.sigma.get(15 + i)?);
+            let (v, sg) = (
+                last.x.get(es::State::DL + i)?,
+                last.sigma.get(es::State::DL + i)?,
+            );
             let _ = write!(s, " {name} = {v:.4} ± {sg:.4} m");
             if i < 2 {
                 s.push(',');

@@ -21,20 +21,17 @@
 //! [`TightIns::error_against`] against the 17×17 P.
 #![allow(non_snake_case)]
 
-use estimator_core::nalgebra::{Matrix3, SVector, Vector3};
-use estimator_core::{Gated, Measurement, Process};
+use estimator_core::nalgebra::Vector3;
 use estimator_models::gnss::geodesy::geodetic_to_ecef;
 use estimator_models::gnss::geodesy::Geodetic;
 use estimator_models::lever_arm::tight::{self, error_state as es, PseudorangeSim, TightIns};
 use estimator_models::strapdown::{self, Nominal, Switches};
 
-use crate::registry::{
-    layout_names, param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params,
-    SensorInfo, Sim, SimOptions,
-};
+use crate::entry::explain_by_spec;
+use crate::registry::{at_row, vars, Estimate, Info, Log, Model, SensorInfo, Sim, SimOptions};
 use crate::registry_ins::{
-    imu_noise, initial_sigmas, ins_sigma, nominal_of, origin, sim_config, start, truth_row,
-    InsTuning, LeverTuning, STATES,
+    imu_inputs, imu_noise, initial_sigmas, ins_filter, ins_states, ins_tuning, origin, outcome,
+    run_ins, sim_config, start, truth_row, InsTuning, LeverTuning, STATES,
 };
 use crate::tuning::{typed_tuning, Tuning};
 use crate::CliError;
@@ -84,36 +81,25 @@ const PSEUDORANGE_STREAM: u64 = 0x7469_6768_7450_5253;
 
 fn info() -> &'static Info {
     static INFO: std::sync::OnceLock<Info> = std::sync::OnceLock::new();
-    INFO.get_or_init(|| {
-        let mut names: Vec<&str> = STATES.to_vec();
-        names.extend(CLOCK);
-        Info {
-            name: "tight",
-            description: "tightly coupled GNSS/INS, 17-state error-state EKF (the strapdown 15 \
-                          and the receiver clock bias and drift) with the IMU as input and raw \
-                          pseudoranges (1 Hz): one row per satellite and epoch with the \
-                          satellite's ECEF position and velocity at the receive time; the \
-                          filter applies the travel time and the Sagnac correction",
-            states: vars(
-                &names,
-                &[
-                    "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "m/s²", "m/s²",
-                    "m/s²", "rad/s", "rad/s", "rad/s", "m", "m/s",
-                ],
-            ),
-            inputs: vars(
-                &["fx", "fy", "fz", "wx", "wy", "wz"],
-                &["m/s²", "m/s²", "m/s²", "rad/s", "rad/s", "rad/s"],
-            ),
-            sensors: vec![SensorInfo {
-                function: "pseudorange",
-                columns: vars(&["pseudorange"], &["m"]),
-                extra: vars(&SAT, &["m", "m", "m", "m/s", "m/s", "m/s"]),
-            }],
-            symbolic: es::SYMBOLIC.to_vec(),
-        }
+    INFO.get_or_init(|| Info {
+        name: "tight",
+        description: "tightly coupled GNSS/INS, 17-state error-state EKF (the strapdown 15 \
+                      and the receiver clock bias and drift) with the IMU as input and raw \
+                      pseudoranges (1 Hz): one row per satellite and epoch with the \
+                      satellite's ECEF position and velocity at the receive time; the \
+                      filter applies the travel time and the Sagnac correction",
+        states: ins_states(&CLOCK, &["m", "m/s"]),
+        inputs: imu_inputs(),
+        sensors: vec![SensorInfo {
+            function: "pseudorange",
+            columns: vars(&["pseudorange"], &["m"]),
+            extra: vars(&SAT, &["m", "m", "m", "m/s", "m/s", "m/s"]),
+        }],
+        symbolic: es::SYMBOLIC.to_vec(),
     })
 }
+
+ins_filter!(TightIns, es::State::DIM);
 
 impl Model for Tight {
     fn info(&self) -> &Info {
@@ -122,60 +108,10 @@ impl Model for Tight {
 
     fn tuning(&self) -> Tuning {
         // The fixes' σ are not this filter's; the pseudorange's σ is.
-        Tuning::from_keys(
-            [
-                InsTuning::default().keys(),
-                ClockTuning::default().keys(),
-                LeverTuning::default().keys(),
-            ]
-            .concat(),
-        )
+        ins_tuning([ClockTuning::default().keys(), LeverTuning::default().keys()])
     }
 
-    fn param_len(&self, name: &str) -> usize {
-        match name {
-            "c" | "c_en" => 9,
-            "v" | "f" | "lever" | "r_ant" | "sat" => 3,
-            _ => 1,
-        }
-    }
-
-    fn point_names(&self) -> (Vec<String>, Vec<String>) {
-        layout_names::<es::State, es::Input>()
-    }
-
-    fn evaluate(&self, x: &[f64], u: &[f64], p: &Params) -> Result<Vec<Evaluation>, CliError> {
-        let xv = vector::<17>(x)?;
-        let s = |name: &str| param(p, name, 1)[0];
-        let v3 = |name: &str| Vector3::from_column_slice(&param(p, name, 3));
-        let m3 = |name: &str| Matrix3::from_row_slice(&param(p, name, 9));
-        let c = m3("c");
-        let sp = crate::registry_ins::strapdown_step_params!(es, s, v3, c);
-        let tr = es::Step.transition(&xv, &vector::<6>(u)?, &sp);
-        let pr = es::Pseudorange.observe(
-            &xv,
-            &es::PseudorangeParams {
-                r_ant: v3("r_ant"),
-                c_en: m3("c_en"),
-                c,
-                lever: v3("lever"),
-                sat: v3("sat"),
-                b: s("b"),
-            },
-        );
-        Ok(vec![
-            Evaluation {
-                function: "step",
-                values: tr.x.iter().copied().collect(),
-                jacobians: vec![("F", rows(&tr.F)), ("G", rows(&tr.G))],
-            },
-            Evaluation {
-                function: "pseudorange",
-                values: pr.z.iter().copied().collect(),
-                jacobians: vec![("H", rows(&pr.H))],
-            },
-        ])
-    }
+    explain_by_spec!(es);
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
         use rand::SeedableRng;
@@ -245,70 +181,35 @@ impl Model for Tight {
             )));
         }
         let gate = tuning.gate()?;
-        let at = |k: usize, e: estimator_core::Error| {
-            CliError::Run(format!("tight at t = {} s: {e}", log.t[k]))
-        };
-        let mut ins =
-            TightIns::new(x0, clock0, sigmas, noise, Switches::ALL).map_err(|e| at(0, e))?;
-        let outcome = |g: Gated<1>| (g.innovation().nis, !g.is_accepted());
-        let mut out = Vec::with_capacity(log.t.len());
-        for k in 0..log.t.len() {
-            progress(k);
-            if k > 0 {
-                let dt = log.t[k] - log.t[k - 1];
-                if dt > 0.0 {
-                    let u = &log.u[k - 1];
-                    ins.predict(
-                        &Vector3::from_column_slice(&u[..3]),
-                        &Vector3::from_column_slice(&u[3..6]),
-                        dt,
-                    )
-                    .map_err(|e| at(k, e))?;
-                }
-            }
-            let mut nis = vec![None];
-            if let Some(z) = &log.z[k][0] {
-                let (rho, sat) = (z[0], &z[1..]);
-                let s = Vector3::new(sat[0], sat[1], sat[2]);
-                let sv = Vector3::new(sat[3], sat[4], sat[5]);
-                check_satellite(&s, &ins)
-                    .map_err(|m| CliError::Run(format!("tight at t = {} s: {m}", log.t[k])))?;
-                let g = ins
-                    .update_pseudorange_from(
-                        |tau| Some(s - sv * tau),
-                        rho,
-                        sigma,
-                        &lever,
-                        gate.as_ref(),
-                    )
-                    .map_err(|e| at(k, e))?;
-                nis[0] = Some(outcome(g));
-            }
-            let n = *ins.nominal();
-            let P = *ins.covariance();
-            let nees = match &log.truth {
-                None => None,
-                Some(truth) => {
-                    let (x, clock) = truth[k].split_at(STATES.len());
-                    let e = ins.error_against(&nominal_of(&o, x), (clock[0], clock[1]));
-                    Some(
-                        estimator_core::consistency::nees(&e, &SVector::zeros(), &P)
-                            .map_err(|e| at(k, e))?,
-                    )
-                }
+        let name = self.info().name;
+        let ins = TightIns::new(x0, clock0, sigmas, noise, Switches::ALL)
+            .map_err(|e| at_row(name, log, 0, e))?;
+        let fuse = |ins: &mut TightIns, k: usize| {
+            let Some(z) = &log.z[k][0] else {
+                return Ok(vec![None]);
             };
-            let sigma = ins_sigma(&P, &n.q);
-            let mut x = truth_row(&o, &n);
+            let (rho, sat) = (z[0], &z[1..]);
+            let s = Vector3::new(sat[0], sat[1], sat[2]);
+            let sv = Vector3::new(sat[3], sat[4], sat[5]);
+            check_satellite(&s, ins).map_err(|m| at_row(name, log, k, m))?;
+            let g = ins
+                .update_pseudorange_from(
+                    |tau| Some(s - sv * tau),
+                    rho,
+                    sigma,
+                    &lever,
+                    gate.as_ref(),
+                )
+                .map_err(|e| at_row(name, log, k, e))?;
+            Ok(vec![Some(outcome(g))])
+        };
+        let error =
+            |ins: &TightIns, n: &Nominal, clock: &[f64]| ins.error_against(n, (clock[0], clock[1]));
+        let clock = |ins: &TightIns| {
             let (b, d) = ins.clock();
-            x.extend([b, d]);
-            out.push(Estimate {
-                x,
-                sigma,
-                nis,
-                nees,
-            });
-        }
-        Ok(out)
+            vec![b, d]
+        };
+        run_ins(name, log, progress, &o, ins, fuse, error, clock)
     }
 }
 

@@ -953,3 +953,17 @@ where
         }
     }
 }
+
+/// The model named `name` among `models`, or a usage error listing the known names.
+pub fn find<'a>(models: &'a [Entry], name: &str) -> Result<&'a dyn Model, CliError> {
+    match models.iter().find(|m| m.info().name == name) {
+        Some(m) => Ok(m.model()),
+        None => {
+            let names: Vec<&str> = models.iter().map(|m| m.info().name).collect();
+            Err(CliError::Usage(format!(
+                "unknown model `{name}`; the models are: {}",
+                names.join(", ")
+            )))
+        }
+    }
+}

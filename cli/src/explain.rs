@@ -22,7 +22,7 @@ use serde_json::{json, Map, Value};
 
 use crate::entry::Entry;
 use crate::list::{info_json, names};
-use crate::registry::{self, Model, Params};
+use crate::registry::{Model, Params};
 use crate::tuning::print_defaults;
 use crate::CliError;
 
@@ -45,7 +45,7 @@ pub struct ExplainArgs {
 
 /// Explains a model.
 pub fn explain(models: &[Entry], args: &ExplainArgs) -> Result<(), CliError> {
-    let model = registry::find(models, &args.model)?;
+    let model = crate::entry::find(models, &args.model)?;
     let text = if let Some(point) = &args.at {
         let v = evaluate_at(model, point)?;
         pretty(&v)?

@@ -18,6 +18,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use crate::entry::Entry;
 use crate::{ahrs, demo, explain, gnss, gnss_ins, list, run, simulate, simulate_log};
 
 /// State estimation with symbolic Jacobians: ready-made navigation models, simulation, and
@@ -62,7 +63,7 @@ pub enum Command {
 /// The `estimator` program: parses the command line, runs one command, returns the exit code.
 pub fn estimator() -> ExitCode {
     let cli = Cli::parse();
-    let models = crate::registry::all();
+    let models = all_models();
     let result = match cli.command {
         None => demo::demo(&demo::DemoArgs::default()),
         Some(Command::Demo(a)) => demo::demo(&a),
@@ -84,3 +85,18 @@ pub fn estimator() -> ExitCode {
     }
 }
 // ANCHOR_END: cli_main
+
+/// Every model of the `estimator` program, in the order `list` shows them: the ones built from
+/// their `#[model]` ([`crate::builtin`]), then the error-state filters registered by hand. The
+/// list lives here, above the registries, so that they import the registry and never each
+/// other's list.
+pub(crate) fn all_models() -> Vec<Entry> {
+    let mut models = crate::builtin::all();
+    models.extend([
+        Entry::custom(crate::registry_ins::Strapdown),
+        Entry::custom(crate::registry_lever::LeverArm),
+        Entry::custom(crate::registry_tight::Tight),
+        Entry::custom(crate::registry_ahrs::Ahrs),
+    ]);
+    models
+}

@@ -11,7 +11,6 @@ use estimator_core::nalgebra::{SMatrix, SVector};
 use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::Layout;
 
-use crate::entry::Entry;
 use crate::tuning::Tuning;
 use crate::CliError;
 
@@ -181,32 +180,6 @@ pub trait Model {
     fn report(&self, last: &Estimate) -> Option<String> {
         let _ = last;
         None
-    }
-}
-
-/// Every model of the `estimator` program, in the order `list` shows them.
-pub fn all() -> Vec<Entry> {
-    let mut models = crate::builtin::all();
-    models.extend([
-        Entry::custom(crate::registry_ins::Strapdown),
-        Entry::custom(crate::registry_lever::LeverArm),
-        Entry::custom(crate::registry_tight::Tight),
-        Entry::custom(crate::registry_ahrs::Ahrs),
-    ]);
-    models
-}
-
-/// The model named `name` among `models`, or a usage error listing the known names.
-pub fn find<'a>(models: &'a [Entry], name: &str) -> Result<&'a dyn Model, CliError> {
-    match models.iter().find(|m| m.info().name == name) {
-        Some(m) => Ok(m.model()),
-        None => {
-            let names: Vec<&str> = models.iter().map(|m| m.info().name).collect();
-            Err(CliError::Usage(format!(
-                "unknown model `{name}`; the models are: {}",
-                names.join(", ")
-            )))
-        }
     }
 }
 

@@ -28,7 +28,7 @@ use estimator_core::consistency::{bounds, mean_bounds};
 
 use crate::entry::Entry;
 use crate::plot::{Panel, Series};
-use crate::registry::{self, Estimate, Info, Log, Model, Var};
+use crate::registry::{Estimate, Info, Log, Model, Var};
 use crate::table::{self, Table};
 use crate::tuning::print_defaults;
 use crate::CliError;
@@ -299,7 +299,7 @@ fn build_log(info: &Info, table: &mut Table, cols: &Columns, skip: bool) -> Resu
 
 /// Runs a model's filter over a log.
 pub fn run(models: &[Entry], args: &RunArgs) -> Result<(), CliError> {
-    let model = registry::find(models, &args.model)?;
+    let model = crate::entry::find(models, &args.model)?;
     let defaults = model.tuning();
     if args.print_config {
         return table::write_text(Path::new("-"), &print_defaults(&args.model, &defaults));

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use crate::entry::Entry;
-use crate::registry::{self, SimOptions};
+use crate::registry::SimOptions;
 use crate::CliError;
 
 /// Arguments of `estimator simulate`.
@@ -51,7 +51,7 @@ pub fn parse_outage(s: &str) -> Result<(f64, f64), CliError> {
 
 /// Simulates a model.
 pub fn simulate(models: &[Entry], args: &SimulateArgs) -> Result<(), CliError> {
-    let model = registry::find(models, &args.model)?;
+    let model = crate::entry::find(models, &args.model)?;
     let outages = args
         .outage
         .iter()

@@ -743,7 +743,7 @@ mod tests {
 
     #[test]
     fn every_model_s_tuning_is_in_its_sections_and_its_print_reads_back() {
-        for e in crate::registry::all() {
+        for e in crate::program::all_models() {
             let (name, t) = (e.info().name, e.model().tuning());
             let keys = t.keys();
             assert!(keys.len() > 1, "{name}");

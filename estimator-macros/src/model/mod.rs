@@ -327,23 +327,13 @@ impl Model {
     /// The struct `name` of imported model `k`, or the one its own imports bind under that
     /// name, followed to the model that defines it.
     pub fn resolve_struct_in(&self, k: usize, name: &str, depth: usize) -> Option<&Struct> {
-        if let Some(s) = self
-            .structs
-            .iter()
-            .find(|s| s.origin.as_ref().is_some_and(|(i, n)| *i == k && n == name))
-        {
-            return Some(s);
-        }
-        let here = self.imports.get(k).filter(|_| depth <= 16)?;
-        let bound = here
-            .links
-            .iter()
-            .filter(|(l, _, _)| l == name)
-            .map(|(_, j, n)| (*j, n.as_str()));
-        let globbed = here.glob_links.iter().map(|&j| (j, name));
-        bound
-            .chain(globbed)
-            .find_map(|(j, n)| self.resolve_struct_in(j, n, depth + 1))
+        let own = |model: &Imported, n: &str| {
+            let i = self.imports.iter().position(|m| std::ptr::eq(m, model))?;
+            self.structs
+                .iter()
+                .find(|s| s.origin.as_ref().is_some_and(|(j, o)| *j == i && o == n))
+        };
+        self.resolve_in(k, name, &own, depth).map(|(_, s)| s)
     }
 
     /// Whether the struct `name` and every struct it embeds have no errors.

@@ -174,6 +174,7 @@ pub mod lsq;
 pub mod model;
 pub mod monte_carlo;
 pub mod noise;
+pub mod rotation;
 pub mod smoother;
 pub mod spec;
 pub mod symbolic;
@@ -207,7 +208,9 @@ pub use ukf::{unscented_transform, Ukf, UnscentedParameters};
 pub mod __private {
     pub use crate::ekf::{Ekf, Innovation, Update, UpdateReport};
     pub use crate::error::Error;
+    pub use crate::eskf::Inject;
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
+    pub use crate::rotation;
     pub use crate::spec::{MeasurementVisitor, ModelSpec, ParamSet, ParamValue};
     pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, Place, RuleUse, SymbolicFunction};
     pub use estimator_macros::__model_with_helpers as model_with_helpers;

@@ -62,12 +62,13 @@ pub fn first_param(f: &Function) -> usize {
 
 fn noise_len_ok(spec: &crate::model::NoiseSpec, shape: Shape, errors: &mut Errors, what: &str) {
     let n = spec.stds.len();
-    if n != 1 && n != shape.len() {
+    if n != 1 && n != shape.tangent_len() {
         errors.at(
             spec.site,
             format!(
-                "{what} gives {n} standard deviations for a field of {} components: give one for all, or one per component",
-                shape.len()
+                "{what} gives {n} standard deviations for a field of {} components{}: give one for all, or one per component",
+                shape.tangent_len(),
+                if shape == Shape::Rotation { " (a rotation's error has three)" } else { "" }
             ),
         );
     }
@@ -176,8 +177,18 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
                     f.ret_site,
                     "a measurement returns f64, a column vector or a struct of this module",
                 ),
+                Ty::Shape(Shape::Rotation) => errors.at(
+                    f.ret_site,
+                    "a measurement returns f64, a column vector or a struct of this module, not a rotation: return the vector it rotates, or the components you measure",
+                ),
                 Ty::Struct(n) => {
                     if let Some(s) = model.struct_named(n) {
+                        if s.has_rotation() {
+                            errors.at(
+                                f.ret_site,
+                                format!("a measurement's value is a vector of numbers, but `{n}` holds a rotation: return the components you measure"),
+                            );
+                        }
                         used.push(s);
                     }
                 }
@@ -258,6 +269,18 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
         let is_state = s.ident == state.ident;
         let is_input = input.is_some_and(|i| i.ident == s.ident);
         for f in &s.fields {
+            if f.shape == Shape::Rotation && f.angle {
+                errors.at(
+                    f.ident.span(),
+                    format!("`{}` is a rotation: #[angle] marks f64 angles (a rotation's error is a rotation vector, never wrapped)", f.ident),
+                );
+            }
+            if is_input && f.shape == Shape::Rotation {
+                errors.at(
+                    f.ident.span(),
+                    format!("`{}` is a rotation in the process input `{}`: an input is a vector of readings with white noise; pass a rotation as a runtime parameter", f.ident, s.ident),
+                );
+            }
             if let Some(spec) = &f.noise {
                 if !is_input {
                     errors.at(spec.site, format!("#[noise] declares white noise on an input field, but `{}` is not the process input{}", s.ident,

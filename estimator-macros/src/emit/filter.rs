@@ -49,10 +49,16 @@ fn params(l: &Lowered, taken: &[&str]) -> (Vec<TokenStream>, TokenStream) {
 fn measurement_z(l: &Lowered, na: &TokenStream, nz: usize) -> (TokenStream, TokenStream) {
     match &l.func.ret {
         Ty::Shape(Shape::Scalar) => (quote!(f64), quote!(#na::SVector::<f64, 1>::new(z))),
-        Ty::Shape(Shape::Matrix(r, c)) => (
-            quote!(&#na::SMatrix<f64, #r, #c>),
-            quote!(#na::SVector::<f64, #nz>::from_column_slice(z.as_slice())),
-        ),
+        Ty::Shape(Shape::Matrix(..)) | Ty::Shape(Shape::Rotation) => {
+            let (r, c) = match l.func.ret {
+                Ty::Shape(Shape::Matrix(r, c)) => (r, c),
+                _ => (nz, 1),
+            };
+            (
+                quote!(&#na::SMatrix<f64, #r, #c>),
+                quote!(#na::SVector::<f64, #nz>::from_column_slice(z.as_slice())),
+            )
+        }
         Ty::Struct(s) => {
             let s = format_ident!("{}", s);
             (quote!(&#s), quote!(z.to_vector()))

@@ -33,6 +33,10 @@ fn load(src: &Source) -> TokenStream {
         Source::Input(i) => quote!(__u[#i]),
         Source::Param(p, path, None) => quote!(__params.#p #(.#path)*),
         Source::Param(p, path, Some(k)) => quote!(__params.#p #(.#path)* [#k]),
+        Source::ParamRotation(p, path, k) => {
+            let c = quote::format_ident!("{}", ["w", "i", "j", "k"][*k]);
+            quote!(__params.#p #(.#path)* .#c)
+        }
     }
 }
 
@@ -70,6 +74,11 @@ pub fn lets(l: &Lowered, roots: &[Id]) -> TokenStream {
                     4 => quote!({ let __s = #a * #a; __s * __s }),
                     n => quote!(#a.powi(#n)),
                 }
+            }
+            Node::Fun(f, a) if f.is_rotation() => {
+                let a = operand(g, a);
+                let m = format_ident!("{}", f.name());
+                quote!(::estimator_core::__private::rotation::#m(#a))
             }
             Node::Fun(f, a) => {
                 let a = operand(g, a);

@@ -7,6 +7,7 @@ pub mod covariance;
 pub mod filter;
 pub mod function;
 pub mod layout;
+mod rotation;
 pub mod spec;
 pub mod symbolic;
 
@@ -18,18 +19,18 @@ use crate::check::{params_ident, type_ident, Checked};
 use crate::model::{FnKind, NoiseSpec, Struct};
 use crate::passes::Lowered;
 
-fn na() -> TokenStream {
+pub(crate) fn na() -> TokenStream {
     quote!(::estimator_core::__private::nalgebra)
 }
 
 /// Variances (σ²) for the components of a struct's fields, from a per-field declaration.
-fn variances(
+pub(crate) fn variances(
     s: &Struct,
     pick: impl Fn(&crate::model::Field) -> Option<&NoiseSpec>,
 ) -> Vec<TokenStream> {
     let mut out = Vec::new();
     for f in s.leaves.iter().map(|l| &l.field) {
-        let n = f.shape.len();
+        let n = f.shape.tangent_len();
         match pick(f) {
             None => out.extend((0..n).map(|_| quote!(0.0f64))),
             Some(spec) => {
@@ -47,7 +48,7 @@ fn variances(
     out
 }
 
-fn params_struct(l: &Lowered) -> (TokenStream, TokenStream) {
+pub(crate) fn params_struct(l: &Lowered) -> (TokenStream, TokenStream) {
     if l.params.is_empty() {
         return (TokenStream::new(), quote!(()));
     }
@@ -72,7 +73,7 @@ fn params_struct(l: &Lowered) -> (TokenStream, TokenStream) {
 }
 
 /// The parameter struct, the unit struct with its documentation and its `SYMBOLIC` constant.
-fn model_type(l: &Lowered, doc: &str, what: &str) -> TokenStream {
+pub(crate) fn model_type(l: &Lowered, doc: &str, what: &str) -> TokenStream {
     let ty = type_ident(&l.func);
     let (pstruct, _) = params_struct(l);
     let symbolic = symbolic::symbolic(l);
@@ -92,7 +93,7 @@ fn model_type(l: &Lowered, doc: &str, what: &str) -> TokenStream {
 }
 
 /// The output operands, the `let`s for the value alone, and the `let`s for value and Jacobians.
-fn bodies(l: &Lowered) -> (Vec<TokenStream>, TokenStream, TokenStream) {
+pub(crate) fn bodies(l: &Lowered) -> (Vec<TokenStream>, TokenStream, TokenStream) {
     let outs = l
         .outputs
         .iter()
@@ -105,6 +106,9 @@ fn bodies(l: &Lowered) -> (Vec<TokenStream>, TokenStream, TokenStream) {
 }
 
 fn process_impl(c: &Checked<'_>, l: &Lowered) -> TokenStream {
+    if l.rotation {
+        return rotation::process_impl(c, l);
+    }
     let na = na();
     let (nx, nu) = (l.nx, l.nu);
     let ty = type_ident(&l.func);
@@ -216,7 +220,7 @@ fn process_impl(c: &Checked<'_>, l: &Lowered) -> TokenStream {
 
 /// `fn angles` of a Process or Measurement impl for the components marked as angles, or
 /// nothing (the trait's default, none).
-fn angles_fn(angles: &[usize]) -> TokenStream {
+pub(crate) fn angles_fn(angles: &[usize]) -> TokenStream {
     if angles.is_empty() {
         return TokenStream::new();
     }
@@ -228,6 +232,9 @@ fn angles_fn(angles: &[usize]) -> TokenStream {
 }
 
 fn measurement_impl(c: &Checked<'_>, l: &Lowered) -> TokenStream {
+    if l.rotation {
+        return rotation::measurement_impl(c, l);
+    }
     let na = na();
     let nx = l.nx;
     let nz = l.outputs.len();
@@ -365,8 +372,12 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             _ => measurement_impl(c, l),
         });
     }
-    out.extend(filter::filter(c, lowered));
-    out.extend(spec::spec(c, lowered));
+    // A state with rotations has no vector for the generic filters: its model is an error-state
+    // model, filtered by `Eskf` (no typed filter or model spec).
+    if !c.state.has_rotation() {
+        out.extend(filter::filter(c, lowered));
+        out.extend(spec::spec(c, lowered));
+    }
     // The generated code evaluates the user's functions symbolically and never calls them; a
     // reference here makes them (and the helpers and consts they use) live, so a model in a
     // binary crate compiles without dead-code warnings.

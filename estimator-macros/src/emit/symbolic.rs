@@ -35,7 +35,7 @@ pub fn symbolic(l: &Lowered) -> TokenStream {
     roots.extend(crate::emit::function::jacobian_roots(l));
     let operations =
         crate::passes::cse::operations(&l.g, &crate::passes::cse::schedule(&l.g, &roots));
-    let n_state_input = (l.nx + l.nu) as u32;
+    let n_state_input = (l.ns + l.nu) as u32;
     let of = match l.func.kind {
         FnKind::Process => "f(x, u)".to_owned(),
         _ => format!("{name}(x)"),
@@ -49,7 +49,7 @@ pub fn symbolic(l: &Lowered) -> TokenStream {
             let jname = j.name;
             let wrt = j.wrt;
             let cols = strs(&j.col_names);
-            let rows = strs(&l.output_names);
+            let rows = strs(&j.row_names);
             let mut entries = Vec::new();
             for (r, row) in j.rows.iter().enumerate() {
                 for (c, &id) in row.iter().enumerate() {

@@ -46,6 +46,14 @@ pub enum Fun {
     Cbrt,
     Abs,
     Signum,
+    /// cos(√t/2): the scalar part of a rotation's exponential map at t = |v|².
+    HalfCos,
+    /// sin(√t/2)/√t (½ at t = 0): the factor of v in the exponential map's vector part.
+    HalfSinc,
+    /// The derivative of [`Fun::HalfSinc`] in t (−1/48 at t = 0).
+    HalfSincD,
+    /// The derivative of [`Fun::HalfSincD`] in t.
+    HalfSincDD,
 }
 
 impl Fun {
@@ -68,6 +76,10 @@ impl Fun {
             Fun::Cbrt => "cbrt",
             Fun::Abs => "abs",
             Fun::Signum => "signum",
+            Fun::HalfCos => "half_cos",
+            Fun::HalfSinc => "half_sinc",
+            Fun::HalfSincD => "half_sinc_derivative",
+            Fun::HalfSincDD => "half_sinc_second_derivative",
         }
     }
 
@@ -90,7 +102,49 @@ impl Fun {
             Fun::Cbrt => x.cbrt(),
             Fun::Abs => x.abs(),
             Fun::Signum => x.signum(),
+            Fun::HalfCos => (0.5 * x.sqrt()).cos(),
+            Fun::HalfSinc => half_sinc(x),
+            Fun::HalfSincD => half_sinc_derivative(x),
+            Fun::HalfSincDD => half_sinc_second_derivative(x),
         }
+    }
+
+    /// Whether generated code calls the runtime's `rotation` module for it (an f64 method
+    /// otherwise).
+    pub fn is_rotation(self) -> bool {
+        matches!(
+            self,
+            Fun::HalfCos | Fun::HalfSinc | Fun::HalfSincD | Fun::HalfSincDD
+        )
+    }
+}
+
+// The half-angle functions of a rotation's exponential map, as `estimator_core::rotation`
+// evaluates them (the generated code calls those; these fold constants alike).
+const SERIES_BELOW: f64 = 0.02;
+
+fn half_sinc(t: f64) -> f64 {
+    if t < SERIES_BELOW {
+        0.5 + t * (-1.0 / 48.0 + t * (1.0 / 3840.0 - t / 645_120.0))
+    } else {
+        let x = t.sqrt();
+        (0.5 * x).sin() / x
+    }
+}
+
+fn half_sinc_derivative(t: f64) -> f64 {
+    if t < SERIES_BELOW {
+        -1.0 / 48.0 + t * (2.0 / 3840.0 + t * (-3.0 / 645_120.0 + t * 4.0 / 185_794_560.0))
+    } else {
+        (0.25 * (0.5 * t.sqrt()).cos() - 0.5 * half_sinc(t)) / t
+    }
+}
+
+fn half_sinc_second_derivative(t: f64) -> f64 {
+    if t < SERIES_BELOW {
+        2.0 / 3840.0 + t * (-6.0 / 645_120.0 + t * 12.0 / 185_794_560.0)
+    } else {
+        -(half_sinc(t) / 16.0 + 1.5 * half_sinc_derivative(t)) / t
     }
 }
 

@@ -432,6 +432,10 @@ fn latex_fun(f: Fun) -> Option<&'static str> {
         Fun::Ln => "\\ln",
         Fun::Log10 => "\\log_{10}",
         Fun::Signum => "\\operatorname{sgn}",
+        Fun::HalfCos => "\\operatorname{hcos}",
+        Fun::HalfSinc => "\\operatorname{hsinc}",
+        Fun::HalfSincD => "\\operatorname{hsinc}'",
+        Fun::HalfSincDD => "\\operatorname{hsinc}''",
         Fun::Exp | Fun::Sqrt | Fun::Cbrt | Fun::Abs => return None,
     })
 }

@@ -22,14 +22,26 @@ pub enum Shape {
     Scalar,
     /// An r×c nalgebra matrix; vectors are r×1, row vectors 1×c.
     Matrix(usize, usize),
+    /// `UnitQuaternion<f64>`: a rotation, stored as its four components (w, i, j, k), whose
+    /// error (tangent) is a 3-vector.
+    Rotation,
 }
 
 impl Shape {
-    /// Number of scalar components.
+    /// Number of scalar components stored (a rotation's four).
     pub fn len(self) -> usize {
         match self {
             Shape::Scalar => 1,
             Shape::Matrix(r, c) => r * c,
+            Shape::Rotation => 4,
+        }
+    }
+
+    /// Number of components of its error, the tangent space (a rotation's three).
+    pub fn tangent_len(self) -> usize {
+        match self {
+            Shape::Rotation => 3,
+            s => s.len(),
         }
     }
 
@@ -41,6 +53,7 @@ impl Shape {
             Shape::Matrix(r, 1) => format!("a {r}-vector"),
             Shape::Matrix(1, c) => format!("a {c}-row vector"),
             Shape::Matrix(r, c) => format!("a {r}×{c} matrix"),
+            Shape::Rotation => "a rotation (UnitQuaternion<f64>)".into(),
         }
     }
 }
@@ -126,12 +139,12 @@ pub struct Struct {
 }
 
 impl Struct {
-    /// The flattened indices of the fields marked `#[angle]`.
+    /// The flattened (tangent) indices of the fields marked `#[angle]`.
     pub fn angle_components(&self) -> Vec<usize> {
         let mut out = Vec::new();
         let mut offset = 0;
         for l in &self.leaves {
-            let len = l.field.shape.len();
+            let len = l.field.shape.tangent_len();
             if l.field.angle {
                 out.extend(offset..offset + len);
             }
@@ -140,31 +153,62 @@ impl Struct {
         out
     }
 
-    /// Flattened dimension.
+    /// Flattened dimension (stored: a rotation counts four).
     pub fn dim(&self) -> usize {
         self.leaves.iter().map(|l| l.field.shape.len()).sum()
     }
 
-    /// Component names in flattened order: `d`, `p[0]`, `m[0,1]` (matrices column-major);
-    /// the fields of an embedded struct by their own names.
-    pub fn component_names(&self) -> Vec<String> {
+    /// Dimension of the error (tangent) space: a rotation counts three.
+    pub fn tangent_dim(&self) -> usize {
+        self.leaves
+            .iter()
+            .map(|l| l.field.shape.tangent_len())
+            .sum()
+    }
+
+    /// Whether a field (or an embedded one) is a rotation.
+    pub fn has_rotation(&self) -> bool {
+        self.leaves.iter().any(|l| l.field.shape == Shape::Rotation)
+    }
+
+    /// Names of the tangent components: a rotation `q` is `q[0]`, `q[1]`, `q[2]` (its rotation
+    /// vector), every other field as in [`component_names`](Struct::component_names).
+    pub fn tangent_names(&self) -> Vec<String> {
         let mut out = Vec::new();
         for f in self.leaves.iter().map(|l| &l.field) {
             match f.shape {
-                Shape::Scalar => out.push(f.ident.to_string()),
-                Shape::Matrix(r, 1) | Shape::Matrix(1, r) => {
-                    out.extend((0..r).map(|i| format!("{}[{i}]", f.ident)));
-                }
-                Shape::Matrix(r, c) => {
-                    for j in 0..c {
-                        for i in 0..r {
-                            out.push(format!("{}[{i},{j}]", f.ident));
-                        }
-                    }
-                }
+                Shape::Rotation => out.extend((0..3).map(|i| format!("{}[{i}]", f.ident))),
+                _ => out.extend(component_names_of(f)),
             }
         }
         out
+    }
+
+    /// Component names in flattened order: `d`, `p[0]`, `m[0,1]` (matrices column-major);
+    /// the fields of an embedded struct by their own names.
+    /// A rotation `q` is `q.w`, `q.i`, `q.j`, `q.k`.
+    pub fn component_names(&self) -> Vec<String> {
+        self.leaves
+            .iter()
+            .flat_map(|l| component_names_of(&l.field))
+            .collect()
+    }
+}
+
+/// The stored component names of one field.
+fn component_names_of(f: &Field) -> Vec<String> {
+    match f.shape {
+        Shape::Scalar => vec![f.ident.to_string()],
+        Shape::Matrix(r, 1) | Shape::Matrix(1, r) => {
+            (0..r).map(|i| format!("{}[{i}]", f.ident)).collect()
+        }
+        Shape::Matrix(r, c) => (0..c)
+            .flat_map(|j| (0..r).map(move |i| format!("{}[{i},{j}]", f.ident)))
+            .collect(),
+        Shape::Rotation => ["w", "i", "j", "k"]
+            .iter()
+            .map(|c| format!("{}.{c}", f.ident))
+            .collect(),
     }
 }
 
@@ -213,6 +257,8 @@ pub struct Function {
     pub angle: bool,
     /// The argument with the step-length role: marked `#[dt]`, else the one named `dt`.
     pub dt: Option<Ident>,
+    /// `#[process(first_order)]`: F and G to first order in the step length.
+    pub first_order: bool,
 }
 
 impl Function {

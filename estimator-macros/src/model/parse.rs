@@ -665,6 +665,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                 let mut kind = FnKind::Helper;
                 let mut noise = None;
                 let mut angle = false;
+                let mut first_order = false;
                 let kinds = f
                     .attrs
                     .iter()
@@ -678,8 +679,14 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                 }
                 for a in &f.attrs {
                     if a.path().is_ident("process") {
-                        if !matches!(a.meta, syn::Meta::Path(_)) {
-                            errors.spanned(a, "#[process] takes no arguments; declare input noise with #[noise(std = σ)] on input fields and random walks with #[random_walk(std = σ)] on state fields");
+                        match &a.meta {
+                            syn::Meta::Path(_) => {}
+                            syn::Meta::List(l)
+                                if l.parse_args::<Ident>().is_ok_and(|i| i == "first_order") =>
+                            {
+                                first_order = true;
+                            }
+                            _ => errors.spanned(a, "#[process] takes no arguments but `first_order` (F and G to first order in the step length); declare input noise with #[noise(std = σ)] on input fields and random walks with #[random_walk(std = σ)] on state fields"),
                         }
                         kind = FnKind::Process;
                     } else if a.path().is_ident("measurement") {
@@ -726,6 +733,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                 };
                 if let Some(mut func) = parse_function(f, kind, noise, &visible, &consts, sink) {
                     func.angle = angle;
+                    func.first_order = first_order;
                     if kind == FnKind::Process {
                         func.dt = dt.or_else(|| {
                             func.args
@@ -933,5 +941,6 @@ fn parse_function(
         noise,
         angle: false,
         dt: None,
+        first_order: false,
     })
 }

@@ -28,7 +28,8 @@ pub fn alias_shape(name: &str) -> Option<Shape> {
 }
 
 const SUPPORTED_TYPES: &str = "supported types are f64, Vector1..Vector6<f64>, RowVector1..6<f64>, \
-     Matrix1..Matrix6<f64>, MatrixRxC<f64>, SVector<f64, N>, SMatrix<f64, R, C> and structs of this module";
+     Matrix1..Matrix6<f64>, MatrixRxC<f64>, SVector<f64, N>, SMatrix<f64, R, C>, UnitQuaternion<f64> \
+     (a rotation) and structs of this module";
 
 /// Resolve a dimension argument: a literal or a `usize` const of the module.
 fn dimension(arg: &syn::GenericArgument, consts: &[Const]) -> Option<usize> {
@@ -77,6 +78,12 @@ pub fn segment_shape(seg: &syn::PathSegment, consts: &[Const]) -> Option<Result<
         return Some(Ok(shape));
     }
     match name.as_str() {
+        "UnitQuaternion" => Some(match args.as_slice() {
+            [t] if is_f64(t) => Ok(Shape::Rotation),
+            // A constructor path: `UnitQuaternion::from_scaled_axis(v)`.
+            [] => Ok(Shape::Rotation),
+            _ => Err("a rotation holds f64: write `UnitQuaternion<f64>`".into()),
+        }),
         "SVector" => Some(match args.as_slice() {
             [t, n] if is_f64(t) => dimension(n, consts)
                 .map(|n| Shape::Matrix(n, 1))

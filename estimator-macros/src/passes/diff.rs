@@ -244,6 +244,25 @@ impl Differentiator {
             }
             Fun::Abs => g.fun(Fun::Signum, a),
             Fun::Signum => g.constant(0.0),
+            // d cos(√t/2)/dt = −S(t)/4.
+            Fun::HalfCos => {
+                let s = g.fun(Fun::HalfSinc, a);
+                let q = g.constant(-0.25);
+                g.mul(q, s)
+            }
+            Fun::HalfSinc => g.fun(Fun::HalfSincD, a),
+            Fun::HalfSincD => g.fun(Fun::HalfSincDD, a),
+            // Never needed by a Jacobian (a third derivative): d/dt of −(S/16 + 3/2 S′)/t is
+            // −(S′/16 + 5/2 S″)/t.
+            Fun::HalfSincDD => {
+                let s1 = g.fun(Fun::HalfSincD, a);
+                let k1 = g.constant(-1.0 / 16.0);
+                let k2 = g.constant(-2.5);
+                let t1 = g.mul(k1, s1);
+                let t2 = g.mul(k2, fa);
+                let num = g.add(t1, t2);
+                g.div(num, a)
+            }
         }
     }
 }

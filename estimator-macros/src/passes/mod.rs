@@ -3,8 +3,10 @@
 
 pub mod cse;
 pub mod diff;
+mod first_order;
 pub mod lower;
 pub mod simplify;
+mod tangent;
 
 use proc_macro2::Span;
 use syn::Ident;
@@ -29,6 +31,8 @@ pub enum Source {
     /// A runtime parameter, the fields leading to the value in a struct of parameters, and
     /// the component for a vector or matrix (column-major).
     Param(Ident, Vec<Ident>, Option<usize>),
+    /// Component (w, i, j, k by 0..4) of a rotation parameter, with the fields leading to it.
+    ParamRotation(Ident, Vec<Ident>, usize),
 }
 
 /// A runtime parameter of a model function.
@@ -52,6 +56,8 @@ pub struct JacobianIr {
     pub wrt: &'static str,
     /// Column names.
     pub col_names: Vec<String>,
+    /// Row names (the outputs; for a process of a state with rotations, the tangent's).
+    pub row_names: Vec<String>,
     /// Entries, row-major.
     pub rows: Vec<Vec<Id>>,
 }
@@ -113,8 +119,13 @@ pub struct Lowered {
     pub output_names: Vec<String>,
     /// `[F, G]` or `[H]`.
     pub jacobians: Vec<JacobianIr>,
-    /// State dimension.
+    /// State dimension: of its error (tangent) space where it has rotations, the dimension of F.
     pub nx: usize,
+    /// Number of stored state components (the state's symbols; `nx` without rotations).
+    pub ns: usize,
+    /// Whether the state has rotation fields: the generated functions are then the error-state
+    /// model at a nominal point.
+    pub rotation: bool,
     /// Input dimension (0 for measurements and input-less processes).
     pub nu: usize,
     /// The applications of rules that can change a value at a finite point, each once per
@@ -234,6 +245,13 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
                     owners.push((!path.is_empty()).then(|| a.ident.to_string()));
                     sources.push(Source::Param(a.ident.clone(), path, None));
                 }
+                Shape::Rotation => {
+                    for (k, c) in ["w", "i", "j", "k"].iter().enumerate() {
+                        names_raw.push((format!("{name}.{c}"), "p"));
+                        owners.push((!path.is_empty()).then(|| a.ident.to_string()));
+                        sources.push(Source::ParamRotation(a.ident.clone(), path.clone(), k));
+                    }
+                }
                 Shape::Matrix(r, cols) => {
                     for j in 0..cols {
                         for i in 0..r {
@@ -329,10 +347,11 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
             name,
             wrt,
             col_names: range.map(|s| names.infix[s].clone()).collect(),
+            row_names: output_names.clone(),
             rows,
         }
     };
-    let jacobians = if f.kind == FnKind::Process {
+    let mut jacobians = if f.kind == FnKind::Process {
         vec![
             jac("F", "x", 0..nx, &mut g, &mut places),
             jac("G", "u", nx..nx + nu, &mut g, &mut places),
@@ -340,6 +359,31 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
     } else {
         vec![jac("H", "x", 0..nx, &mut g, &mut places)]
     };
+    let ns = nx;
+    let rotation = c.state.has_rotation();
+    let nx = if rotation {
+        tangent::contract(&mut g, c.state, &outputs, f.kind, &mut jacobians);
+        c.state.tangent_dim()
+    } else {
+        nx
+    };
+    if f.first_order {
+        let dt = f.dt.as_ref().and_then(|dt| {
+            sources.iter().position(
+                |s| matches!(s, Source::Param(p, path, None) if p == dt && path.is_empty()),
+            )
+        });
+        match dt {
+            Some(k) => first_order::linearise(&mut g, k as u32, &mut jacobians),
+            None => {
+                errors.at(
+                    f.ident.span(),
+                    "#[process(first_order)] takes F and G to first order in the step length: the process needs a runtime parameter `dt: f64` (or another f64 argument marked `#[dt]`)",
+                );
+                return None;
+            }
+        }
+    }
     if !verify(&g, "differentiation", f.ident.span(), errors) {
         return None;
     }
@@ -366,6 +410,8 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
         output_names,
         jacobians,
         nx,
+        ns,
+        rotation,
         nu,
         rule_uses,
     })

@@ -1,13 +1,14 @@
 //! Part (b) of the module docs: the closed-loop error-state [`Ahrs`], its start from one
 //! accelerometer and magnetometer reading (TRIAD), and the angle helpers.
 
-use super::error_state::{self, State};
+use super::attitude::{self, State};
 use super::{AhrsConfig, MagMode};
-use estimator_core::eskf::{Eskf, Inject};
+use estimator_core::eskf::Eskf;
 use estimator_core::gating::{Gate, GateLog};
 use estimator_core::nalgebra::{
     Matrix1, Matrix3, SMatrix, SVector, UnitQuaternion, Vector1, Vector3,
 };
+use estimator_core::rotation::At;
 use estimator_core::{Innovation, ProcessNoise, QNoise, Result, Update};
 
 /// The rotation about the vertical (z) axis by `angle`.
@@ -34,56 +35,25 @@ pub fn attitude_from_acc_mag(
     // ANCHOR_END: real_ahrs_triad
 }
 
-/// [x]×, the cross-product matrix.
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    v.cross_matrix()
-}
-
-/// The nominal state of the [`Ahrs`]: the attitude q̂ (q_nav←body, ENU) and the gyro bias b̂.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Nominal {
-    q: UnitQuaternion<f64>,
-    bias: Vector3<f64>,
-}
-
 // ANCHOR: ahrs_reset
-/// The injection of the error state into the nominal, q̂ ← q̂ ⊗ Exp(δθ), b̂ ← b̂ + δb, and the
-/// reset of the error to zero with P ← J P Jᵀ, J = blockdiag(I − [δθ/2]×, I).
-impl Inject<6> for Nominal {
-    fn inject(&mut self, dx: &SVector<f64, 6>) {
-        let e = State::from_vector(dx);
-        self.q *= UnitQuaternion::from_scaled_axis(e.dtheta);
-        self.bias += e.db;
+/// Clamps each axis of the bias estimate of `x` to ±`max` (after an injection); whether one was
+/// beyond it. (The injection x̂ ← x̂ ⊕ δx and the reset P ← J P Jᵀ, J = blockdiag(I − [δθ/2]×,
+/// I), are generated for [`attitude::State`], a state with a rotation field.)
+fn clamp_bias(x: &mut State, max: f64) -> bool {
+    let beyond = x.b.iter().any(|b| b.abs() > max);
+    if beyond {
+        x.b = x.b.map(|b| b.clamp(-max, max));
     }
-
-    fn reset_jacobian(&self, dx: &SVector<f64, 6>) -> Option<SMatrix<f64, 6, 6>> {
-        let dtheta = State::from_vector(dx).dtheta;
-        let mut J = SMatrix::<f64, 6, 6>::identity();
-        J.fixed_view_mut::<3, 3>(State::DTHETA, State::DTHETA)
-            .copy_from(&(Matrix3::identity() - skew(&(0.5 * dtheta))));
-        Some(J)
-    }
-}
-
-impl Nominal {
-    /// Clamps each axis of the bias estimate to ±`max` (after an injection); whether one was
-    /// beyond it.
-    fn clamp_bias(&mut self, max: f64) -> bool {
-        let beyond = self.bias.iter().any(|b| b.abs() > max);
-        if beyond {
-            self.bias = self.bias.map(|b| b.clamp(-max, max));
-        }
-        beyond
-    }
+    beyond
 }
 // ANCHOR_END: ahrs_reset
 
-/// The error-state AHRS of part (b): nominal quaternion and gyro bias, and the EKF over the
-/// error state [`error_state::State`], injected and reset after every accepted update (an
-/// [`Eskf`]).
+/// The error-state AHRS of part (b): the nominal [`attitude::State`] (quaternion and gyro
+/// bias) and the EKF over its error (δθ, δb), injected and reset after every accepted update
+/// (an [`Eskf`]).
 #[derive(Debug, Clone)]
 pub struct Ahrs {
-    eskf: Eskf<Nominal, 6>,
+    eskf: Eskf<State, 6>,
     cfg: AhrsConfig,
     m_n: Vector3<f64>,
     gate: Option<Gate>,
@@ -134,13 +104,12 @@ impl Ahrs {
         cfg.validate()?;
         let gate = cfg.mag_gate.map(Gate::new).transpose()?;
         let (sa, sb) = (cfg.initial_attitude_std, cfg.initial_bias_std);
-        let variances = State {
-            dtheta: Vector3::repeat(sa * sa),
-            db: Vector3::repeat(sb * sb),
-        };
-        let P0 = SMatrix::<f64, 6, 6>::from_diagonal(&variances.to_vector());
+        let mut variances = SVector::<f64, 6>::zeros();
+        variances.fixed_rows_mut::<3>(State::Q).fill(sa * sa);
+        variances.fixed_rows_mut::<3>(State::B).fill(sb * sb);
+        let P0 = SMatrix::<f64, 6, 6>::from_diagonal(&variances);
         Ok(Ahrs {
-            eskf: Eskf::new(Nominal { q, bias }, P0)?,
+            eskf: Eskf::new(State { q, b: bias }, P0)?,
             cfg,
             m_n,
             gate,
@@ -173,29 +142,29 @@ impl Ahrs {
     }
 
     /// Propagates over dt with the gyro reading `gyro` (rad/s, body frame), held over the step:
-    /// the covariance through [`error_state::Step`] at ω̂ = gyro − b̂, with the rate noise
-    /// N²/dt + (k |ω̂|)² (k = `gyro_scale_std`), then the nominal q̂ ← q̂ ⊗ Exp(ω̂ dt).
+    /// the error covariance through [`attitude::Step`] at the nominal state, with the rate
+    /// noise N²/dt + (k |ω̂|)² on the reading (k = `gyro_scale_std`, ω̂ = gyro − b̂), then the
+    /// nominal state by the same step, q̂ ← q̂ ⊗ Exp(ω̂ dt).
     pub fn predict(&mut self, gyro: &Vector3<f64>, dt: f64) -> Result<()> {
-        let w = gyro - self.eskf.nominal().bias;
+        let x = *self.eskf.nominal();
+        let w = gyro - x.b;
         let k = self.cfg.gyro_scale_std * w.norm();
         let sg2 = self.cfg.gyro_arw * self.cfg.gyro_arw / dt + k * k;
         let sb2 = self.cfg.gyro_bias_rw * self.cfg.gyro_bias_rw;
-        let random_walk = State {
-            dtheta: Vector3::zeros(),
-            db: Vector3::repeat(sb2),
-        };
+        let mut random_walk = SVector::<f64, 6>::zeros();
+        random_walk.fixed_rows_mut::<3>(State::B).fill(sb2);
         let noise = ProcessNoise {
             input_variance: Vector3::repeat(sg2),
-            random_walk: random_walk.to_vector(),
+            random_walk,
         };
-        self.eskf.predict(
-            &error_state::Step,
-            &error_state::StepParams { w, dt },
-            QNoise::Diagonal(&noise),
-        )?;
-        let q = &mut self.eskf.nominal_mut().q;
-        *q *= UnitQuaternion::from_scaled_axis(w * dt);
-        q.renormalize();
+        let at = At {
+            x,
+            u: attitude::Input { gyro: *gyro },
+            params: attitude::StepParams { dt },
+        };
+        self.eskf
+            .predict(&attitude::Step, &at, QNoise::Diagonal(&noise))?;
+        *self.eskf.nominal_mut() = attitude::Step.next(&at.x, &at.u, &at.params);
         self.last_dt = dt;
         // The rest detector and, at rest, the zero-rate update.
         if self.cfg.rest_rate > 0.0 && w.norm() < self.cfg.rest_rate {
@@ -220,24 +189,26 @@ impl Ahrs {
         self.motion += a * (dev * dev - self.motion);
         let k2 = self.cfg.accel_motion_gain * self.cfg.accel_motion_gain;
         let s2 = self.cfg.accel_std * self.cfg.accel_std + k2 * self.motion;
-        let params = error_state::AccelerometerParams {
-            r: self.eskf.nominal().q.to_rotation_matrix().into_inner(),
-            g_n: Vector3::new(0.0, 0.0, self.cfg.gravity),
+        let params = At {
+            x: *self.eskf.nominal(),
+            u: (),
+            params: attitude::AccelerometerParams {
+                g_n: Vector3::new(0.0, 0.0, self.cfg.gravity),
+            },
         };
         let R = Matrix3::identity() * s2;
         let tilt_only = self.cfg.accel_tilt_only;
         // Tilt only: the correction's part about the navigation vertical u = R̂ᵀ e_z dropped.
-        let tilt = |n: &Nominal, dx: &mut SVector<f64, 6>| {
+        let tilt = |n: &State, dx: &mut SVector<f64, 6>| {
             if tilt_only {
                 let u = n.q.inverse() * Vector3::z();
-                let mut e = State::from_vector(dx);
-                let vertical = u * u.dot(&e.dtheta);
-                e.dtheta -= vertical;
-                *dx = e.to_vector();
+                let mut dtheta = dx.fixed_rows_mut::<3>(State::Q);
+                let vertical = u * u.dot(&dtheta);
+                dtheta -= vertical;
             }
         };
         let report = self.eskf.fuse_adjusted(
-            &error_state::Accelerometer,
+            &attitude::Accelerometer,
             f,
             &params,
             &Update::with_r(&R),
@@ -254,20 +225,22 @@ impl Ahrs {
     }
 
     /// At rest ([`Ahrs::at_rest`]), fuses the gyro reading `gyro` as its bias (the zero-rate
-    /// update [`error_state::GyroAtRest`], σ = `rest_rate_std`) and returns its innovation;
+    /// update [`attitude::GyroAtRest`], σ = `rest_rate_std`) and returns its innovation;
     /// otherwise does nothing and returns `None`.
     pub fn update_rest(&mut self, gyro: &Vector3<f64>) -> Result<Option<Innovation<3>>> {
         if !self.at_rest() {
             return Ok(None);
         }
         let s2 = self.cfg.rest_rate_std * self.cfg.rest_rate_std;
-        let params = error_state::GyroAtRestParams {
-            b: self.eskf.nominal().bias,
+        let params = At {
+            x: *self.eskf.nominal(),
+            u: (),
+            params: (),
         };
         let R = Matrix3::identity() * s2;
-        let report =
-            self.eskf
-                .fuse(&error_state::GyroAtRest, gyro, &params, &Update::with_r(&R))?;
+        let report = self
+            .eskf
+            .fuse(&attitude::GyroAtRest, gyro, &params, &Update::with_r(&R))?;
         self.bound_bias();
         self.stats.rest_updates += 1;
         Ok(Some(report.innovation))
@@ -276,7 +249,7 @@ impl Ahrs {
     /// Holds the gyro-bias estimate within `max_gyro_bias` after an injection, counting the
     /// clamps in [`AhrsStats::bias_clamps`].
     fn bound_bias(&mut self) {
-        if self.eskf.nominal_mut().clamp_bias(self.cfg.max_gyro_bias) {
+        if clamp_bias(self.eskf.nominal_mut(), self.cfg.max_gyro_bias) {
             self.stats.bias_clamps += 1;
         }
     }
@@ -299,7 +272,7 @@ impl Ahrs {
     fn inflate_heading(&mut self, std: f64) -> Result<()> {
         let u = self.eskf.nominal().q.inverse() * Vector3::z();
         let mut P = *self.eskf.covariance();
-        let (i, j) = (State::DTHETA, State::DTHETA);
+        let (i, j) = (State::Q, State::Q);
         let current = (u.transpose() * P.fixed_view::<3, 3>(i, j) * u)[(0, 0)];
         let add = std * std - current;
         if add > 0.0 {
@@ -377,22 +350,26 @@ impl Ahrs {
     /// One magnetometer update behind the gate (no detector, no re-acquisition), injected and
     /// reset if accepted.
     fn fuse_magnetometer(&mut self, m: &Vector3<f64>, t: f64) -> Result<MagOutcome> {
-        let r = self.eskf.nominal().q.to_rotation_matrix().into_inner();
+        let x = *self.eskf.nominal();
         let s2 = self.cfg.mag_std * self.cfg.mag_std;
         let o = match self.cfg.mag_mode {
             MagMode::Vector => {
-                let params = error_state::MagnetometerParams { r, m_n: self.m_n };
+                let params = At {
+                    x,
+                    u: (),
+                    params: attitude::MagnetometerParams { m_n: self.m_n },
+                };
                 let R = Matrix3::identity() * s2;
                 let gate = self.gate.as_ref();
                 let o = self
                     .eskf
-                    .update(&error_state::Magnetometer, m, &params, &R, gate)?;
+                    .update(&attitude::Magnetometer, m, &params, &R, gate)?;
                 self.log.record("magnetometer", t, &o);
                 (o.is_accepted(), o.innovation().nis)
             }
             MagMode::Heading => {
                 // ANCHOR: real_ahrs_heading
-                let n = r * m;
+                let n = x.q * m;
                 let h2 = n.x * n.x + n.y * n.y;
                 let psi = n.x.atan2(n.y);
                 let d = self.cfg.declination;
@@ -400,12 +377,14 @@ impl Ahrs {
                 let z = Vector1::new(d + wrap_angle(psi - d));
                 let floor = self.cfg.heading_floor_std;
                 let R = Matrix1::new(s2 / h2 + floor * floor);
-                let params = error_state::MagYawParams { r, psi: d };
+                let params = At {
+                    x,
+                    u: (),
+                    params: attitude::MagYawParams { q_ref: x.q, psi: d },
+                };
                 // ANCHOR_END: real_ahrs_heading
                 let gate = self.gate.as_ref();
-                let o = self
-                    .eskf
-                    .update(&error_state::MagYaw, &z, &params, &R, gate)?;
+                let o = self.eskf.update(&attitude::MagYaw, &z, &params, &R, gate)?;
                 self.log.record("mag_heading", t, &o);
                 (o.is_accepted(), o.innovation().nis)
             }
@@ -435,7 +414,7 @@ impl Ahrs {
 
     /// The gyro-bias estimate (rad/s).
     pub fn gyro_bias(&self) -> Vector3<f64> {
-        self.eskf.nominal().bias
+        self.eskf.nominal().b
     }
 
     /// The covariance of the error state (δθ, δb).
@@ -456,12 +435,7 @@ impl Ahrs {
     /// The error state of a true attitude `q` and bias `b` relative to this filter's nominal:
     /// (Log(q̂⁻¹ q), b − b̂), the quantity its covariance describes.
     pub fn error_of(&self, q: &UnitQuaternion<f64>, b: &Vector3<f64>) -> SVector<f64, 6> {
-        let n = self.eskf.nominal();
-        State {
-            dtheta: (n.q.inverse() * q).scaled_axis(),
-            db: b - n.bias,
-        }
-        .to_vector()
+        self.eskf.nominal().local(&State { q: *q, b: *b })
     }
 }
 

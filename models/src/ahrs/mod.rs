@@ -100,6 +100,79 @@ use estimator_core::model;
 pub const GRAVITY: f64 = 9.80665;
 
 // ---------------------------------------------------------------------------------------------
+// (b) The AHRS: its model, declared on the attitude itself (the filter is in filter.rs).
+// ---------------------------------------------------------------------------------------------
+
+/// The AHRS model, written on the attitude itself: the state is the attitude q (a rotation
+/// field, q_nav←body, ENU) and the gyro bias b; the input is the gyro reading. `#[model]`
+/// derives its error-state Jacobians in the tangent space (δθ in the body frame, q = q̂ ⊗
+/// Exp(δθ), and δb), so no error model is written by hand. No noise is declared: [`Ahrs`]
+/// supplies Q and R from its [`AhrsConfig`].
+// ANCHOR: ahrs_attitude_model
+#[model]
+pub mod attitude {
+    use estimator_core::nalgebra::{UnitQuaternion, Vector3};
+
+    /// The attitude and the gyro bias.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct State {
+        /// The attitude q_nav←body (ENU); its error is a body-frame rotation vector (rad).
+        #[unit("rad")]
+        pub q: UnitQuaternion<f64>,
+        /// The gyro bias (rad/s).
+        #[unit("rad/s")]
+        pub b: Vector3<f64>,
+    }
+
+    /// The gyro reading, held over the step; its white noise is the process noise.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Input {
+        /// Angular rate (rad/s, body frame).
+        pub gyro: Vector3<f64>,
+    }
+
+    /// q' = q ⊗ Exp((ω − b) dt), b' = b. F and G are taken to first order in dt, F ≈ I + F_c dt
+    /// as the textbook error-state AHRS writes it (`first_order`; without it they are exact,
+    /// Exp(−ω̂ dt) and J_r(ω̂ dt) dt).
+    #[process(first_order)]
+    pub fn step(x: &State, u: &Input, dt: f64) -> State {
+        State {
+            q: x.q * UnitQuaternion::from_scaled_axis((u.gyro - x.b) * dt),
+            b: x.b,
+        }
+    }
+
+    /// The accelerometer at rest: the specific force Rᵀ g_n, `g_n` = (0, 0, g) in ENU.
+    #[measurement]
+    pub fn accelerometer(x: &State, g_n: &Vector3<f64>) -> Vector3<f64> {
+        x.q.inverse() * g_n
+    }
+
+    /// The magnetometer: the Earth field `m_n` (ENU) in the body frame, Rᵀ m_n.
+    #[measurement]
+    pub fn magnetometer(x: &State, m_n: &Vector3<f64>) -> Vector3<f64> {
+        x.q.inverse() * m_n
+    }
+
+    /// The heading of the measured field taken as a measurement of the rotation about the
+    /// navigation vertical alone: `psi` (the declination) plus the vertical component of
+    /// Log(q ⊗ q_ref⁻¹), the rotation from the reference attitude `q_ref` (the nominal one) in
+    /// ENU, to first order 2 vec(q ⊗ q_ref⁻¹). Its H on δθ is e_zᵀ R̂, so a heading innovation
+    /// turns the attitude about the vertical and never tilts it.
+    #[measurement]
+    pub fn mag_yaw(x: &State, q_ref: &UnitQuaternion<f64>, psi: f64) -> f64 {
+        psi + 2.0 * (x.q * q_ref.inverse()).k
+    }
+
+    /// The gyro at rest: it reads its bias alone (a zero-rate update).
+    #[measurement]
+    pub fn gyro_at_rest(x: &State) -> Vector3<f64> {
+        x.b
+    }
+}
+// ANCHOR_END: ahrs_attitude_model
+
+// ---------------------------------------------------------------------------------------------
 // (b) The error-state AHRS: its model (the filter is in filter.rs).
 // ---------------------------------------------------------------------------------------------
 

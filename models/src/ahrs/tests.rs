@@ -76,3 +76,190 @@ fn tilt_kf_averages_noisy_readings() {
     assert!(e[0].abs() < 4.0 * kf.covariance()[(0, 0)].sqrt(), "{e}");
     assert!(e[1].abs() < 4.0 * kf.covariance()[(1, 1)].sqrt(), "{e}");
 }
+
+/// The attitude model's step with its exact F and G (no `first_order`), composed from the
+/// model's own state, input and step.
+#[estimator_core::model]
+mod exact {
+    #[helpers]
+    use crate::ahrs::attitude::{step as attitude_step, Input, State};
+
+    #[process]
+    pub fn step(x: &State, u: &Input, dt: f64) -> State {
+        attitude_step(x, u, dt)
+    }
+}
+
+/// The attitude model's generated Jacobians are those of the error state: against central
+/// differences through ⊕ and ⊖ (F = ∂(f(x̂ ⊕ δx) ⊖ f(x̂))/∂δx, G through the gyro reading,
+/// H = ∂h(x̂ ⊕ δx)/∂δx), at attitudes including pitch 90°, rates from zero to fast; F and G of
+/// the exact step, and of the first-order one to second order in dt.
+#[test]
+fn attitude_model_jacobians_match_differences_through_retract_and_local() {
+    use estimator_core::nalgebra::SVector;
+    use estimator_core::rotation::At;
+    use estimator_core::{Measurement, Process};
+    let cases = [
+        (
+            UnitQuaternion::from_euler_angles(0.4, -0.3, 2.0),
+            Vector3::new(0.3, -0.2, 0.5),
+        ),
+        (
+            UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.1),
+            Vector3::zeros(),
+        ),
+        (UnitQuaternion::identity(), Vector3::new(4.0, -3.0, 6.0)),
+    ];
+    let h = 1e-6;
+    for (q, w) in cases {
+        let x = attitude::State {
+            q,
+            b: Vector3::new(0.01, -0.02, 0.005),
+        };
+        let u = attitude::Input { gyro: w + x.b };
+        let params = attitude::StepParams { dt: 0.01 };
+        let at = At { x, u, params };
+        let exact_at = At {
+            x,
+            u,
+            params: exact::StepParams { dt: 0.01 },
+        };
+        let t = exact::Step.transition(&SVector::zeros(), &SVector::zeros(), &exact_at);
+        let first = attitude::Step.transition(&SVector::zeros(), &SVector::zeros(), &at);
+        let (a, g) = ((w.norm() * 0.01).powi(2), w.norm() * 1e-4);
+        assert!(
+            (t.F - first.F).abs().max() <= a + g + 1e-15,
+            "{}",
+            t.F - first.F
+        );
+        assert!(
+            (t.G - first.G).abs().max() <= g + 1e-15,
+            "{}",
+            t.G - first.G
+        );
+        let y0 = attitude::Step.next(&x, &u, &params);
+        for j in 0..6 {
+            let mut e = SVector::<f64, 6>::zeros();
+            e[j] = h;
+            let hi = y0.local(&attitude::Step.next(&x.retract(&e), &u, &params));
+            let lo = y0.local(&attitude::Step.next(&x.retract(&-e), &u, &params));
+            let d = (hi - lo) / (2.0 * h);
+            for i in 0..6 {
+                assert_relative_eq!(t.F[(i, j)], d[i], epsilon = 1e-8);
+            }
+        }
+        for j in 0..3 {
+            let mut du = Vector3::zeros();
+            du[j] = h;
+            let hi =
+                y0.local(&attitude::Step.next(&x, &attitude::Input { gyro: u.gyro + du }, &params));
+            let lo =
+                y0.local(&attitude::Step.next(&x, &attitude::Input { gyro: u.gyro - du }, &params));
+            let d = (hi - lo) / (2.0 * h);
+            for i in 0..6 {
+                assert_relative_eq!(t.G[(i, j)], d[i], epsilon = 1e-8);
+            }
+        }
+        let g_n = Vector3::new(0.0, 0.0, GRAVITY);
+        let p = attitude::AccelerometerParams { g_n };
+        let o = attitude::Accelerometer.observe(
+            &SVector::zeros(),
+            &At {
+                x,
+                u: (),
+                params: p,
+            },
+        );
+        assert_relative_eq!(o.z, q.inverse() * g_n, epsilon = 1e-12);
+        let yaw = attitude::MagYawParams { q_ref: q, psi: 0.2 };
+        let oy = attitude::MagYaw.observe(
+            &SVector::zeros(),
+            &At {
+                x,
+                u: (),
+                params: yaw,
+            },
+        );
+        assert_relative_eq!(oy.z[0], 0.2, epsilon = 1e-15);
+        for j in 0..6 {
+            let mut e = SVector::<f64, 6>::zeros();
+            e[j] = h;
+            let d = (attitude::Accelerometer.predict(&x.retract(&e), &p)
+                - attitude::Accelerometer.predict(&x.retract(&-e), &p))
+                / (2.0 * h);
+            for i in 0..3 {
+                assert_relative_eq!(o.H[(i, j)], d[i], epsilon = 1e-7);
+            }
+            let d = (attitude::MagYaw.predict(&x.retract(&e), &yaw)
+                - attitude::MagYaw.predict(&x.retract(&-e), &yaw))
+                / (2.0 * h);
+            assert_relative_eq!(oy.H[(0, j)], d[0], epsilon = 1e-8);
+        }
+        // The heading's H is e_zᵀ R̂ on δθ, exactly what the hand-derived model wrote.
+        let r = q.to_rotation_matrix().into_inner();
+        for j in 0..3 {
+            assert_relative_eq!(oy.H[(0, j)], r[(2, j)], epsilon = 1e-15);
+        }
+    }
+}
+
+/// Against the hand-derived error-state model it replaces: H of the accelerometer and the
+/// magnetometer, and the first-order F and G, equal to rounding (the hand model is
+/// δθ' = (I − [ω̂]× dt) δθ − dt δb − dt n_g); the exact F and G (Exp(−ω̂ dt) and the right
+/// Jacobian J_r(ω̂ dt) dt) differ from them at second order in dt.
+#[test]
+fn attitude_model_agrees_with_the_hand_derived_error_state_to_first_order() {
+    use estimator_core::nalgebra::SVector;
+    use estimator_core::rotation::At;
+    use estimator_core::{Measurement, Process};
+    let q = UnitQuaternion::from_euler_angles(0.4, -0.3, 2.0);
+    let b = Vector3::new(0.01, -0.02, 0.005);
+    let x = attitude::State { q, b };
+    let r = q.to_rotation_matrix().into_inner();
+    for (w, dt) in [
+        (Vector3::new(0.3, -0.2, 0.5), 0.01),
+        (Vector3::new(2.0, 1.0, -3.0), 0.0035),
+    ] {
+        let u = attitude::Input { gyro: w + b };
+        let at = At {
+            x,
+            u,
+            params: attitude::StepParams { dt },
+        };
+        let first = attitude::Step.transition(&SVector::zeros(), &SVector::zeros(), &at);
+        let exact_at = At {
+            x,
+            u,
+            params: exact::StepParams { dt },
+        };
+        let t = exact::Step.transition(&SVector::zeros(), &SVector::zeros(), &exact_at);
+        let hand = error_state::Step.transition(
+            &SVector::zeros(),
+            &SVector::zeros(),
+            &error_state::StepParams { w, dt },
+        );
+        // Second order in dt: ½ (|ω̂| dt)² on δθ/δθ, ½ |ω̂| dt² on δθ/δb and on G.
+        let (a, g) = ((w.norm() * dt).powi(2), w.norm() * dt * dt);
+        assert!((t.F - hand.F).abs().max() < a + g, "{}", t.F - hand.F);
+        // G: the hand model writes the noise as −n_g dt, the derived one as the reading's.
+        assert!((t.G + hand.G).abs().max() < g, "{}", t.G + hand.G);
+        assert!((t.F - hand.F).abs().max() > 1e-3 * (a + g));
+        assert_relative_eq!(first.F, hand.F, epsilon = 1e-15);
+        assert_relative_eq!(first.G, -hand.G, epsilon = 1e-15);
+    }
+    let v = Vector3::new(0.2, 0.1, -0.4);
+    let a = attitude::Magnetometer.observe(
+        &SVector::zeros(),
+        &At {
+            x,
+            u: (),
+            params: attitude::MagnetometerParams { m_n: v },
+        },
+    );
+    let hand = error_state::Magnetometer.observe(
+        &SVector::zeros(),
+        &error_state::MagnetometerParams { r, m_n: v },
+    );
+    assert_relative_eq!(a.z, hand.z, epsilon = 1e-15);
+    assert_relative_eq!(a.H, hand.H, epsilon = 1e-15);
+}

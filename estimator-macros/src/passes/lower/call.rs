@@ -108,6 +108,9 @@ impl Lowerer<'_> {
         };
         let (rows, cols) = match shape {
             Ok(Shape::Matrix(r, c)) => (r, c),
+            Ok(Shape::Rotation) => {
+                return self.rotation_constructor(&segs[segs.len() - 1].ident, &args, c)
+            }
             Ok(Shape::Scalar) => return Value::Poison,
             Err(m) => return self.err(&ty_seg, m),
         };

@@ -113,6 +113,10 @@ impl Lowerer<'_> {
                     "cannot negate a `{name}`: arithmetic works on scalars, vectors and matrices"
                 ),
             ),
+            Value::Quat(_) => self.err(
+                at,
+                "cannot negate a rotation (−q is the same rotation): for the opposite rotation write `q.inverse()`",
+            ),
             Value::Poison => Value::Poison,
         }
     }
@@ -175,6 +179,19 @@ impl Lowerer<'_> {
                 at,
                 format!(
                     "cannot compute {} {sym} {}: arithmetic works on scalars, vectors and matrices, not structs",
+                    l.describe(),
+                    r.describe()
+                ),
+            ),
+            ("*", Value::Quat(a), Value::Quat(b)) => Value::Quat(super::rotation::mul(self.g, *a, *b)),
+            ("*", Value::Quat(q), Value::Mat { rows: 3, cols: 1, data }) => {
+                let v = [data[0], data[1], data[2]];
+                Value::mat(3, 1, super::rotation::rotate(self.g, *q, v).to_vec())
+            }
+            (_, Value::Quat(_), _) | (_, _, Value::Quat(_)) => self.err(
+                at,
+                format!(
+                    "cannot compute {} {sym} {}: a rotation multiplies a rotation (`q1 * q2`) or a 3-vector (`q * v`, the vector rotated)",
                     l.describe(),
                     r.describe()
                 ),

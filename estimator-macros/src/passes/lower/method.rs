@@ -37,6 +37,7 @@ impl Lowerer<'_> {
         };
         match recv {
             Value::Int(i) => self.int_in_float(at, i),
+            Value::Quat(q) => self.rotation_method(q, method, &args, at),
             Value::Scalar(x) => {
                 let unary = match name.as_str() {
                     "sin" => Some(Fun::Sin),

@@ -16,6 +16,7 @@ mod call;
 mod expr;
 mod method;
 mod names;
+pub mod rotation;
 
 use std::collections::HashMap;
 
@@ -41,6 +42,8 @@ pub enum Value {
         /// Entries, column-major.
         data: Vec<Id>,
     },
+    /// A rotation, `UnitQuaternion<f64>`: (w, i, j, k).
+    Quat([Id; 4]),
     /// A struct of the module.
     Struct {
         /// Struct name.
@@ -60,6 +63,7 @@ impl Value {
             Value::Scalar(_) => Shape::Scalar.describe(),
             Value::Int(_) => "an integer".into(),
             Value::Mat { rows, cols, .. } => Shape::Matrix(*rows, *cols).describe(),
+            Value::Quat(_) => Shape::Rotation.describe(),
             Value::Struct { name, .. } => format!("a `{name}`"),
             Value::Poison => "an erroneous value".into(),
         }
@@ -74,6 +78,10 @@ impl Value {
             }
             Value::Mat { data, .. } => {
                 out.extend_from_slice(data);
+                true
+            }
+            Value::Quat(q) => {
+                out.extend_from_slice(q);
                 true
             }
             Value::Struct { fields, .. } => fields.iter().all(|(_, v)| v.flatten(out)),
@@ -96,6 +104,7 @@ pub fn symbolic_value(model: &Model, ty: &Ty, g: &mut Graph, next: &mut u32) -> 
     match ty {
         Ty::Shape(Shape::Scalar) => Value::Scalar(take(g)),
         Ty::Shape(Shape::Matrix(r, c)) => Value::mat(*r, *c, (0..r * c).map(|_| take(g)).collect()),
+        Ty::Shape(Shape::Rotation) => Value::Quat([take(g), take(g), take(g), take(g)]),
         Ty::Struct(name) => {
             let fields = model
                 .struct_named(name)
@@ -123,6 +132,7 @@ pub fn conforms(model: &Model, v: &Value, ty: &Ty) -> bool {
         (Value::Poison, _) => true,
         (Value::Scalar(_), Ty::Shape(Shape::Scalar)) => true,
         (Value::Mat { rows, cols, .. }, Ty::Shape(Shape::Matrix(r, c))) => rows == r && cols == c,
+        (Value::Quat(_), Ty::Shape(Shape::Rotation)) => true,
         (Value::Struct { name, .. }, Ty::Struct(n)) => name == n,
         _ => {
             let _ = model;

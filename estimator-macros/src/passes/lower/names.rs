@@ -122,6 +122,16 @@ impl Lowerer<'_> {
                     }
                 }
             }
+            (Value::Quat(q), Member::Named(id)) => match id.to_string().as_str() {
+                "w" => Value::Scalar(q[0]),
+                "i" => Value::Scalar(q[1]),
+                "j" => Value::Scalar(q[2]),
+                "k" => Value::Scalar(q[3]),
+                other => self.err(
+                    &id,
+                    format!("a rotation has the components `w`, `i`, `j`, `k`, not `{other}`"),
+                ),
+            },
             (Value::Mat { rows, cols, data }, Member::Named(id)) if *rows == 1 || *cols == 1 => {
                 let idx = match id.to_string().as_str() {
                     "x" => 0,

@@ -14,7 +14,7 @@
 #![allow(non_snake_case)]
 
 use estimator_core::nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
-use estimator_models::ahrs::{self, error_state as es};
+use estimator_models::ahrs::{self, attitude};
 
 use crate::entry::explain_by_spec;
 use crate::registry::{
@@ -98,7 +98,7 @@ fn info() -> &'static Info {
                 extra: vec![],
             },
         ],
-        symbolic: es::SYMBOLIC.to_vec(),
+        symbolic: attitude::SYMBOLIC.to_vec(),
     })
 }
 
@@ -121,7 +121,10 @@ impl Model for Ahrs {
     }
 
     // The accelerometer and the two forms of the magnetometer.
-    explain_by_spec!(es, Some(&["accelerometer", "magnetometer", "mag_heading"]));
+    explain_by_spec!(
+        attitude,
+        Some(&["accelerometer", "magnetometer", "mag_yaw"])
+    );
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {
         let mut cfg = sim_config();
@@ -217,7 +220,7 @@ impl Model for Ahrs {
             let P = *filter.covariance();
             let euler = ahrs::euler_zyx(&q);
             let J = euler_jacobian(&q);
-            let th = es::State::DTHETA;
+            let th = attitude::State::Q;
             let Pe = J * P.fixed_view::<3, 3>(th, th) * J.transpose();
             let b = filter.gyro_bias();
             let nees = match &log.truth {
@@ -236,7 +239,10 @@ impl Model for Ahrs {
                 x: euler.iter().chain(b.iter()).copied().collect(),
                 sigma: (0..3)
                     .map(|i| Pe[(i, i)].max(0.0).sqrt())
-                    .chain((es::State::DB..es::State::DIM).map(|i| P[(i, i)].max(0.0).sqrt()))
+                    .chain(
+                        (attitude::State::B..attitude::State::DIM)
+                            .map(|i| P[(i, i)].max(0.0).sqrt()),
+                    )
                     .collect(),
                 nis,
                 nees,

@@ -103,6 +103,48 @@ pub trait ParamValue: Sized {
     fn from_row_slice(values: &[f64]) -> Self;
 }
 
+impl ParamValue for () {
+    const LEN: usize = 0;
+    fn from_row_slice(_: &[f64]) -> Self {}
+}
+
+/// A rotation by its components (w, i, j, k), normalised.
+impl ParamValue for nalgebra::UnitQuaternion<f64> {
+    const LEN: usize = 4;
+    fn from_row_slice(values: &[f64]) -> Self {
+        crate::rotation::from_storage(values)
+    }
+}
+
+/// The sum of the components of a parameter list.
+const fn total(fields: &[(&str, usize)]) -> usize {
+    let (mut k, mut n) = (0, 0);
+    while k < fields.len() {
+        n += fields[k].1;
+        k += 1;
+    }
+    n
+}
+
+/// The parameters of a model function of a state with rotations: the nominal state `x` (its
+/// stored components, a rotation as w, i, j, k), the input `u` and the function's own
+/// parameters `params` (in their [`ParamSet::FIELDS`] order), one after the other.
+impl<X: ParamValue, U: ParamValue, P: ParamSet> ParamSet for crate::rotation::At<X, U, P> {
+    const FIELDS: &'static [(&'static str, usize)] =
+        &[("x", X::LEN), ("u", U::LEN), ("params", total(P::FIELDS))];
+    fn from_values(values: &[f64]) -> Option<Self> {
+        let (nx, nu) = (X::LEN, U::LEN);
+        if values.len() != nx + nu + total(P::FIELDS) {
+            return None;
+        }
+        Some(Self {
+            x: X::from_row_slice(&values[..nx]),
+            u: U::from_row_slice(&values[nx..nx + nu]),
+            params: P::from_values(&values[nx + nu..])?,
+        })
+    }
+}
+
 impl ParamValue for f64 {
     const LEN: usize = 1;
     fn from_row_slice(values: &[f64]) -> Self {

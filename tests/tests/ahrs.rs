@@ -8,64 +8,102 @@
 
 mod common;
 
-use common::{check_measurement, check_process, proptest_config as config};
+use common::proptest_config as config;
+use estimator_core::check::{self, CheckOptions, Which};
 use estimator_core::monte_carlo::{aggregate, ChaCha8Rng, MonteCarlo, RunRecord};
-use estimator_core::nalgebra::{SVector, UnitQuaternion, Vector1, Vector3};
+use estimator_core::nalgebra::{SMatrix, SVector, UnitQuaternion, Vector3};
+use estimator_core::rotation::At;
 use estimator_core::{Measurement, Process};
 use estimator_models::ahrs::{
-    broad, broad_config, error_state, simulate, Ahrs, AhrsConfig, Disturbance, MagMode, Sample,
+    attitude, broad, broad_config, simulate, Ahrs, AhrsConfig, Disturbance, MagMode, Sample,
     SimConfig,
 };
 use proptest::prelude::*;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-fn rotation(axis: [f64; 3]) -> estimator_core::nalgebra::Matrix3<f64> {
+fn rotation(axis: [f64; 3]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_scaled_axis(Vector3::from(axis))
-        .to_rotation_matrix()
-        .into_inner()
+}
+
+/// The AHRS step with its exact F and G (the model's own is `first_order`), composed from the
+/// model's state, input and step.
+#[estimator_core::model]
+mod exact {
+    #[helpers]
+    use estimator_models::ahrs::attitude::{step as attitude_step, Input, State};
+
+    #[process]
+    pub fn step(x: &State, u: &Input, dt: f64) -> State {
+        attitude_step(x, u, dt)
+    }
+}
+
+/// One Jacobian of the attitude model against central differences in the tangent space, by
+/// the runtime's self-check: `f` maps an error δx to the function's value there.
+fn check_tangent<const R: usize, const C: usize>(
+    which: Which,
+    J: &SMatrix<f64, R, C>,
+    f: impl Fn(&SVector<f64, C>) -> SVector<f64, R>,
+    names: &'static estimator_core::symbolic::SymbolicFunction,
+) {
+    let opts = CheckOptions::default().with_names(names);
+    let report = check::jacobian(which, J, &f, &SVector::zeros(), &opts).unwrap();
+    assert!(report.is_ok(), "{report}");
 }
 
 proptest! {
     #![proptest_config(config(300))]
 
+    /// F and G (of the exact step; the first-order ones within their second-order bound of it)
+    /// and every H, against central differences through x̂ ⊕ δx and ⊖.
     #[test]
-    fn error_state_jacobians(
-        x in prop::array::uniform6(-0.5..0.5f64),
-        ng in prop::array::uniform3(-0.1..0.1f64),
+    fn attitude_jacobians(
+        axis in prop::array::uniform3(-3.0..3.0f64),
+        b in prop::array::uniform3(-0.1..0.1f64),
         w in prop::array::uniform3(-5.0..5.0f64),
         dt in 0.001..0.1f64,
-        axis in prop::array::uniform3(-3.0..3.0f64),
         v in prop::array::uniform3(-50.0..50.0f64),
-        seed in any::<u64>(),
     ) {
-        let x = SVector::from(x);
-        let u = Vector3::from(ng);
-        let w = Vector3::from(w);
-        let user = |x: &SVector<f64, 6>, u: &SVector<f64, 3>| {
-            error_state::step(&error_state::State::from_vector(x), &error_state::Input::from_vector(u), &w, dt).to_vector()
-        };
-        check_process(&error_state::Step, user, &x, &u, &error_state::StepParams { w, dt }, seed);
+        let x = attitude::State { q: rotation(axis), b: Vector3::from(b) };
+        let u = attitude::Input { gyro: Vector3::from(w) + x.b };
+        let at = At { x, u, params: exact::StepParams { dt } };
+        let t = exact::Step.transition(&SVector::zeros(), &SVector::zeros(), &at);
+        let y0 = exact::Step.next(&x, &u, &at.params);
+        check_tangent(Which::F, &t.F, |dx| y0.local(&exact::Step.next(&x.retract(dx), &u, &at.params)), exact::SYMBOLIC[0]);
+        check_tangent(Which::G, &t.G, |du| {
+            y0.local(&exact::Step.next(&x, &attitude::Input { gyro: u.gyro + du }, &at.params))
+        }, exact::SYMBOLIC[0]);
+        let first = attitude::Step.transition(
+            &SVector::zeros(),
+            &SVector::zeros(),
+            &At { x, u, params: attitude::StepParams { dt } },
+        );
+        let wdt = Vector3::from(w).norm() * dt;
+        prop_assert!((first.F - t.F).abs().max() <= wdt * wdt + wdt * dt + 1e-15);
+        prop_assert!((first.G - t.G).abs().max() <= wdt * dt + 1e-15);
 
-        let r = rotation(axis);
         let v = Vector3::from(v);
-        let h = |x: &SVector<f64, 6>| error_state::accelerometer(&error_state::State::from_vector(x), &r, &v);
-        check_measurement(&error_state::Accelerometer, h, &x, &error_state::AccelerometerParams { r, g_n: v }, seed);
-        let h = |x: &SVector<f64, 6>| error_state::magnetometer(&error_state::State::from_vector(x), &r, &v);
-        check_measurement(&error_state::Magnetometer, h, &x, &error_state::MagnetometerParams { r, m_n: v }, seed);
-        // The heading needs a horizontal field component away from zero.
-        let n = r * v;
-        prop_assume!(n.x.hypot(n.y) > 5.0);
-        let h = |x: &SVector<f64, 6>| Vector1::new(error_state::mag_heading(&error_state::State::from_vector(x), &r, &v));
-        check_measurement(&error_state::MagHeading, h, &x, &error_state::MagHeadingParams { r, m_b: v }, seed);
+        let p = attitude::AccelerometerParams { g_n: v };
+        let o = attitude::Accelerometer.observe(&SVector::zeros(), &At { x, u: (), params: p });
+        check_tangent(Which::H, &o.H, |dx| attitude::Accelerometer.predict(&x.retract(dx), &p), attitude::Accelerometer.symbolic());
+        let p = attitude::MagnetometerParams { m_n: v };
+        let o = attitude::Magnetometer.observe(&SVector::zeros(), &At { x, u: (), params: p });
+        check_tangent(Which::H, &o.H, |dx| attitude::Magnetometer.predict(&x.retract(dx), &p), attitude::Magnetometer.symbolic());
+        let p = attitude::MagYawParams { q_ref: x.q, psi: 0.3 };
+        let o = attitude::MagYaw.observe(&SVector::zeros(), &At { x, u: (), params: p });
+        check_tangent(Which::H, &o.H, |dx| attitude::MagYaw.predict(&x.retract(dx), &p), attitude::MagYaw.symbolic());
+        let o = attitude::GyroAtRest.observe(&SVector::zeros(), &At { x, u: (), params: () });
+        check_tangent(Which::H, &o.H, |dx| attitude::GyroAtRest.predict(&x.retract(dx), &()), attitude::GyroAtRest.symbolic());
     }
 }
 
-/// The symbolic F, G and H: F has I − [ω̂]× dt on the attitude block and −dt I on the bias
-/// coupling, G = −dt I; H of the field measurements is [R̂ᵀv]× on δθ and zero on δb.
+/// The symbolic F, G and H of the attitude model (first order in dt): F has I − [ω̂]× dt on
+/// the attitude block and −dt I on the bias coupling, G = dt I; H of the field measurements is
+/// [R̂ᵀv]× on δθ and zero on δb.
 #[test]
 fn snapshot() {
-    insta::assert_snapshot!(common::listing(error_state::SYMBOLIC));
+    insta::assert_snapshot!(common::listing(attitude::SYMBOLIC));
 }
 
 /// Structural facts of the Jacobians the snapshot shows, checked as numbers too.
@@ -73,14 +111,22 @@ fn snapshot() {
 fn jacobians_at_zero_error_have_the_error_state_form() {
     let w = Vector3::new(0.3, -0.2, 0.5);
     let dt = 0.01;
-    let t = error_state::Step.transition(
+    let x = attitude::State {
+        q: rotation([0.4, -1.0, 2.0]),
+        b: Vector3::new(0.01, 0.02, -0.03),
+    };
+    let t = attitude::Step.transition(
         &SVector::zeros(),
         &Vector3::zeros(),
-        &error_state::StepParams { w, dt },
+        &At {
+            x,
+            u: attitude::Input { gyro: w + x.b },
+            params: attitude::StepParams { dt },
+        },
     );
-    let attitude = t.F.fixed_view::<3, 3>(0, 0).into_owned();
+    let block = t.F.fixed_view::<3, 3>(0, 0).into_owned();
     common::assert_close(
-        &attitude,
+        &block,
         &(estimator_core::nalgebra::Matrix3::identity() - w.cross_matrix() * dt),
         1e-15,
         0.0,
@@ -93,13 +139,16 @@ fn jacobians_at_zero_error_have_the_error_state_form() {
         0.0,
         "F bias coupling",
     );
-    let r = rotation([0.4, -1.0, 2.0]);
     let g = Vector3::new(0.0, 0.0, 9.8);
-    let o = error_state::Accelerometer.observe(
+    let o = attitude::Accelerometer.observe(
         &SVector::zeros(),
-        &error_state::AccelerometerParams { r, g_n: g },
+        &At {
+            x,
+            u: (),
+            params: attitude::AccelerometerParams { g_n: g },
+        },
     );
-    let b = r.transpose() * g;
+    let b = x.q.inverse() * g;
     common::assert_close(
         &o.H.fixed_view::<3, 3>(0, 0).into_owned(),
         &b.cross_matrix(),

@@ -186,7 +186,7 @@ fn the_generated_model_differs_from_the_users_function_only_at_the_singular_poin
 fn the_ready_made_models_have_no_value_changing_rewrite() {
     use models::{ahrs, car, coop, crane, gnss, gnss_ins, ins, lever_arm, strapdown};
     let all: [(&str, &[&SymbolicFunction]); 17] = [
-        ("ahrs::error_state", ahrs::error_state::SYMBOLIC),
+        ("ahrs::attitude", ahrs::attitude::SYMBOLIC),
         ("car::compass", car::compass::SYMBOLIC),
         ("car::gyro", car::gyro::SYMBOLIC),
         ("car::both", car::both::SYMBOLIC),

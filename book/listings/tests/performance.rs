@@ -43,7 +43,7 @@ fn models() -> Vec<(&'static str, &'static [&'static SymbolicFunction])> {
             m::lever_arm::tight::error_state::SYMBOLIC,
         ),
         ("GNSS/INS constraints", m::gnss_ins::constraints::SYMBOLIC),
-        ("AHRS error state", m::ahrs::error_state::SYMBOLIC),
+        ("AHRS attitude", m::ahrs::attitude::SYMBOLIC),
         ("cooperative vehicle", m::coop::vehicle::SYMBOLIC),
         ("cooperative pair", m::coop::pair::SYMBOLIC),
     ]

@@ -372,12 +372,12 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             _ => measurement_impl(c, l),
         });
     }
-    // A state with rotations has no vector for the generic filters: its model is an error-state
-    // model, filtered by `Eskf` (no typed filter or model spec).
+    // A state with rotations has no vector for the typed filter: its model is an error-state
+    // model, filtered by `Eskf`.
     if !c.state.has_rotation() {
         out.extend(filter::filter(c, lowered));
-        out.extend(spec::spec(c, lowered));
     }
+    out.extend(spec::spec(c, lowered));
     // The generated code evaluates the user's functions symbolically and never calls them; a
     // reference here makes them (and the helpers and consts they use) live, so a model in a
     // binary crate compiles without dead-code warnings.

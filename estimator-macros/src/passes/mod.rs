@@ -5,6 +5,7 @@ pub mod cse;
 pub mod diff;
 mod first_order;
 pub mod lower;
+mod poly;
 pub mod simplify;
 mod tangent;
 
@@ -381,6 +382,32 @@ pub fn compile(c: &Checked<'_>, f: &Function, errors: &mut Errors) -> Option<Low
                     "#[process(first_order)] takes F and G to first order in the step length: the process needs a runtime parameter `dt: f64` (or another f64 argument marked `#[dt]`)",
                 );
                 return None;
+            }
+        }
+    }
+    if rotation {
+        // The entries in polynomial normal form, each rotation (of the state or a parameter)
+        // of unit norm.
+        let mut units: Vec<[Id; 4]> = Vec::new();
+        let mut s = 0u32;
+        for l in &c.state.leaves {
+            if l.field.shape == Shape::Rotation {
+                units.push([g.sym(s), g.sym(s + 1), g.sym(s + 2), g.sym(s + 3)]);
+            }
+            s += l.field.shape.len() as u32;
+        }
+        for (k, src) in sources.iter().enumerate() {
+            if matches!(src, Source::ParamRotation(_, _, 0)) {
+                let k = k as u32;
+                units.push([g.sym(k), g.sym(k + 1), g.sym(k + 2), g.sym(k + 3)]);
+            }
+        }
+        let mut memo = std::collections::HashMap::new();
+        for j in jacobians.iter_mut() {
+            for row in j.rows.iter_mut() {
+                for e in row.iter_mut() {
+                    *e = poly::normalize(&mut g, *e, &units, &mut memo);
+                }
             }
         }
     }

@@ -8,10 +8,10 @@ use estimator_core::Result;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MagMode {
     /// The full field vector against the reference field
-    /// ([`error_state::Magnetometer`](super::error_state::Magnetometer)).
+    /// ([`attitude::Magnetometer`](super::attitude::Magnetometer)).
     Vector,
     /// The heading of the measured field alone, as a rotation about the vertical
-    /// ([`error_state::MagYaw`](super::error_state::MagYaw)): a disturbed field can turn the
+    /// ([`attitude::MagYaw`](super::attitude::MagYaw)): a disturbed field can turn the
     /// heading but never tilt.
     Heading,
 }

@@ -373,8 +373,8 @@ impl Ahrs {
                 let h2 = n.x * n.x + n.y * n.y;
                 let psi = n.x.atan2(n.y);
                 let d = self.cfg.declination;
-                // z chosen so that z − h(0) is the wrapped heading difference.
-                let z = Vector1::new(d + wrap_angle(psi - d));
+                // An angle: its innovation z − h is wrapped by the measurement itself.
+                let z = Vector1::new(psi);
                 let floor = self.cfg.heading_floor_std;
                 let R = Matrix1::new(s2 / h2 + floor * floor);
                 let params = At {

@@ -31,24 +31,27 @@
 //!
 //! # (b) Roll, pitch and yaw from gyro + accelerometer + magnetometer
 //!
-//! An error-state (multiplicative) EKF. The nominal attitude q̂ is a unit quaternion
-//! propagated with the bias-corrected gyro, q̂ ← q̂ ⊗ Exp(ω̂ dt), ω̂ = ω_m − b̂. The filter's state
-//! is the error [`error_state::State`]: a small body-frame rotation δθ (R = R̂ Exp(δθ)) and the
-//! gyro-bias error δb (b = b̂ + δb). Its process and measurement models are written in the model
-//! language in [`error_state`], with R̂, ω̂, dt and the reference fields as runtime parameters, so
-//! the macro derives F, G and H:
+//! An error-state (multiplicative) EKF whose model is written on the attitude itself:
+//! [`attitude::State`] holds the attitude q̂ (a `UnitQuaternion<f64>` field, a *rotation*) and
+//! the gyro bias b̂, the input is the gyro reading, and the process is the mechanisation
+//! q̂ ← q̂ ⊗ Exp((ω_m − b̂) dt). `#[model]` derives the error-state Jacobians in the tangent
+//! space of the state: a small body-frame rotation δθ (q = q̂ ⊗ Exp(δθ)) and the bias error δb
+//! (see [`estimator_core::rotation`]); no error model is written by hand. With
+//! `#[process(first_order)]` they are taken to first order in dt:
 //!
-//! - process: δθ' = δθ − ω̂ × δθ dt − (δb + n_g) dt, δb' = δb + random walk, with n_g the gyro's
-//!   white noise (angle random walk) as the noise input;
-//! - accelerometer: f = Rᵀ g_n ≈ (I − \[δθ]×) R̂ᵀ g_n, g_n = (0, 0, g);
+//! - process: δθ' = (I − [ω̂]× dt) δθ − δb dt − n_g dt, δb' = δb + random walk, with n_g the
+//!   gyro's white noise (angle random walk) on the reading;
+//! - accelerometer: f = Rᵀ g_n, H = [R̂ᵀ g_n]× on δθ, g_n = (0, 0, g);
 //! - magnetometer: m = Rᵀ m_n, m_n the Earth field in ENU (with the declination D:
-//!   m_n = B (cos I sin D, cos I cos D, −sin I)), or the heading of the measured field
-//!   alone, atan2(east, north) of R m, which should read D (the declination as a parameter and
-//!   the field's inclination left out, so an uncertain dip cannot tilt the attitude).
+//!   m_n = B (cos I sin D, cos I cos D, −sin I)), or the heading of the measured field alone
+//!   ([`attitude::mag_yaw`]: the rotation about the navigation vertical, H = e_zᵀ R̂ on δθ, the
+//!   declination as a parameter and the field's inclination left out, so an uncertain dip
+//!   cannot tilt the attitude).
 //!
-//! After every update δθ is injected, q̂ ← q̂ ⊗ Exp(δθ), b̂ ← b̂ + δb, and the error is reset
-//! to zero with P ← J P Jᵀ, J = blockdiag(I − [δθ/2]×, I). Nothing in the filter is an Euler
-//! angle, so pitch ±90° is an attitude like any other.
+//! After every update the error is injected, q̂ ← q̂ ⊗ Exp(δθ), b̂ ← b̂ + δb, and reset to zero
+//! with P ← J P Jᵀ, J = blockdiag(I − [δθ/2]×, I): both generated for the state, which
+//! implements [`estimator_core::Inject`]. Nothing in the filter is an Euler angle, so pitch ±90°
+//! is an attitude like any other.
 //!
 //! Magnetometer updates go through an [`estimator_core::Gate`]: an update whose NIS exceeds
 //! the χ² quantile is rejected and logged ([`Ahrs::gate_log`]), which keeps a magnetic
@@ -109,6 +112,7 @@ pub const GRAVITY: f64 = 9.80665;
 /// Exp(δθ), and δb), so no error model is written by hand. No noise is declared: [`Ahrs`]
 /// supplies Q and R from its [`AhrsConfig`].
 // ANCHOR: ahrs_attitude_model
+// ANCHOR: real_ahrs_attitude_model
 #[model]
 pub mod attitude {
     use estimator_core::nalgebra::{UnitQuaternion, Vector3};
@@ -158,8 +162,9 @@ pub mod attitude {
     /// navigation vertical alone: `psi` (the declination) plus the vertical component of
     /// Log(q ⊗ q_ref⁻¹), the rotation from the reference attitude `q_ref` (the nominal one) in
     /// ENU, to first order 2 vec(q ⊗ q_ref⁻¹). Its H on δθ is e_zᵀ R̂, so a heading innovation
-    /// turns the attitude about the vertical and never tilts it.
-    #[measurement]
+    /// turns the attitude about the vertical and never tilts it. An angle: its innovations are
+    /// wrapped to (−π, π].
+    #[measurement(angle)]
     pub fn mag_yaw(x: &State, q_ref: &UnitQuaternion<f64>, psi: f64) -> f64 {
         psi + 2.0 * (x.q * q_ref.inverse()).k
     }
@@ -170,86 +175,5 @@ pub mod attitude {
         x.b
     }
 }
+// ANCHOR_END: real_ahrs_attitude_model
 // ANCHOR_END: ahrs_attitude_model
-
-// ---------------------------------------------------------------------------------------------
-// (b) The error-state AHRS: its model (the filter is in filter.rs).
-// ---------------------------------------------------------------------------------------------
-
-/// The error-state AHRS model: attitude error δθ (body frame, R = R̂ Exp(δθ)) and gyro-bias
-/// error δb, with the nominal attitude and rates as runtime parameters. No noise is declared:
-/// [`Ahrs`] supplies Q and R from its [`AhrsConfig`].
-// ANCHOR: real_ahrs_error_state
-// ANCHOR: ahrs_error_model
-#[model]
-pub mod error_state {
-    use estimator_core::nalgebra::{Matrix3, Vector3};
-
-    /// The error state: zero after every reset.
-    pub struct State {
-        /// Small body-frame rotation from the nominal to the true attitude (rad).
-        pub dtheta: Vector3<f64>,
-        /// Gyro-bias error b − b̂ (rad/s).
-        pub db: Vector3<f64>,
-    }
-
-    /// The gyro's white noise, the noise input of the process (zero in the filter).
-    pub struct Input {
-        /// Rate noise (rad/s) on one reading.
-        pub ng: Vector3<f64>,
-    }
-
-    /// δθ' = δθ − ω̂ × δθ dt − (δb + n_g) dt, δb' = δb (first order in dt), ω̂ the corrected rate.
-    #[process]
-    pub fn step(x: &State, u: &Input, w: &Vector3<f64>, dt: f64) -> State {
-        State {
-            dtheta: x.dtheta - w.cross(&x.dtheta) * dt - (x.db + u.ng) * dt,
-            db: x.db,
-        }
-    }
-
-    /// A reference vector v_n (ENU) seen in the body frame: (I − \[δθ]×) R̂ᵀ v_n.
-    pub fn seen_in_body(x: &State, r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-        let b = r.transpose() * v;
-        b - x.dtheta.cross(&b)
-    }
-
-    /// The accelerometer at rest: the specific force Rᵀ (0, 0, g), `g_n` = (0, 0, g).
-    #[measurement]
-    pub fn accelerometer(x: &State, r: &Matrix3<f64>, g_n: &Vector3<f64>) -> Vector3<f64> {
-        seen_in_body(x, r, g_n)
-    }
-
-    /// The magnetometer: the Earth field `m_n` (ENU) in the body frame, Rᵀ m_n.
-    #[measurement]
-    pub fn magnetometer(x: &State, r: &Matrix3<f64>, m_n: &Vector3<f64>) -> Vector3<f64> {
-        seen_in_body(x, r, m_n)
-    }
-
-    /// The heading (rad, from north towards east) of the measured field `m_b` rotated into
-    /// ENU by R ≈ R̂ (I + \[δθ]×); it reads the declination.
-    #[measurement]
-    pub fn mag_heading(x: &State, r: &Matrix3<f64>, m_b: &Vector3<f64>) -> f64 {
-        let n = r * (m_b + x.dtheta.cross(m_b));
-        n[0].atan2(n[1])
-    }
-
-    /// The heading of the measured field taken as a measurement of the rotation about the
-    /// navigation vertical alone: with R = Exp(φ) R̂ (φ = R̂ δθ the error in ENU), the field
-    /// rotated by R̂ reads the heading `psi` + φ_z, `psi` the declination. Its H is
-    /// e_zᵀ R̂ on δθ, so a heading innovation turns the attitude about the vertical and never
-    /// tilts it.
-    #[measurement]
-    pub fn mag_yaw(x: &State, r: &Matrix3<f64>, psi: f64) -> f64 {
-        let phi = r * x.dtheta;
-        psi + phi[2]
-    }
-
-    /// The gyro at rest: it reads its bias b̂ + δb alone (a zero-rate update).
-    #[measurement]
-    pub fn gyro_at_rest(x: &State, b: &Vector3<f64>) -> Vector3<f64> {
-        b + x.db
-    }
-}
-// ANCHOR_END: ahrs_error_model
-// ANCHOR_END: real_ahrs_error_state

@@ -4,6 +4,80 @@ use estimator_core::nalgebra::{UnitQuaternion, Vector2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 
+/// The hand-derived error-state AHRS model the attitude model replaced, kept as the reference
+/// its generated Jacobians are checked against: attitude error δθ (body frame, R = R̂ Exp(δθ))
+/// and gyro-bias error δb, with the nominal attitude and rates as runtime parameters.
+#[estimator_core::model]
+mod error_state {
+    use estimator_core::nalgebra::{Matrix3, Vector3};
+
+    /// The error state: zero after every reset.
+    pub struct State {
+        /// Small body-frame rotation from the nominal to the true attitude (rad).
+        pub dtheta: Vector3<f64>,
+        /// Gyro-bias error b − b̂ (rad/s).
+        pub db: Vector3<f64>,
+    }
+
+    /// The gyro's white noise, the noise input of the process (zero in the filter).
+    pub struct Input {
+        /// Rate noise (rad/s) on one reading.
+        pub ng: Vector3<f64>,
+    }
+
+    /// δθ' = δθ − ω̂ × δθ dt − (δb + n_g) dt, δb' = δb (first order in dt), ω̂ the corrected rate.
+    #[process]
+    pub fn step(x: &State, u: &Input, w: &Vector3<f64>, dt: f64) -> State {
+        State {
+            dtheta: x.dtheta - w.cross(&x.dtheta) * dt - (x.db + u.ng) * dt,
+            db: x.db,
+        }
+    }
+
+    /// A reference vector v_n (ENU) seen in the body frame: (I − \[δθ]×) R̂ᵀ v_n.
+    pub fn seen_in_body(x: &State, r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        let b = r.transpose() * v;
+        b - x.dtheta.cross(&b)
+    }
+
+    /// The accelerometer at rest: the specific force Rᵀ (0, 0, g), `g_n` = (0, 0, g).
+    #[measurement]
+    pub fn accelerometer(x: &State, r: &Matrix3<f64>, g_n: &Vector3<f64>) -> Vector3<f64> {
+        seen_in_body(x, r, g_n)
+    }
+
+    /// The magnetometer: the Earth field `m_n` (ENU) in the body frame, Rᵀ m_n.
+    #[measurement]
+    pub fn magnetometer(x: &State, r: &Matrix3<f64>, m_n: &Vector3<f64>) -> Vector3<f64> {
+        seen_in_body(x, r, m_n)
+    }
+
+    /// The heading (rad, from north towards east) of the measured field `m_b` rotated into
+    /// ENU by R ≈ R̂ (I + \[δθ]×); it reads the declination.
+    #[measurement]
+    pub fn mag_heading(x: &State, r: &Matrix3<f64>, m_b: &Vector3<f64>) -> f64 {
+        let n = r * (m_b + x.dtheta.cross(m_b));
+        n[0].atan2(n[1])
+    }
+
+    /// The heading of the measured field taken as a measurement of the rotation about the
+    /// navigation vertical alone: with R = Exp(φ) R̂ (φ = R̂ δθ the error in ENU), the field
+    /// rotated by R̂ reads the heading `psi` + φ_z, `psi` the declination. Its H is
+    /// e_zᵀ R̂ on δθ, so a heading innovation turns the attitude about the vertical and never
+    /// tilts it.
+    #[measurement]
+    pub fn mag_yaw(x: &State, r: &Matrix3<f64>, psi: f64) -> f64 {
+        let phi = r * x.dtheta;
+        psi + phi[2]
+    }
+
+    /// The gyro at rest: it reads its bias b̂ + δb alone (a zero-rate update).
+    #[measurement]
+    pub fn gyro_at_rest(x: &State, b: &Vector3<f64>) -> Vector3<f64> {
+        b + x.db
+    }
+}
+
 #[test]
 fn levelling_inverts_the_specific_force_at_rest() {
     for (roll, pitch) in [(0.0, 0.0), (0.3, -0.2), (-2.5, 1.2), (3.0, -1.4)] {

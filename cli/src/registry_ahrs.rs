@@ -263,7 +263,7 @@ fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
         let plus = ahrs::euler_zyx(&(q * UnitQuaternion::from_scaled_axis(d)));
         let minus = ahrs::euler_zyx(&(q * UnitQuaternion::from_scaled_axis(-d)));
         for r in 0..3 {
-            J[(r, c)] = ahrs::wrap_angle(plus[r] - minus[r]) / (2.0 * h);
+            J[(r, c)] = estimator_core::wrap_angle(plus[r] - minus[r]) / (2.0 * h);
         }
     }
     J

@@ -72,6 +72,15 @@
 //!   units and random walks at that place); an imported struct may also be the state or input
 //!   as it is, or a struct of runtime parameters (`n: &StepNominal`, given field by field).
 //!   What the imported model imports itself comes along.
+//! - **Rotations**: a `UnitQuaternion<f64>` field of the state is an attitude whose error is a
+//!   3-vector. Bodies multiply rotations (`q1 * q2`), rotate vectors (`q * v`,
+//!   `transform_vector`, `inverse_transform_vector`), take `inverse`, `to_rotation_matrix`,
+//!   `.w .i .j .k`, `UnitQuaternion::from_scaled_axis(v)` and `identity()`. The Jacobians come
+//!   out in the error (tangent) coordinates — δθ of q = q̂ ⊗ Exp(δθ) — the generated process and
+//!   measurements are the error-state model at a nominal point ([`rotation::At`]), the state gets
+//!   `retract` (⊕), `local` (⊖) and [`Inject`], [`Eskf`] injects and resets it, and the typed
+//!   `Filter` wraps that loop (see [`rotation`]). `#[process(first_order)]` takes F and G to first order in the step length,
+//!   F ≈ I + F_c dt, as error-state models on paper do.
 //! - **Bodies**: `let` (also `let (a, b) = (…, …);`), blocks, float literals, consts, `+ - * /`
 //!   and unary `-` with nalgebra's meaning on scalars, vectors and matrices, field access and
 //!   indexing (`x.p`, `x.p[0]`, `x.p.x`, `m[(0, 1)]`), the f64 methods `sin cos tan asin acos
@@ -206,9 +215,9 @@ pub use ukf::{unscented_transform, Ukf, UnscentedParameters};
 /// Items used by generated code. Not a public API: names and contents may change at any time.
 #[doc(hidden)]
 pub mod __private {
-    pub use crate::ekf::{Ekf, Innovation, Update, UpdateReport};
+    pub use crate::ekf::{Ekf, Innovation, QNoise, Update, UpdateReport};
     pub use crate::error::Error;
-    pub use crate::eskf::Inject;
+    pub use crate::eskf::{Eskf, Inject};
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
     pub use crate::rotation;
     pub use crate::spec::{MeasurementVisitor, ModelSpec, ParamSet, ParamValue};

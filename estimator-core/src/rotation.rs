@@ -28,7 +28,61 @@
 //! ([`At`]): its state is δx, its input the noise δu on the input, its value the linearised
 //! F δx + G δu (zero in the closed loop, where δx is reset to zero after every update), and the
 //! nominal state moves by the generated `next`. The state struct implements
-//! [`Inject`](crate::eskf::Inject), so [`Eskf`](crate::eskf::Eskf) injects and resets it.
+//! [`Inject`](crate::eskf::Inject), so [`Eskf`](crate::eskf::Eskf) injects and resets it, and the
+//! generated typed `Filter` wraps that loop.
+//!
+//! # Example
+//!
+//! An attitude driven by a gyro, corrected by a gravity reading. The printed F is the one of
+//! the derivation on paper, I − [ω]× dt on δθ (with `first_order`).
+//!
+//! ```
+//! use estimator_core::model;
+//! use estimator_core::nalgebra::{SMatrix, UnitQuaternion, Vector3};
+//!
+//! #[model]
+//! mod attitude {
+//!     use estimator_core::nalgebra::{UnitQuaternion, Vector3};
+//!
+//!     #[derive(Debug, Clone, Copy, PartialEq)]
+//!     pub struct State {
+//!         pub q: UnitQuaternion<f64>,
+//!     }
+//!
+//!     #[derive(Debug, Clone, Copy, PartialEq)]
+//!     pub struct Input {
+//!         #[noise(std = 0.01)]
+//!         pub w: Vector3<f64>,
+//!     }
+//!
+//!     #[process(first_order)]
+//!     pub fn step(x: &State, u: &Input, dt: f64) -> State {
+//!         State { q: x.q * UnitQuaternion::from_scaled_axis(u.w * dt) }
+//!     }
+//!
+//!     /// Gravity in the body frame.
+//!     #[measurement(std = 0.1)]
+//!     pub fn gravity(x: &State) -> Vector3<f64> {
+//!         x.q.inverse() * Vector3::new(0.0, 0.0, 9.81)
+//!     }
+//! }
+//!
+//! # fn main() -> estimator_core::Result<()> {
+//! let f_rows = &attitude::Step::SYMBOLIC.jacobians[0];
+//! assert_eq!(f_rows.col_names, ["q[0]", "q[1]", "q[2]"]);
+//! let tilted = attitude::State { q: UnitQuaternion::from_euler_angles(0.2, 0.0, 0.0) };
+//! let mut f = attitude::Filter::new(&tilted, &(SMatrix::identity() * 0.1))?;
+//! let level = Vector3::new(0.0, 0.0, 9.81);
+//! for _ in 0..50 {
+//!     f.predict(&attitude::Input { w: Vector3::zeros() }, 0.01)?;
+//!     f.update_gravity(&level)?;
+//! }
+//! // The reading of a level body levels the attitude; the heading is not observed.
+//! let (roll, pitch, _) = f.state().q.euler_angles();
+//! assert!(roll.abs() < 1e-3 && pitch.abs() < 1e-3, "{roll} {pitch}");
+//! # Ok(())
+//! # }
+//! ```
 #![allow(non_snake_case)]
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};

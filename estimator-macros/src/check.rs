@@ -243,6 +243,18 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
         }
     }
 
+    // A state with rotations is filtered as a nominal state copied into the parameters of each
+    // step (`At`): it and the input derive Clone.
+    if state.has_rotation() {
+        for s in std::iter::once(state).chain(input) {
+            if !s.clone && s.origin.is_none() {
+                errors.at(
+                    s.ident.span(),
+                    format!("`{}` is copied into every step of a state with rotations (`estimator_core::rotation::At`): add `#[derive(Debug, Clone, Copy, PartialEq)]`", s.ident),
+                );
+            }
+        }
+    }
     // Noise declarations: white noise on inputs, random walks on states.
     // A random walk on a component of the state, declared on the state or on a struct it
     // embeds or is, needs the step length.
@@ -266,7 +278,12 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
     }
     // Each struct's own declarations; an imported struct's were checked in its model.
     for s in model.structs.iter().filter(|s| s.origin.is_none()) {
-        let is_state = s.ident == state.ident;
+        // A struct the state embeds declares random walks of the state too.
+        let is_state = s.ident == state.ident
+            || model
+                .embedded(&state.ident.to_string())
+                .iter()
+                .any(|e| e.ident == s.ident);
         let is_input = input.is_some_and(|i| i.ident == s.ident);
         for f in &s.fields {
             if f.shape == Shape::Rotation && f.angle {

@@ -2,7 +2,7 @@
 //!
 //! This crate is a shell around a plain generator so that every stage is unit-tested without
 //! macro expansion: [`model`] (syn → model), [`check`] (cross-cutting checks), [`ir`] (the
-//! hash-consed expression arena), [`passes`] (lower, diff, simplify, cse) and [`emit`];
+//! hash-consed expression arena), [`passes`] (lower, diff, simplify, the tangent contraction of rotations, cse) and [`emit`];
 //! [`share`] carries helpers from one model to another; [`diag`] holds what they all report
 //! errors with. The modules depend one way: `diag` ← `share` ← `model` ← `check` ← `passes` ←
 //! `emit` ← `expand` (and `ir` below `passes`).

@@ -16,7 +16,7 @@ use crate::passes::{Lowered, Param};
 
 /// The argument list and the params-struct expression of a model function's runtime
 /// parameters; names in `taken` (the filter's own arguments) are prefixed.
-fn params(l: &Lowered, taken: &[&str]) -> (Vec<TokenStream>, TokenStream) {
+pub(crate) fn params(l: &Lowered, taken: &[&str]) -> (Vec<TokenStream>, TokenStream) {
     if l.params.is_empty() {
         return (Vec::new(), quote!(&()));
     }
@@ -46,7 +46,11 @@ fn params(l: &Lowered, taken: &[&str]) -> (Vec<TokenStream>, TokenStream) {
 }
 
 /// The type of z as a measurement function returns it, and the expression of z as a vector.
-fn measurement_z(l: &Lowered, na: &TokenStream, nz: usize) -> (TokenStream, TokenStream) {
+pub(crate) fn measurement_z(
+    l: &Lowered,
+    na: &TokenStream,
+    nz: usize,
+) -> (TokenStream, TokenStream) {
     match &l.func.ret {
         Ty::Shape(Shape::Scalar) => (quote!(f64), quote!(#na::SVector::<f64, 1>::new(z))),
         Ty::Shape(Shape::Matrix(..)) | Ty::Shape(Shape::Rotation) => {

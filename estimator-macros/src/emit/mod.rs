@@ -1,7 +1,8 @@
 //! Emission: the generated items appended to the user's module. One file per generated item:
 //! [`layout`] (struct layouts), [`function`] (value and Jacobians), [`covariance`] (structured
 //! covariance products), [`symbolic`] (the symbolic data), [`filter`] (the typed filter),
-//! [`spec`] (the model as one value for generic code).
+//! [`spec`] (the model as one value for generic code), [`rotation`] (the process and
+//! measurements of a state with rotations, as the error-state model at a nominal point).
 
 pub mod covariance;
 pub mod filter;
@@ -372,9 +373,10 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             _ => measurement_impl(c, l),
         });
     }
-    // A state with rotations has no vector for the typed filter: its model is an error-state
-    // model, filtered by `Eskf`.
-    if !c.state.has_rotation() {
+    // A state with rotations is filtered as its nominal state and the error (an `Eskf`).
+    if c.state.has_rotation() {
+        out.extend(rotation::filter(c, lowered));
+    } else {
         out.extend(filter::filter(c, lowered));
     }
     out.extend(spec::spec(c, lowered));

@@ -136,6 +136,9 @@ pub struct Struct {
     pub origin: Option<(usize, String)>,
     /// The fields with embedded structs flattened, in layout order.
     pub leaves: Vec<LeafField>,
+    /// Whether it derives `Clone` (or `Copy`); an imported struct counts as deriving it (its
+    /// own model checked what it needs).
+    pub clone: bool,
 }
 
 impl Struct {

@@ -261,6 +261,20 @@ fn parse_struct(
             "model structs cannot be generic: their fields are f64 or fixed-size nalgebra types",
         ));
     }
+    // `#[derive(…, Clone, …)]` (or `Copy`).
+    let clone = s.attrs.iter().any(|a| {
+        a.path().is_ident("derive")
+            && a.parse_args_with(
+                syn::punctuated::Punctuated::<syn::Path, syn::Token![,]>::parse_terminated,
+            )
+            .is_ok_and(|d| {
+                d.iter().any(|p| {
+                    p.segments
+                        .last()
+                        .is_some_and(|s| s.ident == "Clone" || s.ident == "Copy")
+                })
+            })
+    });
     Struct {
         ident: s.ident.clone(),
         fields,
@@ -268,6 +282,7 @@ fn parse_struct(
         bad_fields,
         origin: None,
         leaves: Vec::new(),
+        clone,
     }
 }
 

@@ -1,5 +1,8 @@
 //! The passes over the IR. [`compile`] runs them in order: lower (syn → graph), diff (Jacobians,
-//! simplified as nodes are built), cse (what becomes a `let`), verifying the graph after each.
+//! simplified as nodes are built), for a state with rotations the contraction into its tangent
+//! space ([`tangent`]) and the polynomial normal form of the entries ([`poly`]), the first-order
+//! form of `#[process(first_order)]` ([`first_order`]), and cse (what becomes a `let`),
+//! verifying the graph after each.
 
 pub mod cse;
 pub mod diff;

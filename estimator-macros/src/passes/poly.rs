@@ -7,14 +7,14 @@
 //! parts (symbols, functions, quotients), reduced modulo w² = 1 − i² − j² − k² for each rotation
 //! (the norm of a rotation is one), and rebuilt: what cancels is gone, and the entries read as
 //! on paper (`1 - 2*(q.j^2 + q.k^2)` rather than a product of sums). An entry whose expansion
-//! would exceed [`MAX_TERMS`] terms is left as it was.
+//! would exceed [`MAX_TERMS`] terms, or whose normal form is no smaller, is left as it was.
 
 use std::collections::{BTreeMap, HashMap};
 
 use crate::ir::{Graph, Id, Node};
 
 /// Terms of an expansion beyond which an entry is kept in its factored form.
-const MAX_TERMS: usize = 512;
+const MAX_TERMS: usize = 128;
 
 /// A monomial: its factors (atoms, sorted, with repetition).
 type Monomial = Vec<Id>;

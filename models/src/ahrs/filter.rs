@@ -314,7 +314,7 @@ impl Ahrs {
         if !outcome.accepted {
             let window = self.cfg.mag_reacquire_after;
             let n = self.eskf.nominal().q * m;
-            let nu = wrap_angle(n.x.atan2(n.y) - self.cfg.declination);
+            let nu = estimator_core::wrap_angle(n.x.atan2(n.y) - self.cfg.declination);
             let r = &mut self.rejected_innovations;
             r.push_back((t, nu));
             while r.front().is_some_and(|(t0, _)| *t0 < t - window) {
@@ -456,14 +456,9 @@ fn dip(n: &Vector3<f64>) -> f64 {
 }
 
 /// An angle wrapped to (−π, π].
+#[deprecated(since = "0.1.0", note = "use `estimator_core::wrap_angle`")]
 pub fn wrap_angle(a: f64) -> f64 {
-    let two_pi = 2.0 * std::f64::consts::PI;
-    let w = a - two_pi * (a / two_pi).round();
-    if w <= -std::f64::consts::PI {
-        w + two_pi
-    } else {
-        w
-    }
+    estimator_core::wrap_angle(a)
 }
 
 /// Roll, pitch, yaw (ZYX, ENU; yaw from east towards north) of an attitude, for display.

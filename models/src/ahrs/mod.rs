@@ -93,7 +93,9 @@ mod tests;
 mod tilt;
 
 pub use config::{broad_config, AhrsConfig, MagMode};
-pub use filter::{attitude_from_acc_mag, euler_zyx, wrap_angle, Ahrs, AhrsStats, MagOutcome};
+#[allow(deprecated)]
+pub use filter::wrap_angle;
+pub use filter::{attitude_from_acc_mag, euler_zyx, Ahrs, AhrsStats, MagOutcome};
 pub use sim::{simulate, Disturbance, Sample, SimConfig};
 pub use tilt::{specific_force_at_rest, tilt_from_specific_force, tilt_jacobian, TiltKf};
 

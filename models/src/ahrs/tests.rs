@@ -122,6 +122,7 @@ fn triad_recovers_the_attitude_and_the_declination() {
 }
 
 #[test]
+#[allow(deprecated)] // the deprecated `ahrs::wrap_angle` still works
 fn wrap_angle_range() {
     assert_relative_eq!(wrap_angle(3.5), 3.5 - 2.0 * std::f64::consts::PI);
     assert_relative_eq!(wrap_angle(-std::f64::consts::PI), std::f64::consts::PI);

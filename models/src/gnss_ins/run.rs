@@ -230,7 +230,7 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
                 filt.gnss(g)?;
                 if aligned_at.is_some() && course_sigma < 2f64.to_radians() {
                     let yaw = filt.ins.nominal().q.euler_angles().2;
-                    yaw_course.push(crate::ahrs::wrap_angle(
+                    yaw_course.push(estimator_core::wrap_angle(
                         yaw - heading_from_velocity(&g.velocity),
                     ));
                 }

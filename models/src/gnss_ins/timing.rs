@@ -185,7 +185,7 @@ impl CourseRates {
         let rates: Vec<(f64, f64, f64, f64)> = (2..n.saturating_sub(2))
             .filter_map(|k| {
                 let ((a, sa), (b, sb)) = (course[k - 1]?, course[k + 1]?);
-                let d = crate::ahrs::wrap_angle(b - a);
+                let d = estimator_core::wrap_angle(b - a);
                 let dt = gnss[k + 1].t - gnss[k - 1].t;
                 let var = (sa * sa + sb * sb) / (dt * dt) + 1e-4;
                 Some((gnss[k - 1].t, gnss[k + 1].t, d / dt, 1.0 / var))

@@ -247,16 +247,6 @@ fn level_with_jacobian(f: &Vector3<f64>) -> Result<(f64, f64, Matrix3<f64>)> {
     Ok((roll, pitch, J))
 }
 
-/// The angle `a` wrapped into (−π, π].
-fn wrap(a: f64) -> f64 {
-    let w = a.sin().atan2(a.cos());
-    if w == -std::f64::consts::PI {
-        std::f64::consts::PI
-    } else {
-        w
-    }
-}
-
 /// Roll and pitch by coarse levelling of the mean specific force of the stationary span `span`
 /// (the course's tan φ = −f_y/f_z, tan θ = f_x/√(f_y² + f_z²), see [`coarse_level`]), with a
 /// heading `heading` (rad) of σ `heading_std` given by the caller: a guess with a large σ when
@@ -291,7 +281,7 @@ pub fn level(
     Ok(Alignment {
         roll,
         pitch,
-        heading: wrap(heading),
+        heading: estimator_core::wrap_angle(heading),
         covariance,
         accel_jacobian: J,
         accel_bias_std: cfg.accel_bias_std,
@@ -349,7 +339,7 @@ pub fn align(span: &[Epoch], cfg: &AlignmentConfig) -> Result<Alignment> {
     let mut covariance = a.accel_jacobian * a.accel_jacobian.transpose() * var_f;
     covariance[(2, 2)] += var_m + cfg.declination_std.powi(2);
     a.covariance = covariance;
-    a.heading = wrap(heading_from_magnetometer(
+    a.heading = estimator_core::wrap_angle(heading_from_magnetometer(
         &m,
         a.roll,
         a.pitch,

@@ -7,7 +7,9 @@
 //! comes from the time column (irregular sampling is fine; a time going backwards is an error
 //! at its line; repeated times and long gaps are warned about). With truth the BROAD metric is
 //! printed: the RMSE of the total, heading and inclination error of q̂ ⊗ conj(q_truth) over the
-//! `movement == 1` samples with a truth. Without truth the run's summary alone.
+//! `movement == 1` samples with a truth. Without truth the run's summary alone. The run is
+//! [`broad::filter`]'s, row by row on [the run loop](crate::run_loop) ([`Broad`], through the
+//! public [`Ahrs`] API), so the figures are the library's.
 //!
 //! The settings are [`AhrsConfig::default`] unless `--config FILE.toml` gives some of them
 //! (`examples/ahrs.toml` documents every key; `--print-config` prints the defaults).
@@ -16,10 +18,12 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use estimator_models::ahrs::{broad, AhrsConfig, MagMode};
+use estimator_models::ahrs::broad::{self, Warning};
+use estimator_models::ahrs::{Ahrs, AhrsConfig, MagMode};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
+use crate::run_loop::{self, Source, Step, Times};
 use crate::CliError;
 
 /// Arguments of `estimator ahrs`.
@@ -221,10 +225,191 @@ struct OutRow {
     sigma: [f64; 3],
 }
 
+impl Source for [broad::Row] {
+    fn len(&self) -> usize {
+        <[broad::Row]>::len(self)
+    }
+
+    fn time(&self, k: usize) -> f64 {
+        self[k].t
+    }
+}
+
+/// The AHRS's step over the rows of a trial, as [`broad::filter`] defines the run: predict with
+/// the row's gyro over the step from the time column, fuse its accelerometer, the zero-rate
+/// update if at rest, then its magnetometer unless the reading repeats the previous one (the
+/// logger holds values); the estimate after each row is scored by [`broad::errors`] over the
+/// `movement == 1` rows with a truth.
+struct Broad<'a> {
+    rows: &'a [broad::Row],
+    trial: &'a Path,
+    ahrs: Ahrs,
+    /// Σ e² of total, heading and inclination error over the scored rows, and their number.
+    sums: [f64; 3],
+    scored: usize,
+    mag_repeats: usize,
+    /// The current and the longest run of magnetometer readings not fused: (readings, first
+    /// time, last time).
+    rejected: (usize, f64, f64),
+    longest: (usize, f64, f64),
+}
+
+impl<'a> Broad<'a> {
+    /// The filter started from the first row's accelerometer and magnetometer
+    /// ([`Ahrs::from_first_sample`]).
+    fn start(rows: &'a [broad::Row], trial: &'a Path, cfg: AhrsConfig) -> Result<Self, CliError> {
+        let first = rows.first().ok_or_else(|| {
+            stopped(
+                trial,
+                None,
+                estimator_core::Error::InvalidArgument {
+                    what: "trial",
+                    reason: "has no rows",
+                },
+            )
+        })?;
+        let ahrs = Ahrs::from_first_sample(&first.acc, &first.mag, cfg)
+            .map_err(|e| stopped(trial, Some((0, first.t)), e))?;
+        Ok(Broad {
+            rows,
+            trial,
+            ahrs,
+            sums: [0.0; 3],
+            scored: 0,
+            mag_repeats: 0,
+            rejected: (0, 0.0, 0.0),
+            longest: (0, 0.0, 0.0),
+        })
+    }
+
+    /// The error `e` of the filter at row `k`.
+    fn at(&self, k: usize) -> impl Fn(estimator_core::Error) -> CliError + '_ {
+        move |e| stopped(self.trial, Some((k, self.rows[k].t)), e)
+    }
+
+    /// What the run counted, as [`broad::filter`] reports it, with the warnings about the time
+    /// stamps (`times`, what the run loop saw of them).
+    fn finish(self, times: &Times) -> broad::Filtered {
+        let scored = self.scored;
+        let rmse = (scored > 0).then(|| {
+            let rms = |s: f64| (s / scored as f64).sqrt().to_degrees();
+            broad::Rmse {
+                total: rms(self.sums[0]),
+                heading: rms(self.sums[1]),
+                inclination: rms(self.sums[2]),
+                samples: scored,
+            }
+        });
+        let stats = *self.ahrs.stats();
+        let log = self.ahrs.gate_log();
+        let mut warnings = Vec::new();
+        if let Some(first) = times.first_repeat {
+            warnings.push(Warning::DuplicateTimes {
+                count: times.repeats,
+                first,
+            });
+        }
+        if let Some((count, longest)) = run_loop::long_steps(self.rows, 5.0) {
+            warnings.push(Warning::TimeJumps { count, longest });
+        }
+        let (readings, from, to) = self.longest;
+        if to - from >= 1.0 {
+            warnings.push(Warning::MagRejectionRun { readings, from, to });
+        }
+        if stats.mag_disturbed > 0 {
+            let fused_or_not = log.total() + stats.mag_disturbed;
+            warnings.push(Warning::MagDisturbed {
+                count: stats.mag_disturbed,
+                fraction: stats.mag_disturbed as f64 / fused_or_not.max(1) as f64,
+            });
+        }
+        if let Some(first) = stats.first_reacquisition {
+            warnings.push(Warning::Reacquisitions {
+                count: stats.mag_reacquisitions,
+                first,
+            });
+        }
+        if stats.bias_clamps > 0 {
+            warnings.push(Warning::BiasClamped {
+                count: stats.bias_clamps,
+            });
+        }
+        broad::Filtered {
+            rmse,
+            rows: self.rows.len(),
+            mag_accepted: log.accepted,
+            mag_rejected: log.rejected() + stats.mag_disturbed,
+            mag_disturbed: stats.mag_disturbed,
+            mag_repeats: self.mag_repeats,
+            rest_updates: stats.rest_updates,
+            gyro_bias: self.ahrs.gyro_bias(),
+            warnings,
+        }
+    }
+}
+
+impl Step for Broad<'_> {
+    type Out = OutRow;
+
+    fn predict(&mut self, k: usize, dt: f64) -> Result<(), CliError> {
+        let row = &self.rows[k];
+        self.ahrs.predict(&row.gyr, dt).map_err(self.at(k))
+    }
+
+    #[allow(non_snake_case)]
+    fn fuse(&mut self, k: usize) -> Result<OutRow, CliError> {
+        let row = &self.rows[k];
+        if k > 0 {
+            let at = |e| stopped(self.trial, Some((k, row.t)), e);
+            self.ahrs.update_accelerometer(&row.acc).map_err(at)?;
+            self.ahrs.update_rest(&row.gyr).map_err(at)?;
+            if row.mag != self.rows[k - 1].mag {
+                let o = self.ahrs.update_magnetometer(&row.mag, row.t).map_err(at)?;
+                let run = &mut self.rejected;
+                if o.accepted {
+                    run.0 = 0;
+                } else {
+                    if run.0 == 0 {
+                        run.1 = row.t;
+                    }
+                    run.0 += 1;
+                    run.2 = row.t;
+                    if run.2 - run.1 > self.longest.2 - self.longest.1 {
+                        self.longest = *run;
+                    }
+                }
+            } else {
+                self.mag_repeats += 1;
+            }
+        }
+        let q = self.ahrs.attitude();
+        if let (true, Some(truth)) = (row.movement, row.truth) {
+            for (s, e) in self.sums.iter_mut().zip(broad::errors(&q, &truth)) {
+                *s += e * e;
+            }
+            self.scored += 1;
+        }
+        let b = self.ahrs.gyro_bias();
+        let P = self.ahrs.covariance();
+        Ok(OutRow {
+            t: row.t,
+            q: [q.w, q.i, q.j, q.k],
+            bias: [b.x, b.y, b.z],
+            sigma: [0, 1, 2].map(|i| P[(i, i)].sqrt()),
+        })
+    }
+}
+
+/// The filter's error `e` at data row `k` (from 0) of the trial at `path`, `t` s.
+fn stopped(path: &Path, at: Option<(usize, f64)>, e: estimator_core::Error) -> CliError {
+    let at = at.map_or(String::new(), |(k, t)| {
+        format!(" at data row {} (t = {t} s)", k + 1)
+    });
+    CliError::Run(format!("{}: the filter stopped{at}: {e}", path.display()))
+}
+
 /// Runs `estimator ahrs`.
-#[allow(non_snake_case)]
 pub fn ahrs(args: &AhrsArgs) -> Result<(), CliError> {
-    let stdout = Path::new("<stdout>");
     if args.print_config {
         let text = toml::to_string(&AhrsToml::default())
             .map_err(|e| CliError::Run(format!("TOML: {e}")))?;
@@ -241,42 +426,18 @@ pub fn ahrs(args: &AhrsArgs) -> Result<(), CliError> {
     let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
     let trial = broad::parse_trial(&text)
         .map_err(|e| CliError::input(path, e.line, e.column, e.message))?;
-    let keep = args.output.is_some();
-    let mut rows = Vec::new();
-    // Rows the filter got through, to say where it stopped if a step fails.
-    let mut done = 0usize;
-    let f = broad::filter(&trial.rows, cfg, |row, ahrs| {
-        done += 1;
-        if keep {
-            let q = ahrs.attitude();
-            let b = ahrs.gyro_bias();
-            let P = ahrs.covariance();
-            rows.push(OutRow {
-                t: row.t,
-                q: [q.w, q.i, q.j, q.k],
-                bias: [b.x, b.y, b.z],
-                sigma: [0, 1, 2].map(|i| P[(i, i)].sqrt()),
-            });
-        }
-    })
-    .map_err(|e| {
-        let at = trial.rows.get(done).map_or(String::new(), |r| {
-            format!(" at data row {} (t = {} s)", done + 1, r.t)
-        });
-        CliError::Run(format!("{}: the filter stopped{at}: {e}", path.display()))
-    })?;
+    let mut step = Broad::start(&trial.rows, path, cfg)?;
+    let run = run_loop::run(trial.rows.as_slice(), &mut step, &mut |_| {})?;
+    let f = step.finish(&run.times);
+    let rows = run.out;
 
-    let to_stdout = args.output.as_deref().is_some_and(crate::is_stdout);
-    let out = std::io::stdout();
-    let mut out = out.lock();
     if let Some(o) = &args.output {
         let mut buf = Vec::with_capacity(rows.len() * 120);
         write_csv(&mut buf, &rows).map_err(|e| CliError::io(o, e))?;
-        if to_stdout {
-            out.write_all(&buf).map_err(|e| CliError::io(stdout, e))?;
+        crate::write_out(o, &buf)?;
+        if crate::is_stdout(o) {
             return Ok(());
         }
-        std::fs::write(o, buf).map_err(|e| CliError::io(o, e))?;
     }
     let summary = if args.json {
         let mut v = json!({
@@ -296,10 +457,7 @@ pub fn ahrs(args: &AhrsArgs) -> Result<(), CliError> {
             v["inclination_rmse_deg"] = json!(r.inclination);
             v["scored_samples"] = json!(r.samples);
         }
-        let mut s =
-            serde_json::to_string_pretty(&v).map_err(|e| CliError::Run(format!("JSON: {e}")))?;
-        s.push('\n');
-        s
+        crate::json_text(&v)?
     } else {
         let mut s = String::new();
         s += &format!("{}: {} samples", path.display(), f.rows);
@@ -337,8 +495,7 @@ pub fn ahrs(args: &AhrsArgs) -> Result<(), CliError> {
         s.push('\n');
         s
     };
-    out.write_all(summary.as_bytes())
-        .map_err(|e| CliError::io(stdout, e))
+    crate::print_out(&summary)
 }
 
 fn write_csv(w: &mut impl Write, rows: &[OutRow]) -> std::io::Result<()> {
@@ -364,4 +521,94 @@ fn write_csv(w: &mut impl Write, rows: &[OutRow]) -> std::io::Result<()> {
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use estimator_core::nalgebra::Vector3;
+    use estimator_models::ahrs::{simulate, SimConfig};
+
+    /// A simulated trial with what the warnings are about: a repeated time, a gap, held
+    /// magnetometer readings.
+    fn trial() -> Vec<broad::Row> {
+        let cfg = SimConfig {
+            steps: 3000,
+            ..SimConfig::default()
+        };
+        let mut rows: Vec<broad::Row> = simulate(&cfg, 7)
+            .iter()
+            .map(|s| broad::Row {
+                t: s.t,
+                gyr: s.gyro_prev,
+                acc: s.acc,
+                mag: s.mag,
+                truth: Some(s.q),
+                movement: true,
+            })
+            .collect();
+        rows[500].t = rows[499].t;
+        for r in &mut rows[1000..] {
+            r.t += 0.5;
+        }
+        for k in (1..rows.len()).step_by(3) {
+            rows[k].mag = rows[k - 1].mag;
+        }
+        rows
+    }
+
+    /// The step over the run loop is the run of [`broad::filter`]: the same estimate after
+    /// every row, the same counts, metric and warnings.
+    #[test]
+    fn the_step_on_the_run_loop_is_broad_filter() {
+        let rows = trial();
+        let cfg = AhrsConfig::default();
+        let mut attitudes = Vec::new();
+        let f = broad::filter(&rows, cfg, |_, a| attitudes.push(a.attitude())).unwrap();
+        let mut step = Broad::start(&rows, Path::new("trial.csv"), cfg).unwrap();
+        let run = run_loop::run(rows.as_slice(), &mut step, &mut |_| {}).unwrap();
+        let g = step.finish(&run.times);
+        assert_eq!(run.out.len(), attitudes.len());
+        for (o, q) in run.out.iter().zip(&attitudes) {
+            assert_eq!(o.q, [q.w, q.i, q.j, q.k]);
+        }
+        assert_eq!(g.rmse, f.rmse);
+        assert!(f.rmse.is_some());
+        assert_eq!(
+            (g.rows, g.mag_accepted, g.mag_rejected, g.mag_disturbed),
+            (f.rows, f.mag_accepted, f.mag_rejected, f.mag_disturbed)
+        );
+        assert_eq!(
+            (g.mag_repeats, g.rest_updates, g.gyro_bias),
+            (f.mag_repeats, f.rest_updates, f.gyro_bias)
+        );
+        assert_eq!(g.warnings, f.warnings);
+        let kinds = |w: &[Warning]| w.iter().map(std::mem::discriminant).collect::<Vec<_>>();
+        let expected = [
+            Warning::DuplicateTimes {
+                count: 0,
+                first: (0.0, 0),
+            },
+            Warning::TimeJumps {
+                count: 0,
+                longest: (0.0, 0.0),
+            },
+        ];
+        assert_eq!(kinds(&g.warnings)[..2], kinds(&expected));
+    }
+
+    /// A filter that cannot start or stops says at which data row and time.
+    #[test]
+    fn a_failing_step_names_its_row() {
+        let mut rows = trial();
+        rows[0].mag = Vector3::zeros();
+        let e = Broad::start(&rows, Path::new("t.csv"), AhrsConfig::default())
+            .err()
+            .unwrap();
+        let expected = format!(
+            "t.csv: the filter stopped at data row 1 (t = {} s): ",
+            rows[0].t
+        );
+        assert!(e.to_string().starts_with(&expected), "{e}");
+    }
 }

@@ -48,21 +48,15 @@ pub fn explain(models: &[Entry], args: &ExplainArgs) -> Result<(), CliError> {
     let model = crate::entry::find(models, &args.model)?;
     let text = if let Some(point) = &args.at {
         let v = evaluate_at(model, point)?;
-        pretty(&v)?
+        crate::json_text(&v)?
     } else if args.json {
-        pretty(&explain_json(model))?
+        crate::json_text(&explain_json(model))?
     } else if args.latex {
         explain_latex(model)
     } else {
         explain_text(model)
     };
     crate::table::write_text(Path::new("-"), &text)
-}
-
-fn pretty(v: &Value) -> Result<String, CliError> {
-    let mut s = serde_json::to_string_pretty(v).map_err(|e| CliError::Run(format!("JSON: {e}")))?;
-    s.push('\n');
-    Ok(s)
 }
 
 fn explain_text(model: &dyn Model) -> String {

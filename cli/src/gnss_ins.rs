@@ -375,9 +375,7 @@ pub fn gnss_ins(args: &GnssInsArgs) -> Result<(), CliError> {
             obj.insert("reference".into(), reference_json(errs));
         }
         obj.insert("warnings".into(), json!(warnings));
-        let text =
-            serde_json::to_string_pretty(&v).map_err(|e| CliError::Run(format!("JSON: {e}")))?;
-        return crate::print_out(&(text + "\n"));
+        return crate::print_out(&crate::json_text(&v)?);
     }
     let mut s = String::new();
     let _ = writeln!(

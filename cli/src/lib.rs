@@ -30,6 +30,7 @@ mod registry_ins;
 mod registry_lever;
 mod registry_tight;
 mod run;
+mod run_loop;
 mod simulate;
 mod simulate_log;
 mod table;
@@ -51,11 +52,27 @@ pub fn is_stdout(p: &std::path::Path) -> bool {
 
 /// Writes `text` to standard output; a closed pipe (`| head`) is an error, not a panic.
 pub fn print_out(text: &str) -> Result<(), CliError> {
+    write_out(std::path::Path::new("-"), text.as_bytes())
+}
+
+/// Writes `bytes` to the output path `p`: standard output for `-` (a closed pipe is an error,
+/// not a panic), otherwise the file.
+pub(crate) fn write_out(p: &std::path::Path, bytes: &[u8]) -> Result<(), CliError> {
+    if !is_stdout(p) {
+        return std::fs::write(p, bytes).map_err(|e| CliError::io(p, e));
+    }
     use std::io::Write;
     let mut out = std::io::stdout().lock();
-    out.write_all(text.as_bytes())
+    out.write_all(bytes)
         .and_then(|()| out.flush())
         .map_err(|e| CliError::io(std::path::Path::new("<stdout>"), e))
+}
+
+/// `v` as pretty-printed JSON text, with a final newline.
+pub(crate) fn json_text(v: &impl serde::Serialize) -> Result<String, CliError> {
+    let mut s = serde_json::to_string_pretty(v).map_err(|e| CliError::Run(format!("JSON: {e}")))?;
+    s.push('\n');
+    Ok(s)
 }
 
 /// Resolves a path argument that may be absent.

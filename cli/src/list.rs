@@ -22,10 +22,7 @@ pub fn list(models: &[Entry], args: &ListArgs) -> Result<(), CliError> {
     let infos: Vec<&Info> = models.iter().map(|m| m.info()).collect();
     let text = if args.json {
         let v: Vec<serde_json::Value> = infos.iter().map(|i| info_json(i)).collect();
-        let mut s =
-            serde_json::to_string_pretty(&v).map_err(|e| CliError::Run(format!("JSON: {e}")))?;
-        s.push('\n');
-        s
+        crate::json_text(&v)?
     } else {
         let mut s = String::new();
         for i in infos {

@@ -11,6 +11,7 @@ use estimator_core::nalgebra::{SMatrix, SVector};
 use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::Layout;
 
+use crate::run_loop::{self, Source, Step};
 use crate::tuning::Tuning;
 use crate::CliError;
 
@@ -255,29 +256,58 @@ pub(crate) fn columns(data: &[&str], states: &[&str]) -> Vec<String> {
         .collect()
 }
 
-/// A filter over `log` row by row, as every model runs: at each row after the first, `predict`
-/// over the time `dt` since the previous row (when it is positive) with that row's inputs
-/// (an input reading holds over [t, t + dt]), then `fuse` the row's samples into the row's
-/// estimate; `progress` is called with each row's index first.
+/// A filter over `log` row by row, as every model runs, on [the run loop](crate::run_loop): at
+/// each row after the first, `predict` over the time `dt` since the previous row (when it is
+/// positive) with that row's inputs (an input reading holds over [t, t + dt]), then `fuse` the
+/// row's samples into the row's estimate; `progress` is called with each row's index first.
 pub(crate) fn each_row<F>(
     log: &Log,
     filter: &mut F,
     progress: &mut dyn FnMut(usize),
-    mut predict: impl FnMut(&mut F, usize, f64, &[f64]) -> Result<(), CliError>,
-    mut fuse: impl FnMut(&mut F, usize) -> Result<Estimate, CliError>,
+    predict: impl FnMut(&mut F, usize, f64, &[f64]) -> Result<(), CliError>,
+    fuse: impl FnMut(&mut F, usize) -> Result<Estimate, CliError>,
 ) -> Result<Vec<Estimate>, CliError> {
-    let mut out = Vec::with_capacity(log.t.len());
-    for k in 0..log.t.len() {
-        progress(k);
-        if k > 0 {
-            let dt = log.t[k] - log.t[k - 1];
-            if dt > 0.0 {
-                predict(filter, k, dt, &log.u[k - 1])?;
-            }
-        }
-        out.push(fuse(filter, k)?);
+    let mut step = Rows {
+        log,
+        filter,
+        predict,
+        fuse,
+    };
+    Ok(run_loop::run(log, &mut step, progress)?.out)
+}
+
+impl Source for Log {
+    fn len(&self) -> usize {
+        self.t.len()
     }
-    Ok(out)
+
+    fn time(&self, k: usize) -> f64 {
+        self.t[k]
+    }
+}
+
+/// A model's step over the rows of a log, from its two functions.
+struct Rows<'a, F, P, U> {
+    log: &'a Log,
+    filter: &'a mut F,
+    predict: P,
+    fuse: U,
+}
+
+impl<F, P, U> Step for Rows<'_, F, P, U>
+where
+    P: FnMut(&mut F, usize, f64, &[f64]) -> Result<(), CliError>,
+    U: FnMut(&mut F, usize) -> Result<Estimate, CliError>,
+{
+    type Out = Estimate;
+
+    fn predict(&mut self, k: usize, dt: f64) -> Result<(), CliError> {
+        (self.predict)(self.filter, k, dt, &self.log.u[k - 1])
+    }
+
+    fn fuse(&mut self, k: usize) -> Result<Estimate, CliError> {
+        (self.fuse)(self.filter, k)
+    }
 }
 
 /// The error `e` of the filter of model `name` at row `k` of `log`.

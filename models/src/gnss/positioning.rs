@@ -15,8 +15,8 @@
 //! [`solve_epoch`] is single-point positioning (SPP): weighted Gauss–Newton on (r, b)
 //! ([`gauss_newton`]) with the weights of [`Weighting`], the elevation mask, a χ² test on the
 //! residuals and a GDOP limit, as RTKLIB's `pntpos` does with its default options. [`spp`] runs it
-//! on every epoch of a file. [`run_ekf`] runs the [`pv`] filter over a file: one scalar update per
-//! satellite, an optional χ² gate, and prediction alone where an epoch gives nothing (or inside a
+//! on every epoch of a file. [`run_ekf`] runs the [`pv`] filter over a file ([`PvFilter`], one
+//! epoch at a time): one scalar update per satellite, an optional χ² gate, and prediction alone where an epoch gives nothing (or inside a
 //! simulated outage), the covariance growing.
 //!
 //! No epoch panics: an epoch without a solution says why ([`NoSolution`]).
@@ -715,39 +715,77 @@ pub fn run_ekf(
         }
     }
     let (k0, fix) = start.ok_or(last_error)?;
-    let mut P0 = SMatrix::<f64, 8, 8>::zeros();
-    for i in 0..3 {
-        for j in 0..3 {
-            P0[(i, j)] = fix.covariance[(i, j)];
-        }
-        P0[(i, pv::State::B)] = fix.covariance[(i, 3)];
-        P0[(pv::State::B, i)] = fix.covariance[(3, i)];
-        P0[(i + 3, i + 3)] = options.initial_velocity_std.powi(2);
-    }
-    P0[(pv::State::B, pv::State::B)] = fix.covariance[(3, 3)];
-    P0[(pv::State::D, pv::State::D)] = options.initial_drift_std.powi(2);
-    let mut ekf =
-        Ekf::new(pv_state(&fix.position, fix.clock_bias), P0).map_err(NoSolution::Solver)?;
-    let gate = match options.gate {
-        Some(p) => Some(Gate::new(p).map_err(NoSolution::Solver)?),
-        None => None,
-    };
-    let iono = iono_params(nav);
+    let mut filter = PvFilter::start(&fix, nav, options)?;
     let mut out = Vec::with_capacity(obs.epochs.len());
     let mut covariances = Vec::with_capacity(obs.epochs.len());
-    let mut previous = obs.epochs[k0].time;
-    for (k, epoch) in obs.epochs.iter().enumerate() {
-        if k < k0 {
-            continue;
-        }
-        let t = epoch.time;
+    for (k, epoch) in obs.epochs.iter().enumerate().skip(k0) {
         if k > k0 {
-            let dt = t.diff(&previous);
-            let Q = discrete_q(dt, &options.noise);
-            // A failing prediction (dt ≤ 0 or non-finite) leaves the filter where it was.
-            let _ = ekf.predict_with_q(&pv::Step, &SVector::zeros(), &pv::StepParams { dt }, &Q);
+            filter.predict(epoch.time.diff(&obs.epochs[k - 1].time));
         }
-        previous = t;
+        out.push(filter.update(epoch, nav));
+        covariances.push(*filter.covariance());
+    }
+    Ok((out, covariances))
+}
+
+/// The [`pv`] EKF of [`run_ekf`], one epoch at a time: started from a first fix, predicted
+/// over the time from one epoch to the next, updated with each epoch's pseudoranges.
+#[derive(Debug, Clone)]
+pub struct PvFilter {
+    ekf: Ekf<8>,
+    gate: Option<Gate>,
+    iono: Option<([f64; 4], [f64; 4])>,
+    options: EkfOptions,
+}
+
+impl PvFilter {
+    /// The filter at the single-point fix `fix`: x = (r, 0, b, 0) with the fix's covariance,
+    /// velocity σ and drift σ from the options; the ionosphere of `nav`.
+    ///
+    /// Fails (as [`NoSolution::Solver`]) if the fix's covariance is not one or the gate
+    /// probability is out of range.
+    pub fn start(fix: &Fix, nav: &NavFile, options: &EkfOptions) -> Result<PvFilter, NoSolution> {
+        let mut P0 = SMatrix::<f64, 8, 8>::zeros();
+        for i in 0..3 {
+            for j in 0..3 {
+                P0[(i, j)] = fix.covariance[(i, j)];
+            }
+            P0[(i, pv::State::B)] = fix.covariance[(i, 3)];
+            P0[(pv::State::B, i)] = fix.covariance[(3, i)];
+            P0[(i + 3, i + 3)] = options.initial_velocity_std.powi(2);
+        }
+        P0[(pv::State::B, pv::State::B)] = fix.covariance[(3, 3)];
+        P0[(pv::State::D, pv::State::D)] = options.initial_drift_std.powi(2);
+        let ekf =
+            Ekf::new(pv_state(&fix.position, fix.clock_bias), P0).map_err(NoSolution::Solver)?;
+        let gate = match options.gate {
+            Some(p) => Some(Gate::new(p).map_err(NoSolution::Solver)?),
+            None => None,
+        };
+        Ok(PvFilter {
+            ekf,
+            gate,
+            iono: iono_params(nav),
+            options: *options,
+        })
+    }
+
+    /// Predicts over `dt` (s) with the exact [`discrete_q`]; a failing prediction (dt ≤ 0 or
+    /// non-finite) leaves the filter where it was.
+    pub fn predict(&mut self, dt: f64) {
+        let Q = discrete_q(dt, &self.options.noise);
+        let _ = self
+            .ekf
+            .predict_with_q(&pv::Step, &SVector::zeros(), &pv::StepParams { dt }, &Q);
+    }
+
+    /// Fuses `epoch` (unless it is in the outage or an event): each satellite above the mask
+    /// one scalar pseudorange at a time, corrections and Sagnac at the current estimate, R from
+    /// the weights, behind the gate if one is set; a satellite whose update fails is skipped.
+    /// The filter after it.
+    pub fn update(&mut self, epoch: &ObsEpoch, nav: &NavFile) -> EkfEpoch {
+        let (ekf, options) = (&mut self.ekf, &self.options);
+        let t = epoch.time;
         let in_outage = options
             .outage
             .is_some_and(|(s, d)| t.diff(&s) >= 0.0 && t.diff(&s) < d);
@@ -758,7 +796,7 @@ pub fn run_ekf(
             for s in &sats {
                 // ANCHOR: real_spp_ekf_update
                 let x = pv::State::from_vector(ekf.state());
-                let los = line_of_sight(s, &x.p, t, iono.as_ref(), &options.spp, true);
+                let los = line_of_sight(s, &x.p, t, self.iono.as_ref(), &options.spp, true);
                 if los.el < options.spp.elevation_mask {
                     continue;
                 }
@@ -771,7 +809,7 @@ pub fn run_ekf(
                 let R = Matrix1::new(var);
                 // ANCHOR_END: ekf_gnss_positioning
                 // ANCHOR_END: real_spp_ekf_update
-                match &gate {
+                match &self.gate {
                     Some(g) => {
                         let update = Update::with_r(&R).gate(*g);
                         match ekf.fuse(&pv::Pseudorange, &z, &params, &update) {
@@ -788,17 +826,20 @@ pub fn run_ekf(
                 }
             }
         }
-        out.push(EkfEpoch {
+        EkfEpoch {
             time: t,
             x: *ekf.state(),
             sigma: ekf.standard_deviations(),
             used,
             rejected,
             predicted_only: used == 0,
-        });
-        covariances.push(*ekf.covariance());
+        }
     }
-    Ok((out, covariances))
+
+    /// The covariance P of the state.
+    pub fn covariance(&self) -> &SMatrix<f64, 8, 8> {
+        self.ekf.covariance()
+    }
 }
 
 /// One row of an RTKLIB solution file in ECEF (`out-solformat = xyz`).

@@ -12,8 +12,10 @@
 //! `estimator run` (every registered model, through [`crate::registry::each_row`]),
 //! `estimator ahrs` and `estimator gnss` run through it. `estimator gnss-ins` does not yet: its
 //! loop is `estimator_models::gnss_ins::run`, which the book and the models' tests call too and
-//! which cannot call this crate; its time model also differs (GNSS epochs fused inside IMU
-//! steps, pieces of at most 1 ns not predicted and the clock then left where it was).
+//! which cannot call this crate (the crate depends on the models); it can come here once this
+//! loop lives in a crate both use, with a source of the IMU samples and GNSS epochs merged in
+//! time order whose intervals keep that loop's clock (a GNSS epoch within 1 ns of the filter's
+//! time is fused without a prediction and leaves the clock where it was).
 
 use crate::CliError;
 

@@ -6,7 +6,7 @@ use estimator_core::model;
 mod m {
     use estimator_core::nalgebra::{UnitQuaternion, Vector2, Vector3};
 
-    pub struct State {
+    #[derive(Clone, Copy)] pub struct State {
         pub q: UnitQuaternion<f64>,
     }
 

@@ -6,12 +6,12 @@ use estimator_core::model;
 mod m {
     use estimator_core::nalgebra::{UnitQuaternion, Vector3};
 
-    pub struct State {
+    #[derive(Clone, Copy)] pub struct State {
         #[angle]
         pub q: UnitQuaternion<f64>,
     }
 
-    pub struct Input {
+    #[derive(Clone, Copy)] pub struct Input {
         pub turn: UnitQuaternion<f64>,
         pub w: Vector3<f64>,
     }

@@ -114,24 +114,95 @@ fn reduce(p: Poly, units: &[[Id; 4]]) -> Option<Poly> {
     Some(out)
 }
 
+/// The polynomial as a graph, factored Horner-wise: the factor in the most monomials (the last
+/// one on ties, so a parameter before the state's components) is taken out of those,
+/// a·(their quotient) + (the others), recursively; a monomial alone is its coefficient times its
+/// factors in sorted order.
 fn rebuild(g: &mut Graph, p: &Poly) -> Id {
-    let mut acc = g.constant(0.0);
-    for (m, &c) in p {
-        let mut term = g.constant(c);
+    if p.len() <= 1 {
+        let Some((m, &c)) = p.iter().next() else {
+            return g.constant(0.0);
+        };
+        let mut term: Option<Id> = None;
         let mut k = 0;
         while k < m.len() {
             let n = m[k..].iter().take_while(|&&a| a == m[k]).count();
             let f = if n == 1 { m[k] } else { g.powi(m[k], n as i32) };
-            term = g.mul(term, f);
+            term = Some(match term {
+                None => f,
+                Some(t) => g.mul(t, f),
+            });
             k += n;
         }
-        acc = g.add(acc, term);
+        let coef = g.constant(c);
+        return match term {
+            None => coef,
+            Some(t) => g.mul(coef, t),
+        };
     }
-    acc
+    // The most frequent factor (counted once per monomial).
+    let mut count: BTreeMap<Id, usize> = BTreeMap::new();
+    for m in p.keys() {
+        let mut last = None;
+        for &a in m {
+            if last != Some(a) {
+                *count.entry(a).or_insert(0) += 1;
+            }
+            last = Some(a);
+        }
+    }
+    let best = count
+        .iter()
+        .max_by(|x, y| x.1.cmp(y.1).then(x.0.cmp(y.0)))
+        .map(|(&a, &n)| (a, n));
+    let Some((a, n)) = best.filter(|&(_, n)| n >= 2) else {
+        // No factor shared: the sum of the monomials.
+        let mut acc = g.constant(0.0);
+        for (m, &c) in p {
+            let one = Poly::from([(m.clone(), c)]);
+            let t = rebuild(g, &one);
+            acc = g.add(acc, t);
+        }
+        return acc;
+    };
+    let _ = n;
+    let (mut with, mut without) = (Poly::new(), Poly::new());
+    for (m, &c) in p {
+        match m.iter().position(|&x| x == a) {
+            Some(k) => {
+                let mut q = m.clone();
+                q.remove(k);
+                with.insert(q, c);
+            }
+            None => {
+                without.insert(m.clone(), c);
+            }
+        }
+    }
+    let inner = rebuild(g, &with);
+    let factored = g.mul(a, inner);
+    if without.is_empty() {
+        factored
+    } else {
+        let rest = rebuild(g, &without);
+        g.add(factored, rest)
+    }
 }
 
-/// The entry in normal form, or unchanged where the expansion is too large or gives more
-/// operations.
+/// The number of distinct nodes `id` is computed from.
+fn size(g: &Graph, id: Id) -> usize {
+    let mut seen = std::collections::HashSet::new();
+    let mut todo = vec![id];
+    while let Some(n) = todo.pop() {
+        if seen.insert(n) {
+            todo.extend(g.node(n).children());
+        }
+    }
+    seen.len()
+}
+
+/// The entry in normal form, or unchanged where the expansion is too large or the normal form
+/// is not smaller.
 pub fn normalize(
     g: &mut Graph,
     id: Id,
@@ -144,5 +215,10 @@ pub fn normalize(
     let Some(p) = reduce(p, units) else {
         return id;
     };
-    rebuild(g, &p)
+    let out = rebuild(g, &p);
+    if size(g, out) <= size(g, id) {
+        out
+    } else {
+        id
+    }
 }

@@ -25,6 +25,7 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 use statrs::distribution::{ContinuousCDF, Normal};
 
 use crate::chi2;
+pub(crate) use crate::ekf::check_length;
 use crate::ekf::{check_covariance, check_finite};
 use crate::error::{Error, Result};
 use crate::{GaussianEstimate, Innovation};
@@ -771,17 +772,6 @@ fn check_positive(n: usize, what: &'static str) -> Result<()> {
         return Err(Error::InvalidArgument {
             what,
             reason: "must be at least 1",
-        });
-    }
-    Ok(())
-}
-
-pub(crate) fn check_length(found: usize, expected: usize, what: &'static str) -> Result<()> {
-    if found != expected {
-        return Err(Error::DimensionMismatch {
-            what,
-            expected,
-            found,
         });
     }
     Ok(())

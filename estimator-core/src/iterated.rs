@@ -84,6 +84,44 @@ pub struct IteratedOptions {
     pub require_convergence: bool,
 }
 
+impl IteratedOptions {
+    /// Fails with [`Error::InvalidArgument`] if `max_iter` is 0 or `tol` is not finite and
+    /// nonnegative; the one check of both iterated updates (fixed and dynamic size).
+    pub(crate) fn validate(&self) -> Result<()> {
+        if self.max_iter == 0 {
+            return Err(Error::InvalidArgument {
+                what: "max_iter",
+                reason: "must be at least 1",
+            });
+        }
+        if !(self.tol.is_finite() && self.tol >= 0.0) {
+            return Err(Error::InvalidArgument {
+                what: "tol",
+                reason: "must be finite and nonnegative",
+            });
+        }
+        Ok(())
+    }
+
+    /// The stopping rule: a step of norm `step` to an iterate of norm `norm` has settled when
+    /// `step` ≤ `tol` · (1 + `norm`).
+    pub(crate) fn settled(&self, step: f64, norm: f64) -> bool {
+        step <= self.tol * (1.0 + norm)
+    }
+
+    /// The outcome of the iterations: [`Error::NotConverged`] if they did not converge and
+    /// convergence is required.
+    pub(crate) fn accept(&self, converged: bool, iterations: usize, last_step: f64) -> Result<()> {
+        if !converged && self.require_convergence {
+            return Err(Error::NotConverged {
+                iterations,
+                last_step,
+            });
+        }
+        Ok(())
+    }
+}
+
 impl Default for IteratedOptions {
     /// 20 linearisations, `tol` = 1e-10, `require_convergence` = `false`.
     fn default() -> Self {
@@ -170,18 +208,7 @@ pub(crate) fn iterate<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
     R: &SMatrix<f64, NZ, NZ>,
     options: &IteratedOptions,
 ) -> Result<Iterated<NX, NZ>> {
-    if options.max_iter == 0 {
-        return Err(Error::InvalidArgument {
-            what: "max_iter",
-            reason: "must be at least 1",
-        });
-    }
-    if !(options.tol.is_finite() && options.tol >= 0.0) {
-        return Err(Error::InvalidArgument {
-            what: "tol",
-            reason: "must be finite and nonnegative",
-        });
-    }
+    options.validate()?;
     let ops = StructuredH(model);
     let (x_prior, P) = (prior.x, prior.P);
 
@@ -219,18 +246,13 @@ pub(crate) fn iterate<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
         }
         last_step = (x_next - x_i).norm();
         x_i = x_next;
-        if last_step <= options.tol * (1.0 + x_i.norm()) {
+        if options.settled(last_step, x_i.norm()) {
             converged = true;
             break;
         }
     }
     // ANCHOR_END: toolkit_iterated_loop
-    if !converged && options.require_convergence {
-        return Err(Error::NotConverged {
-            iterations,
-            last_step,
-        });
-    }
+    options.accept(converged, iterations, last_step)?;
     // The posterior of the last linearisation: x⁻ + K nu (= x_i) and its Joseph covariance.
     let (x, P, _) = joseph_update(&ops, &x_prior, &P, nu, &H, R)?;
     let innovation = first.ok_or(Error::NumericalFailure {

@@ -154,7 +154,7 @@
 //! | [`consistency`] | NEES and NIS with their χ² bounds, innovation whiteness, state records |
 //! | [`monte_carlo`] | seeded Monte Carlo runs on all cores, identical for any thread count |
 //! | [`noise`] | process noise from datasheets (VRW, ARW, Gauss–Markov bias), Van Loan |
-//! | [`dynamic`] | dynamic-size least squares and filter on faer, for hundreds of states |
+//! | [`dynamic`] | dynamic-size least squares and filter on faer, for hundreds of states: [`DynEkf`] holds a [`DynEstimate`], takes a [`DynObserver`] ([`DynRecording`] for the RTS smoother) and fuses with the kernel's [`Method`]s and a [`Gate`] |
 #![allow(non_snake_case)]
 
 extern crate self as estimator_core;
@@ -179,7 +179,7 @@ pub mod spec;
 pub mod symbolic;
 pub mod ukf;
 
-pub use dynamic::{dyn_wls, DynEkf};
+pub use dynamic::{dyn_wls, DynEkf, DynEstimate};
 pub use ekf::{
     Ekf, Estimate, GaussianEstimate, Innovation, Method, QNoise, RNoise, Update, UpdateReport,
 };
@@ -199,7 +199,7 @@ pub use nalgebra;
 pub use noise::van_loan;
 #[allow(deprecated)]
 pub use smoother::Recorder;
-pub use smoother::{Observer, Recording};
+pub use smoother::{DynObserver, DynRecording, Observer, Recording};
 pub use ukf::{unscented_transform, Ukf, UnscentedParameters};
 
 /// Items used by generated code. Not a public API: names and contents may change at any time.

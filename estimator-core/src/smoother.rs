@@ -20,6 +20,13 @@
 //! x_{k+1}⁻ = f(x_k⁺)); for the [`crate::Ukf`] the unscented RTS smoother (Särkkä, 2008), which
 //! equals the exact one on a linear model.
 //!
+//! The dynamic-size filter [`DynEkf`](crate::dynamic::DynEkf) takes the same mechanism on
+//! faer: a [`DynObserver`], and [`DynRecording`] to record its run
+//! (`DynEkf::with_observer(x0, P0, DynRecording::new())`). Both records are one type,
+//! [`Record`], over the estimate they hold ([`Estimate`] or [`DynEstimate`]), so the record,
+//! the backward pass and its errors are written once; only the arithmetic of one epoch is
+//! written in each library ([`Smoothable`]).
+//!
 //! A [`Recorder`] is the older, deprecated form: it wraps an [`Ekf`] or a [`Kf`] and records
 //! the same way, bit for bit.
 //!
@@ -37,6 +44,8 @@
 
 use nalgebra::{Cholesky, SMatrix, SVector};
 
+use crate::dynamic::faer::Mat;
+pub use crate::dynamic::DynEstimate;
 pub use crate::ekf::Estimate;
 use crate::ekf::{check_result, kernel, symmetrise, GaussianEstimate, Innovation, QNoise};
 use crate::error::{Error, Result};
@@ -80,6 +89,94 @@ pub trait Observer<const NX: usize> {
 /// The observer that observes nothing.
 impl<const NX: usize> Observer<NX> for () {
     const OBSERVES: bool = false;
+}
+
+/// [`Observer`] for the dynamic-size filter [`DynEkf`](crate::dynamic::DynEkf): told of every
+/// step in terms of a [`DynEstimate`], with the same contract (called after each successful
+/// prediction and each accepted update, never after a failed or rejected one; `()` observes
+/// nothing and costs nothing). [`DynRecording`] records a run for the RTS smoother.
+pub trait DynObserver {
+    /// Whether the observer looks at the steps at all (`false` only for `()`).
+    const OBSERVES: bool = true;
+
+    /// Whether [`predicted`](DynObserver::predicted) needs the cross covariance of the step (an
+    /// n × n product); when `false` it is given `None`.
+    const CROSS: bool = false;
+
+    /// After a prediction from `prior` to `predicted`, with `cross_t` = D_kᵀ = Cov(x_{k+1}, x_k)
+    /// = F P_k when [`CROSS`](DynObserver::CROSS) is set.
+    fn predicted(
+        &mut self,
+        prior: &DynEstimate,
+        predicted: &DynEstimate,
+        cross_t: Option<&Mat<f64>>,
+    ) {
+        let _ = (prior, predicted, cross_t);
+    }
+
+    /// After an accepted update from `prior` to `posterior`.
+    fn updated(&mut self, prior: &DynEstimate, posterior: &DynEstimate) {
+        let _ = (prior, posterior);
+    }
+}
+
+/// The observer that observes nothing.
+impl DynObserver for () {
+    const OBSERVES: bool = false;
+}
+
+pub(crate) mod sealed {
+    /// Only the crate's estimates are [`Smoothable`](super::Smoothable).
+    pub trait Sealed {}
+}
+
+/// An estimate the RTS smoother revises: [`Estimate`] (fixed size, nalgebra) and
+/// [`DynEstimate`] (dynamic size, faer). The record, the backward pass and its errors are
+/// written once, in [`Record`]; each estimate gives the arithmetic of one epoch in its own
+/// library. Sealed.
+pub trait Smoothable: Clone + sealed::Sealed {
+    /// The cross covariance of a step, D_kᵀ = Cov(x_{k+1}, x_k).
+    type Cross: Clone + std::fmt::Debug + PartialEq;
+
+    /// One epoch of the backward pass: the smoothed estimate at epoch k from the filtered
+    /// estimate at k, the step's cross covariance, the predicted estimate at k + 1 and the
+    /// smoothed one at k + 1 (see the [module documentation](self)).
+    #[doc(hidden)]
+    fn smoothed(
+        filtered: &Self,
+        cross_t: &Self::Cross,
+        predicted: &Self,
+        next: &Self,
+    ) -> Result<Self>;
+}
+
+impl<const NX: usize> sealed::Sealed for Estimate<NX> {}
+
+impl<const NX: usize> Smoothable for Estimate<NX> {
+    type Cross = SMatrix<f64, NX, NX>;
+
+    fn smoothed(
+        filtered: &Self,
+        cross_t: &SMatrix<f64, NX, NX>,
+        predicted: &Self,
+        next: &Self,
+    ) -> Result<Self> {
+        // ANCHOR: toolkit_rts
+        let (xf, Pf) = (&filtered.x, &filtered.P);
+        let (xp, Pp) = (&predicted.x, &predicted.P);
+        let chol = Cholesky::new(*Pp).ok_or(Error::NotPositiveDefinite {
+            what: "predicted covariance P⁻",
+        })?;
+        // Cᵀ = (P⁻)⁻¹ Dᵀ, P⁻ symmetric (Dᵀ = F P⁺ for the EKF and the KF).
+        let Ct = chol.solve(cross_t);
+        let C = Ct.transpose();
+        let x = xf + C * (next.x - xp);
+        let P = symmetrise(Pf + C * (next.P - Pp) * Ct);
+        check_result(&x, "smoothed state")?;
+        check_result(&P, "smoothed covariance")?;
+        Ok(Estimate { x, P })
+        // ANCHOR_END: toolkit_rts
+    }
 }
 
 /// The record of a run for the RTS smoother: an [`Observer`] that keeps, at every prediction,
@@ -177,12 +274,29 @@ impl<const NX: usize> Observer<NX> for () {
 /// # Ok(())
 /// # }
 /// ```
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Recording<const NX: usize> {
-    steps: Vec<Step<NX>>,
+pub type Recording<const NX: usize> = Record<Estimate<NX>>;
+
+/// The record of a [`DynEkf`](crate::dynamic::DynEkf) run for the RTS smoother: the
+/// [`DynObserver`] counterpart of [`Recording`], the same type over a [`DynEstimate`]
+/// (`DynEkf::with_observer(x0, P0, DynRecording::new())?`, then
+/// `ekf.observer().smooth(ekf.estimate())`).
+pub type DynRecording = Record<DynEstimate>;
+
+/// The record of a run for the RTS smoother, for either estimate ([`Recording`] for the
+/// fixed-size filters, [`DynRecording`] for the dynamic-size one): at every prediction, the
+/// estimate before it, the cross covariance of the step and the predicted estimate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record<E: Smoothable> {
+    steps: Vec<Step<E>>,
 }
 
-impl<const NX: usize> Recording<NX> {
+impl<E: Smoothable> Default for Record<E> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<E: Smoothable> Record<E> {
     /// An empty record.
     pub fn new() -> Self {
         Self { steps: Vec::new() }
@@ -202,7 +316,7 @@ impl<const NX: usize> Recording<NX> {
 
     /// The filtered estimates x̂_{k|k}, P_{k|k} at every epoch k = 0, …, N, `last` being the
     /// filter's estimate now.
-    pub fn filtered(&self, last: &Estimate<NX>) -> Vec<Estimate<NX>> {
+    pub fn filtered(&self, last: &E) -> Vec<E> {
         filtered(&self.steps, last.clone())
     }
 
@@ -212,8 +326,19 @@ impl<const NX: usize> Recording<NX> {
     /// Fails with [`Error::NotPositiveDefinite`] (`what` = `"predicted covariance P⁻"`) if a
     /// recorded predicted covariance is not positive definite (e.g. F singular with Q = 0), and
     /// with [`Error::NumericalFailure`] if a smoothed estimate comes out non-finite.
-    pub fn smooth(&self, last: &Estimate<NX>) -> Result<Vec<Estimate<NX>>> {
+    pub fn smooth(&self, last: &E) -> Result<Vec<E>> {
         rts(&self.steps, last.clone())
+    }
+
+    /// Records a prediction (the one body of both observers' `predicted`).
+    fn record(&mut self, prior: &E, predicted: &E, cross_t: Option<&E::Cross>) {
+        if let Some(cross_t) = cross_t {
+            self.steps.push(Step {
+                filtered: prior.clone(),
+                cross_t: cross_t.clone(),
+                predicted: predicted.clone(),
+            });
+        }
     }
 }
 
@@ -226,25 +351,32 @@ impl<const NX: usize> Observer<NX> for Recording<NX> {
         predicted: &Estimate<NX>,
         cross_t: Option<&SMatrix<f64, NX, NX>>,
     ) {
-        if let Some(cross_t) = cross_t {
-            self.steps.push(Step {
-                filtered: prior.clone(),
-                cross_t: *cross_t,
-                predicted: predicted.clone(),
-            });
-        }
+        self.record(prior, predicted, cross_t);
+    }
+}
+
+impl DynObserver for DynRecording {
+    const CROSS: bool = true;
+
+    fn predicted(
+        &mut self,
+        prior: &DynEstimate,
+        predicted: &DynEstimate,
+        cross_t: Option<&Mat<f64>>,
+    ) {
+        self.record(prior, predicted, cross_t);
     }
 }
 
 /// One recorded step, from epoch k to epoch k + 1.
 #[derive(Debug, Clone, PartialEq)]
-struct Step<const NX: usize> {
+struct Step<E: Smoothable> {
     /// The filtered estimate at epoch k, just before the prediction.
-    filtered: Estimate<NX>,
+    filtered: E,
     /// D_kᵀ = Cov(x_{k+1}, x_k): F_k P_k⁺ for the EKF and the KF.
-    cross_t: SMatrix<f64, NX, NX>,
+    cross_t: E::Cross,
     /// The predicted estimate at epoch k + 1, just after the prediction.
-    predicted: Estimate<NX>,
+    predicted: E,
 }
 
 /// A filter run recorded for smoothing: wraps an [`Ekf`] or a [`Kf`], forwards its predictions
@@ -267,7 +399,7 @@ struct Step<const NX: usize> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recorder<Filt, const NX: usize> {
     filter: Filt,
-    steps: Vec<Step<NX>>,
+    steps: Vec<Step<Estimate<NX>>>,
 }
 
 #[allow(deprecated)]
@@ -442,35 +574,23 @@ impl<const NX: usize> Recorder<Kf<NX>, NX> {
 }
 
 /// The filtered estimates of every epoch: each step's, then the last.
-fn filtered<const NX: usize>(steps: &[Step<NX>], last: Estimate<NX>) -> Vec<Estimate<NX>> {
+fn filtered<E: Smoothable>(steps: &[Step<E>], last: E) -> Vec<E> {
     let mut out = Vec::with_capacity(steps.len() + 1);
     out.extend(steps.iter().map(|s| s.filtered.clone()));
     out.push(last);
     out
 }
 
-/// The backward pass of the RTS smoother, from the filtered estimate at the last epoch.
-fn rts<const NX: usize>(steps: &[Step<NX>], last: Estimate<NX>) -> Result<Vec<Estimate<NX>>> {
+/// The backward pass of the RTS smoother, from the filtered estimate at the last epoch: one
+/// [`Smoothable::smoothed`] per recorded step, last to first.
+fn rts<E: Smoothable>(steps: &[Step<E>], last: E) -> Result<Vec<E>> {
     let mut out = Vec::with_capacity(steps.len() + 1);
     out.push(last);
-    // ANCHOR: toolkit_rts
     for step in steps.iter().rev() {
         let next = out.last().expect("the last epoch is pushed first");
-        let (xf, Pf) = (&step.filtered.x, &step.filtered.P);
-        let (xp, Pp) = (&step.predicted.x, &step.predicted.P);
-        let chol = Cholesky::new(*Pp).ok_or(Error::NotPositiveDefinite {
-            what: "predicted covariance P⁻",
-        })?;
-        // Cᵀ = (P⁻)⁻¹ Dᵀ, P⁻ symmetric (Dᵀ = F P⁺ for the EKF and the KF).
-        let Ct = chol.solve(&step.cross_t);
-        let C = Ct.transpose();
-        let x = xf + C * (next.x - xp);
-        let P = symmetrise(Pf + C * (next.P - Pp) * Ct);
-        check_result(&x, "smoothed state")?;
-        check_result(&P, "smoothed covariance")?;
-        out.push(Estimate { x, P });
+        let smoothed = E::smoothed(&step.filtered, &step.cross_t, &step.predicted, next)?;
+        out.push(smoothed);
     }
-    // ANCHOR_END: toolkit_rts
     out.reverse();
     Ok(out)
 }

@@ -23,8 +23,9 @@
 use nalgebra::{Cholesky, SMatrix, SVector};
 
 use super::numerics::{
-    check_finite, check_noise_covariance, check_process_noise, check_result, check_variances,
-    joseph_update, joseph_update_in_place, symmetrise, StructuredH,
+    check_estimate, check_finite, check_noise_covariance, check_process_noise, check_result,
+    check_sized_covariance, check_state, check_variances, joseph_update, joseph_update_in_place,
+    symmetrise, StructuredH,
 };
 use crate::error::{Error, Result};
 use crate::gating::{Gate, Gated};
@@ -33,13 +34,70 @@ use crate::model::{Measurement, Process, ProcessNoise};
 use crate::smoother::Observer;
 use crate::Innovation;
 
-/// A Gaussian estimate: the state x and its covariance P. Every filter of the crate holds one.
+/// A Gaussian estimate: the state x and its covariance P. Every fixed-size filter of the crate
+/// holds one; [`DynEstimate`](crate::dynamic::DynEstimate) is its dynamic-size counterpart,
+/// with the same methods, checks and errors (both are checked by one function).
+///
+/// The fields are public, for reading and for the pure step functions; [`new`](Estimate::new),
+/// [`set_state`](Estimate::set_state) and [`set_covariance`](Estimate::set_covariance) keep the
+/// invariants of a filter's estimate: x finite, P finite, symmetric (stored exactly so) and
+/// positive definite.
+///
+/// # Example
+///
+/// ```
+/// use estimator_core::nalgebra::{matrix, vector};
+/// use estimator_core::{Error, Estimate};
+///
+/// let est = Estimate::new(vector![1.0, 2.0], matrix![4.0, 0.0; 0.0, 9.0]).unwrap();
+/// assert_eq!(est.standard_deviations(), vector![2.0, 3.0]);
+/// assert_eq!(
+///     Estimate::new(vector![0.0, 0.0], matrix![1.0, 2.0; 2.0, 1.0]),
+///     Err(Error::NotPositiveDefinite { what: "initial covariance P0" })
+/// );
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimate<const NX: usize> {
     /// The state estimate.
     pub x: SVector<f64, NX>,
     /// Its covariance (symmetric).
     pub P: SMatrix<f64, NX, NX>,
+}
+
+impl<const NX: usize> Estimate<NX> {
+    /// The estimate x0, P0, checked as a filter's initial estimate.
+    ///
+    /// Fails if x0 or P0 holds a non-finite entry ([`Error::NonFinite`], `what` =
+    /// `"initial state x0"` or `"initial covariance P0"`), if P0 is not symmetric (to a relative
+    /// tolerance of 1e-9) or not positive definite. P0 is stored exactly symmetrised.
+    pub fn new(x0: SVector<f64, NX>, P0: SMatrix<f64, NX, NX>) -> Result<Self> {
+        let P = check_estimate(&x0, &P0, "initial state x0", "initial covariance P0")?;
+        Ok(Self { x: x0, P })
+    }
+
+    /// The number of states, NX.
+    pub fn dim(&self) -> usize {
+        NX
+    }
+
+    /// The standard deviations of the state components, √diag(P).
+    pub fn standard_deviations(&self) -> SVector<f64, NX> {
+        self.P.diagonal().map(f64::sqrt)
+    }
+
+    /// Replaces the state (e.g. after an external reset). Fails on a non-finite entry.
+    pub fn set_state(&mut self, x: SVector<f64, NX>) -> Result<()> {
+        check_state(&x, NX, "state x")?;
+        self.x = x;
+        Ok(())
+    }
+
+    /// Replaces the covariance, with the checks of [`new`](Estimate::new) (`what` =
+    /// `"covariance P"`).
+    pub fn set_covariance(&mut self, P: SMatrix<f64, NX, NX>) -> Result<()> {
+        self.P = check_sized_covariance(&P, NX, "covariance P")?;
+        Ok(())
+    }
 }
 
 /// The process noise of a prediction, as a value.
@@ -123,19 +181,28 @@ impl<'a, const NZ: usize> Update<'a, NZ> {
         }
     }
 
-    /// The same choices with another method.
-    pub fn method(self, method: Method) -> Self {
-        Self { method, ..self }
-    }
-
-    /// The same choices with a gate.
-    pub fn gate(self, gate: Gate) -> Self {
-        Self {
-            gate: Some(gate),
-            ..self
-        }
-    }
+    update_builders!();
 }
+
+/// The builders that [`Update`] and [`DynUpdate`](crate::dynamic::DynUpdate) share: the same
+/// choices with another method, or with a gate.
+macro_rules! update_builders {
+    () => {
+        /// The same choices with another method.
+        pub fn method(self, method: crate::ekf::Method) -> Self {
+            Self { method, ..self }
+        }
+
+        /// The same choices with a gate.
+        pub fn gate(self, gate: crate::gating::Gate) -> Self {
+            Self {
+                gate: Some(gate),
+                ..self
+            }
+        }
+    };
+}
+pub(crate) use update_builders;
 
 /// What an update did.
 #[derive(Debug, Clone, PartialEq)]

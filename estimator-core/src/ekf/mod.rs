@@ -143,8 +143,13 @@ pub trait GaussianEstimate<const NX: usize> {
     fn covariance(&self) -> &SMatrix<f64, NX, NX>;
 }
 
-/// The constructor and accessors shared by [`Ekf`] and [`crate::Kf`]: both hold a Gaussian
-/// [`Estimate`] (x, P) and an observer, and check them the same way.
+/// The constructor and accessors shared by [`Ekf`], [`crate::Kf`] and
+/// [`crate::dynamic::DynEkf`]: each holds a Gaussian estimate ([`Estimate`] or
+/// [`DynEstimate`](crate::dynamic::DynEstimate)) and an observer, and each accessor is the
+/// estimate's own method, so that all of them check the same way.
+///
+/// `gaussian_estimate!(Ekf)` for a fixed-size filter `Ekf<NX, O>`; the long form names the
+/// generics, the estimate and its vector and matrix types.
 macro_rules! gaussian_estimate {
     ($filter:ident) => {
         impl<const NX: usize, O> crate::ekf::GaussianEstimate<NX> for $filter<NX, O> {
@@ -156,64 +161,68 @@ macro_rules! gaussian_estimate {
             }
         }
 
-        impl<const NX: usize> $filter<NX> {
+        crate::ekf::gaussian_estimate!(
+            [const NX: usize,] $filter [NX,],
+            crate::ekf::Estimate<NX>, SVector<f64, NX>, SMatrix<f64, NX, NX>
+        );
+    };
+    ([$($generics:tt)*] $filter:ident [$($args:tt)*], $E:ty, $V:ty, $M:ty) => {
+        impl<$($generics)*> $filter<$($args)* ()> {
             /// A filter at the initial estimate x0 with covariance P0.
             ///
-            /// Fails if x0 or P0 holds a non-finite entry, if P0 is not symmetric (to a relative
+            /// Fails as the estimate's `new` does ([`Estimate::new`](crate::Estimate::new),
+            /// [`DynEstimate::new`](crate::dynamic::DynEstimate::new)): if x0 or P0 holds a
+            /// non-finite entry, P0 is not square of x0's size, not symmetric (to a relative
             /// tolerance of 1e-9) or not positive definite. P0 is stored exactly symmetrised.
-            pub fn new(x0: SVector<f64, NX>, P0: SMatrix<f64, NX, NX>) -> Result<Self> {
+            pub fn new(x0: $V, P0: $M) -> Result<Self> {
                 Self::with_observer(x0, P0, ())
             }
         }
 
-        impl<const NX: usize, O> $filter<NX, O> {
+        impl<$($generics)* O> $filter<$($args)* O> {
             /// A filter at the initial estimate x0 with covariance P0, telling `observer` of
             /// every step. Fails as `new` does.
-            pub fn with_observer(
-                x0: SVector<f64, NX>,
-                P0: SMatrix<f64, NX, NX>,
-                observer: O,
-            ) -> Result<Self> {
-                crate::ekf::check_finite(&x0, "initial state x0")?;
-                let P = crate::ekf::check_covariance(&P0, "initial covariance P0")?;
+            pub fn with_observer(x0: $V, P0: $M, observer: O) -> Result<Self> {
                 Ok(Self {
-                    est: crate::ekf::Estimate { x: x0, P },
+                    est: <$E>::new(x0, P0)?,
                     observer,
                 })
             }
 
+            /// The number of states.
+            pub fn dim(&self) -> usize {
+                self.est.dim()
+            }
+
             /// The state estimate x.
-            pub fn state(&self) -> &SVector<f64, NX> {
+            pub fn state(&self) -> &$V {
                 &self.est.x
             }
 
             /// The covariance P of the state estimate (exactly symmetric).
-            pub fn covariance(&self) -> &SMatrix<f64, NX, NX> {
+            pub fn covariance(&self) -> &$M {
                 &self.est.P
             }
 
             /// The Gaussian estimate (x, P).
-            pub fn estimate(&self) -> &crate::ekf::Estimate<NX> {
+            pub fn estimate(&self) -> &$E {
                 &self.est
             }
 
             /// The standard deviations of the state components, √diag(P).
-            pub fn standard_deviations(&self) -> SVector<f64, NX> {
-                self.est.P.diagonal().map(f64::sqrt)
+            pub fn standard_deviations(&self) -> $V {
+                self.est.standard_deviations()
             }
 
-            /// Replaces the state estimate (e.g. after an external reset). Fails on a
-            /// non-finite entry.
-            pub fn set_state(&mut self, x: SVector<f64, NX>) -> Result<()> {
-                crate::ekf::check_finite(&x, "state x")?;
-                self.est.x = x;
-                Ok(())
+            /// Replaces the state estimate (e.g. after an external reset). Fails on a wrong
+            /// size or a non-finite entry.
+            pub fn set_state(&mut self, x: $V) -> Result<()> {
+                self.est.set_state(x)
             }
 
             /// Replaces the covariance, with the checks of `new`.
-            pub fn set_covariance(&mut self, P: SMatrix<f64, NX, NX>) -> Result<()> {
-                self.est.P = crate::ekf::check_covariance(&P, "covariance P")?;
-                Ok(())
+            pub fn set_covariance(&mut self, P: $M) -> Result<()> {
+                self.est.set_covariance(P)
             }
 
             /// The observer.
@@ -227,7 +236,7 @@ macro_rules! gaussian_estimate {
             }
 
             /// The estimate and the observer, ending the filter.
-            pub fn into_parts(self) -> (crate::ekf::Estimate<NX>, O) {
+            pub fn into_parts(self) -> ($E, O) {
                 (self.est, self.observer)
             }
         }

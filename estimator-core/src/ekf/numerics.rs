@@ -166,6 +166,95 @@ fn joseph_posterior<O: HProducts<NX, NZ>, const NX: usize, const NZ: usize>(
     Ok((x_new, P_new, Innovation { nu, S, nis }))
 }
 
+// ---------------------------------------------------------------------------------------------
+// The checks, written once for both backends
+
+/// A dense matrix of f64 — nalgebra (fixed or dynamic size, contiguous), faer, or a scalar as
+/// a 1 × 1 matrix — as the checks see it. Every check of an input or a result below is written
+/// once over it, so that the fixed-size filters and [`crate::dynamic`] refuse the same inputs
+/// with the same errors.
+pub(crate) trait Dense {
+    /// (rows, columns).
+    fn shape(&self) -> (usize, usize);
+    /// The entry (i, j).
+    fn at(&self, i: usize, j: usize) -> f64;
+    /// Whether every entry is finite.
+    fn all_finite(&self) -> bool;
+    /// The column-major index of the first non-finite entry.
+    fn first_non_finite(&self) -> Option<usize> {
+        let (m, n) = self.shape();
+        (0..n)
+            .flat_map(|j| (0..m).map(move |i| (i, j)))
+            .position(|(i, j)| !self.at(i, j).is_finite())
+    }
+}
+
+/// A square covariance that a filter stores: symmetrised in place and tested for positive
+/// definiteness, each in its own library.
+pub(crate) trait Covariance: Dense + Clone {
+    /// Sets the entry (i, j).
+    fn set(&mut self, i: usize, j: usize, value: f64);
+    /// Whether the Cholesky factorisation succeeds.
+    fn is_positive_definite(&self) -> bool;
+}
+
+impl<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous> Dense for Matrix<f64, R, C, St> {
+    #[inline]
+    fn shape(&self) -> (usize, usize) {
+        (self.nrows(), self.ncols())
+    }
+    #[inline]
+    fn at(&self, i: usize, j: usize) -> f64 {
+        // Column-major: (i, j) is at j·rows + i.
+        self.as_slice()
+            .get(j * self.nrows() + i)
+            .copied()
+            .unwrap_or(f64::NAN)
+    }
+    #[inline]
+    fn all_finite(&self) -> bool {
+        all_finite(self.as_slice())
+    }
+    #[inline]
+    fn first_non_finite(&self) -> Option<usize> {
+        self.as_slice().iter().position(|v| !v.is_finite())
+    }
+}
+
+impl<const N: usize> Covariance for SMatrix<f64, N, N> {
+    #[inline]
+    fn set(&mut self, i: usize, j: usize, value: f64) {
+        if let Some(entry) = self.as_mut_slice().get_mut(j * N + i) {
+            *entry = value;
+        }
+    }
+    fn is_positive_definite(&self) -> bool {
+        Cholesky::new(*self).is_some()
+    }
+}
+
+impl Dense for f64 {
+    #[inline]
+    fn shape(&self) -> (usize, usize) {
+        (1, 1)
+    }
+    #[inline]
+    fn at(&self, _: usize, _: usize) -> f64 {
+        *self
+    }
+    #[inline]
+    fn all_finite(&self) -> bool {
+        self.is_finite()
+    }
+}
+
+/// Whether every entry is finite, without a branch per entry (an OR of flags, which vectorises),
+/// on the contiguous slice (nalgebra's strided matrix iterator costs several times more).
+#[inline]
+fn all_finite(s: &[f64]) -> bool {
+    !s.iter().fold(false, |bad, v| bad | !v.is_finite())
+}
+
 /// Checks a predicted state and covariance and symmetrises the covariance.
 #[inline(always)]
 pub(crate) fn finish_prediction<const NX: usize>(
@@ -179,86 +268,79 @@ pub(crate) fn finish_prediction<const NX: usize>(
 
 /// (M + Mᵀ)/2, exactly symmetric.
 pub(crate) fn symmetrise<const N: usize>(mut M: SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
-    let s = M.as_mut_slice();
-    for j in 0..N {
-        for i in (j + 1)..N {
-            // Column-major: (i, j) is at j·N + i.
-            let m = 0.5 * (s[j * N + i] + s[i * N + j]);
-            s[j * N + i] = m;
-            s[i * N + j] = m;
-        }
-    }
+    symmetrise_mut(&mut M);
     M
 }
 
-/// [`symmetrise`] in place, M ← (M + Mᵀ)/2 (the same arithmetic), for a covariance symmetrised
-/// where it is stored.
-pub(crate) fn symmetrise_mut<const N: usize>(M: &mut SMatrix<f64, N, N>) {
-    let s = M.as_mut_slice();
-    for j in 0..N {
-        for i in (j + 1)..N {
-            let m = 0.5 * (s[j * N + i] + s[i * N + j]);
-            s[j * N + i] = m;
-            s[i * N + j] = m;
+/// M ← (M + Mᵀ)/2 in place, exactly symmetric (floating-point addition commutes), for a
+/// covariance symmetrised where it is stored. M must be square.
+#[inline]
+pub(crate) fn symmetrise_mut<M: Covariance>(M: &mut M) {
+    let n = M.shape().0;
+    for j in 0..n {
+        for i in (j + 1)..n {
+            let m = 0.5 * (M.at(i, j) + M.at(j, i));
+            M.set(i, j, m);
+            M.set(j, i, m);
         }
     }
 }
 
 /// Fails with [`Error::NonFinite`] on the first NaN or infinite entry (column-major index).
 #[inline]
-pub(crate) fn check_finite<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous>(
-    m: &Matrix<f64, R, C, St>,
-    what: &'static str,
-) -> Result<()> {
-    if all_finite(m) {
+pub(crate) fn check_finite<T: Dense + ?Sized>(m: &T, what: &'static str) -> Result<()> {
+    if m.all_finite() {
         return Ok(());
     }
-    match m.as_slice().iter().position(|v| !v.is_finite()) {
+    match m.first_non_finite() {
         Some(index) => Err(Error::NonFinite { what, index }),
         None => Ok(()),
     }
 }
 
-/// Something computed (not given by the user) that must be finite.
-pub(crate) trait Finite {
-    fn all_finite(&self) -> bool;
-}
-
-impl<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous> Finite for Matrix<f64, R, C, St> {
-    #[inline]
-    fn all_finite(&self) -> bool {
-        all_finite(self)
-    }
-}
-
-/// Whether every entry is finite, without a branch per entry (an OR of flags, which vectorises),
-/// on the contiguous slice (nalgebra's strided matrix iterator costs several times more).
+/// Fails with [`Error::NumericalFailure`] if a computed quantity is not finite.
 #[inline]
-fn all_finite<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous>(
-    m: &Matrix<f64, R, C, St>,
-) -> bool {
-    !m.as_slice()
-        .iter()
-        .fold(false, |bad, v| bad | !v.is_finite())
-}
-
-impl Finite for f64 {
-    #[inline]
-    fn all_finite(&self) -> bool {
-        self.is_finite()
+pub(crate) fn check_result<T: Dense + ?Sized>(value: &T, what: &'static str) -> Result<()> {
+    if value.all_finite() {
+        Ok(())
+    } else {
+        Err(Error::NumericalFailure { what })
     }
 }
 
-/// A noise covariance given by the user (Q or R): finite, symmetric, and with a nonnegative
-/// diagonal (a negative variance is refused; the full positive-semidefinite test is left to the
-/// Cholesky factorisation of S or P that follows).
-pub(crate) fn check_noise_covariance<const N: usize>(
-    M: &SMatrix<f64, N, N>,
+/// Fails with [`Error::DimensionMismatch`] unless M is rows × cols (a vector: rows × 1). A
+/// fixed-size argument always passes; the check is for the dynamic-size filter.
+#[inline]
+pub(crate) fn check_shape<T: Dense + ?Sized>(
+    M: &T,
+    rows: usize,
+    cols: usize,
     what: &'static str,
 ) -> Result<()> {
+    let (found_rows, found_cols) = M.shape();
+    check_length(found_rows, rows, what)?;
+    check_length(found_cols, cols, what)
+}
+
+/// Fails with [`Error::DimensionMismatch`] unless `found` = `expected`.
+pub(crate) fn check_length(found: usize, expected: usize, what: &'static str) -> Result<()> {
+    if found != expected {
+        return Err(Error::DimensionMismatch {
+            what,
+            expected,
+            found,
+        });
+    }
+    Ok(())
+}
+
+/// A noise covariance given by the user (Q or R), square: finite, symmetric, and with a
+/// nonnegative diagonal (a negative variance is refused; the full positive-semidefinite test is
+/// left to the Cholesky factorisation of S or P that follows).
+pub(crate) fn check_noise_covariance<T: Dense + ?Sized>(M: &T, what: &'static str) -> Result<()> {
     check_finite(M, what)?;
     check_symmetric(M, what)?;
-    if M.diagonal().iter().any(|&v| v < 0.0) {
+    if (0..M.shape().0).any(|i| M.at(i, i) < 0.0) {
         return Err(Error::InvalidArgument {
             what,
             reason: "has a negative variance on its diagonal",
@@ -267,23 +349,11 @@ pub(crate) fn check_noise_covariance<const N: usize>(
     Ok(())
 }
 
-/// Fails with [`Error::NumericalFailure`] if a computed quantity is not finite.
-#[inline]
-pub(crate) fn check_result<T: Finite + ?Sized>(value: &T, what: &'static str) -> Result<()> {
-    if value.all_finite() {
-        Ok(())
-    } else {
-        Err(Error::NumericalFailure { what })
-    }
-}
-
 /// Variances (or intensities) must be finite and nonnegative.
-pub(crate) fn check_variances<const N: usize>(
-    v: &SVector<f64, N>,
-    what: &'static str,
-) -> Result<()> {
+pub(crate) fn check_variances<T: Dense + ?Sized>(v: &T, what: &'static str) -> Result<()> {
     check_finite(v, what)?;
-    if v.iter().any(|&q| q < 0.0) {
+    let (m, n) = v.shape();
+    if (0..n).any(|j| (0..m).any(|i| v.at(i, j) < 0.0)) {
         return Err(Error::InvalidArgument {
             what,
             reason: "variances must be nonnegative",
@@ -294,15 +364,10 @@ pub(crate) fn check_variances<const N: usize>(
 
 /// Fails with [`Error::NotSymmetric`] unless |M_ij − M_ji| ≤ 1e-9 · max(|M_ij|, |M_ji|, (|M_ii| + |M_jj|)/2).
 /// (The mean of the diagonal entries bounds their geometric mean, the natural scale of an
-/// off-diagonal covariance, without a square root per entry.)
-pub(crate) fn check_symmetric<D: Dim, St: RawStorage<f64, D, D> + IsContiguous>(
-    M: &Matrix<f64, D, D, St>,
-    what: &'static str,
-) -> Result<()> {
-    let n = M.nrows();
-    let s = M.as_slice();
-    // Column-major: (i, j) is at j·n + i.
-    let at = |i: usize, j: usize| s.get(j * n + i).copied().unwrap_or(f64::NAN);
+/// off-diagonal covariance, without a square root per entry.) M must be square.
+pub(crate) fn check_symmetric<T: Dense + ?Sized>(M: &T, what: &'static str) -> Result<()> {
+    let n = M.shape().0;
+    let at = |i: usize, j: usize| M.at(i, j);
     // Fast path: exactly symmetric, checked without a branch per entry.
     let mut differs = false;
     for j in 0..n {
@@ -334,15 +399,54 @@ pub(crate) fn check_symmetric<D: Dim, St: RawStorage<f64, D, D> + IsContiguous>(
 }
 
 /// A covariance given by the user: finite, symmetric, positive definite. Returns it symmetrised.
-pub(crate) fn check_covariance<const N: usize>(
-    P: &SMatrix<f64, N, N>,
-    what: &'static str,
-) -> Result<SMatrix<f64, N, N>> {
+pub(crate) fn check_covariance<M: Covariance>(P: &M, what: &'static str) -> Result<M> {
     check_finite(P, what)?;
     check_symmetric(P, what)?;
-    let P = symmetrise(*P);
-    if Cholesky::new(P).is_none() {
+    let mut P = P.clone();
+    symmetrise_mut(&mut P);
+    if !P.is_positive_definite() {
         return Err(Error::NotPositiveDefinite { what });
     }
     Ok(P)
+}
+
+/// The checks of a Gaussian estimate (x, P) of n = len(x) states, for [`Estimate`] and
+/// [`crate::dynamic::DynEstimate`] alike: x finite (`what_x`); P n × n, finite, symmetric and
+/// positive definite (`what_P`). Returns P exactly symmetrised.
+///
+/// [`Estimate`]: crate::Estimate
+pub(crate) fn check_estimate<V: Dense + ?Sized, M: Covariance>(
+    x: &V,
+    P: &M,
+    what_x: &'static str,
+    what_P: &'static str,
+) -> Result<M> {
+    check_state(x, x.shape().0, what_x)?;
+    check_sized_covariance(P, x.shape().0, what_P)
+}
+
+/// A state of n components: n × 1 and finite.
+pub(crate) fn check_state<V: Dense + ?Sized>(x: &V, n: usize, what: &'static str) -> Result<()> {
+    check_shape(x, n, 1, what)?;
+    check_finite(x, what)
+}
+
+/// [`check_covariance`] of an n × n covariance.
+pub(crate) fn check_sized_covariance<M: Covariance>(
+    P: &M,
+    n: usize,
+    what: &'static str,
+) -> Result<M> {
+    check_shape(P, n, n, what)?;
+    check_covariance(P, what)
+}
+
+/// [`check_noise_covariance`] of an n × n noise covariance.
+pub(crate) fn check_sized_noise<T: Dense + ?Sized>(
+    M: &T,
+    n: usize,
+    what: &'static str,
+) -> Result<()> {
+    check_shape(M, n, n, what)?;
+    check_noise_covariance(M, what)
 }

@@ -496,12 +496,11 @@ impl<const NX: usize, O: Observer<NX>> Ukf<NX, O> {
         params: UnscentedParameters,
         observer: O,
     ) -> Result<Self> {
-        check_finite(&x0, "initial state x0")?;
-        let P = check_covariance(&P0, "initial covariance P0")?;
-        let L = cholesky_factor(&P, "initial covariance P0")?;
+        let est = Estimate::new(x0, P0)?;
+        let L = cholesky_factor(&est.P, "initial covariance P0")?;
         params.weights(NX)?;
         Ok(Self {
-            est: Estimate { x: x0, P },
+            est,
             L,
             params,
             observer,
@@ -540,7 +539,7 @@ impl<const NX: usize, O: Observer<NX>> Ukf<NX, O> {
 
     /// The standard deviations of the state components, √diag(P).
     pub fn standard_deviations(&self) -> SVector<f64, NX> {
-        self.est.P.diagonal().map(f64::sqrt)
+        self.est.standard_deviations()
     }
 
     /// The sigma-point parameters.
@@ -550,9 +549,7 @@ impl<const NX: usize, O: Observer<NX>> Ukf<NX, O> {
 
     /// Replaces the state estimate. Fails on a non-finite entry.
     pub fn set_state(&mut self, x: SVector<f64, NX>) -> Result<()> {
-        check_finite(&x, "state x")?;
-        self.est.x = x;
-        Ok(())
+        self.est.set_state(x)
     }
 
     /// Replaces the covariance, with the checks of [`new`](Ukf::new).

@@ -205,7 +205,9 @@ impl<R: Dim, C: Dim, St: RawStorage<f64, R, C> + IsContiguous> Dense for Matrix<
     }
     #[inline]
     fn at(&self, i: usize, j: usize) -> f64 {
-        // Column-major: (i, j) is at j·rows + i.
+        // Column-major: (i, j) is at j·rows + i. `get` rather than indexing: a select instead
+        // of a panic branch, which lets the symmetry check's fast path vectorise (indexing
+        // measured 15 % slower on the INS15 predict).
         self.as_slice()
             .get(j * self.nrows() + i)
             .copied()

@@ -143,15 +143,33 @@ pub trait GaussianEstimate<const NX: usize> {
     fn covariance(&self) -> &SMatrix<f64, NX, NX>;
 }
 
-/// The constructor and accessors shared by [`Ekf`], [`crate::Kf`] and
-/// [`crate::dynamic::DynEkf`]: each holds a Gaussian estimate ([`Estimate`] or
-/// [`DynEstimate`](crate::dynamic::DynEstimate)) and an observer, and each accessor is the
-/// estimate's own method, so that all of them check the same way.
+/// The constructor and accessors shared by [`Ekf`], [`crate::Kf`],
+/// [`crate::dynamic::DynEkf`] and (the accessors alone) [`crate::Ukf`]: each holds a Gaussian
+/// estimate ([`Estimate`] or [`DynEstimate`](crate::dynamic::DynEstimate)) in `est` and an
+/// observer in `observer`, and each accessor is the estimate's own method, so that all of them
+/// check the same way.
 ///
-/// `gaussian_estimate!(Ekf)` for a fixed-size filter `Ekf<NX, O>`; the long form names the
-/// generics, the estimate and its vector and matrix types.
+/// - `gaussian_estimate!(Ekf)`: a fixed-size filter `Ekf<NX, O>`, constructor and accessors;
+/// - `gaussian_estimate!(@read Ukf)`: a fixed-size filter with its own constructor and
+///   `set_covariance`, the other accessors;
+/// - `gaussian_estimate!([generics] Filter [args], Estimate, Vector, Matrix)`: the long form,
+///   naming the generics, the estimate and its vector and matrix types.
 macro_rules! gaussian_estimate {
     ($filter:ident) => {
+        crate::ekf::gaussian_estimate!(@trait $filter);
+        crate::ekf::gaussian_estimate!(
+            [const NX: usize,] $filter [NX,],
+            crate::ekf::Estimate<NX>, SVector<f64, NX>, SMatrix<f64, NX, NX>
+        );
+    };
+    (@read $filter:ident) => {
+        crate::ekf::gaussian_estimate!(@trait $filter);
+        crate::ekf::gaussian_estimate!(
+            @access [const NX: usize,] $filter [NX,],
+            crate::ekf::Estimate<NX>, SVector<f64, NX>, SMatrix<f64, NX, NX>
+        );
+    };
+    (@trait $filter:ident) => {
         impl<const NX: usize, O> crate::ekf::GaussianEstimate<NX> for $filter<NX, O> {
             fn state(&self) -> &SVector<f64, NX> {
                 &self.est.x
@@ -160,11 +178,6 @@ macro_rules! gaussian_estimate {
                 &self.est.P
             }
         }
-
-        crate::ekf::gaussian_estimate!(
-            [const NX: usize,] $filter [NX,],
-            crate::ekf::Estimate<NX>, SVector<f64, NX>, SMatrix<f64, NX, NX>
-        );
     };
     ([$($generics:tt)*] $filter:ident [$($args:tt)*], $E:ty, $V:ty, $M:ty) => {
         impl<$($generics)*> $filter<$($args)* ()> {
@@ -189,6 +202,18 @@ macro_rules! gaussian_estimate {
                 })
             }
 
+            /// Replaces the covariance, with the checks of `new`.
+            pub fn set_covariance(&mut self, P: $M) -> Result<()> {
+                self.est.set_covariance(P)
+            }
+        }
+
+        crate::ekf::gaussian_estimate!(
+            @access [$($generics)*] $filter [$($args)*], $E, $V, $M
+        );
+    };
+    (@access [$($generics:tt)*] $filter:ident [$($args:tt)*], $E:ty, $V:ty, $M:ty) => {
+        impl<$($generics)* O> $filter<$($args)* O> {
             /// The number of states.
             pub fn dim(&self) -> usize {
                 self.est.dim()
@@ -199,7 +224,7 @@ macro_rules! gaussian_estimate {
                 &self.est.x
             }
 
-            /// The covariance P of the state estimate (exactly symmetric).
+            /// The covariance P of the state estimate (exactly symmetric, positive definite).
             pub fn covariance(&self) -> &$M {
                 &self.est.P
             }
@@ -218,11 +243,6 @@ macro_rules! gaussian_estimate {
             /// size or a non-finite entry.
             pub fn set_state(&mut self, x: $V) -> Result<()> {
                 self.est.set_state(x)
-            }
-
-            /// Replaces the covariance, with the checks of `new`.
-            pub fn set_covariance(&mut self, P: $M) -> Result<()> {
-                self.est.set_covariance(P)
             }
 
             /// The observer.

@@ -422,14 +422,7 @@ pub struct Ukf<const NX: usize, O = ()> {
     observer: O,
 }
 
-impl<const NX: usize, O> crate::ekf::GaussianEstimate<NX> for Ukf<NX, O> {
-    fn state(&self) -> &SVector<f64, NX> {
-        &self.est.x
-    }
-    fn covariance(&self) -> &SMatrix<f64, NX, NX> {
-        &self.est.P
-    }
-}
+crate::ekf::gaussian_estimate!(@read Ukf);
 
 impl<const NX: usize> Ukf<NX> {
     /// A filter at x0 with covariance P0 and the default [`UnscentedParameters`].
@@ -507,49 +500,9 @@ impl<const NX: usize, O: Observer<NX>> Ukf<NX, O> {
         })
     }
 
-    /// The Gaussian estimate (x, P).
-    pub fn estimate(&self) -> &Estimate<NX> {
-        &self.est
-    }
-
-    /// The observer.
-    pub fn observer(&self) -> &O {
-        &self.observer
-    }
-
-    /// The observer, to change it.
-    pub fn observer_mut(&mut self) -> &mut O {
-        &mut self.observer
-    }
-
-    /// The estimate and the observer, ending the filter.
-    pub fn into_parts(self) -> (Estimate<NX>, O) {
-        (self.est, self.observer)
-    }
-
-    /// The state estimate x.
-    pub fn state(&self) -> &SVector<f64, NX> {
-        &self.est.x
-    }
-
-    /// The covariance P of the state estimate (exactly symmetric, positive definite).
-    pub fn covariance(&self) -> &SMatrix<f64, NX, NX> {
-        &self.est.P
-    }
-
-    /// The standard deviations of the state components, √diag(P).
-    pub fn standard_deviations(&self) -> SVector<f64, NX> {
-        self.est.standard_deviations()
-    }
-
     /// The sigma-point parameters.
     pub fn parameters(&self) -> &UnscentedParameters {
         &self.params
-    }
-
-    /// Replaces the state estimate. Fails on a non-finite entry.
-    pub fn set_state(&mut self, x: SVector<f64, NX>) -> Result<()> {
-        self.est.set_state(x)
     }
 
     /// Replaces the covariance, with the checks of [`new`](Ukf::new).

@@ -422,14 +422,7 @@ pub struct Ukf<const NX: usize, O = ()> {
     observer: O,
 }
 
-impl<const NX: usize, O> crate::ekf::GaussianEstimate<NX> for Ukf<NX, O> {
-    fn state(&self) -> &SVector<f64, NX> {
-        &self.est.x
-    }
-    fn covariance(&self) -> &SMatrix<f64, NX, NX> {
-        &self.est.P
-    }
-}
+crate::ekf::gaussian_estimate!(@read Ukf);
 
 impl<const NX: usize> Ukf<NX> {
     /// A filter at x0 with covariance P0 and the default [`UnscentedParameters`].
@@ -496,63 +489,20 @@ impl<const NX: usize, O: Observer<NX>> Ukf<NX, O> {
         params: UnscentedParameters,
         observer: O,
     ) -> Result<Self> {
-        check_finite(&x0, "initial state x0")?;
-        let P = check_covariance(&P0, "initial covariance P0")?;
-        let L = cholesky_factor(&P, "initial covariance P0")?;
+        let est = Estimate::new(x0, P0)?;
+        let L = cholesky_factor(&est.P, "initial covariance P0")?;
         params.weights(NX)?;
         Ok(Self {
-            est: Estimate { x: x0, P },
+            est,
             L,
             params,
             observer,
         })
     }
 
-    /// The Gaussian estimate (x, P).
-    pub fn estimate(&self) -> &Estimate<NX> {
-        &self.est
-    }
-
-    /// The observer.
-    pub fn observer(&self) -> &O {
-        &self.observer
-    }
-
-    /// The observer, to change it.
-    pub fn observer_mut(&mut self) -> &mut O {
-        &mut self.observer
-    }
-
-    /// The estimate and the observer, ending the filter.
-    pub fn into_parts(self) -> (Estimate<NX>, O) {
-        (self.est, self.observer)
-    }
-
-    /// The state estimate x.
-    pub fn state(&self) -> &SVector<f64, NX> {
-        &self.est.x
-    }
-
-    /// The covariance P of the state estimate (exactly symmetric, positive definite).
-    pub fn covariance(&self) -> &SMatrix<f64, NX, NX> {
-        &self.est.P
-    }
-
-    /// The standard deviations of the state components, √diag(P).
-    pub fn standard_deviations(&self) -> SVector<f64, NX> {
-        self.est.P.diagonal().map(f64::sqrt)
-    }
-
     /// The sigma-point parameters.
     pub fn parameters(&self) -> &UnscentedParameters {
         &self.params
-    }
-
-    /// Replaces the state estimate. Fails on a non-finite entry.
-    pub fn set_state(&mut self, x: SVector<f64, NX>) -> Result<()> {
-        check_finite(&x, "state x")?;
-        self.est.x = x;
-        Ok(())
     }
 
     /// Replaces the covariance, with the checks of [`new`](Ukf::new).

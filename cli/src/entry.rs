@@ -445,7 +445,7 @@ fn build<P: ParamSet>(v: &[f64]) -> Result<P, CliError> {
         CliError::Run(format!(
             "internal: {} parameter values where {} are needed",
             v.len(),
-            P::FIELDS.iter().map(|f| f.1).sum::<usize>()
+            P::fields().iter().map(|f| f.1).sum::<usize>()
         ))
     })
 }
@@ -459,7 +459,7 @@ where
     P: Process<NX, NU, Params: ParamSet>,
 {
     let mut all: Vec<(&'static str, usize)> = Vec::new();
-    let lists = std::iter::once(P::Params::FIELDS).chain(sensors.iter().map(|s| s.fields()));
+    let lists = std::iter::once(P::Params::fields()).chain(sensors.iter().map(|s| s.fields()));
     for f in lists.flatten() {
         if !all.iter().any(|a| a.0 == f.0) {
             all.push(*f);
@@ -486,7 +486,7 @@ where
     P: Process<NX, NU, Params: ParamSet>,
 {
     let xv = vector::<NX>(x)?;
-    let sp = build(&values(P::Params::FIELDS, |n, len| param(params, n, len)))?;
+    let sp = build(&values(P::Params::fields(), |n, len| param(params, n, len)))?;
     let tr = process.transition(&xv, &vector::<NU>(u)?, &sp);
     let mut out = vec![Evaluation {
         function: process.symbolic().name,
@@ -714,7 +714,7 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
         let sensors = self.used();
         let P0 = SMatrix::<f64, NX, NX>::from_diagonal(&vector::<NX>(&s0)?.map(|s| s * s));
         let mut ekf = Ekf::new(vector::<NX>(&x0)?, P0)?;
-        let step_fields = <S::Process as Process<NX, NU>>::Params::FIELDS;
+        let step_fields = <S::Process as Process<NX, NU>>::Params::fields();
         // ANCHOR: cli_run_loop
         let at = |k: usize, e: CliError| match e {
             CliError::Run(m) => CliError::Run(format!("at t = {} s: {m}", log.t[k])),
@@ -783,7 +783,7 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
 // A measurement, type-erased over its dimension.
 
 /// A measurement function behind a trait object of the state dimension alone; its parameters
-/// are given as the values of [`ParamSet::FIELDS`] in order.
+/// are given as the values of [`ParamSet::fields`] in order.
 trait DynSensor<const NX: usize> {
     /// Its symbolic form (name, outputs, parameters).
     fn symbolic(&self) -> &'static SymbolicFunction;
@@ -840,7 +840,7 @@ where
     }
 
     fn fields(&self) -> &'static [(&'static str, usize)] {
-        M::Params::FIELDS
+        M::Params::fields()
     }
 
     fn evaluate(

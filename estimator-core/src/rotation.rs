@@ -191,7 +191,7 @@ mod tests {
             let x: f64 = f64::sqrt(t);
             let closed = (0.5 * x).sin() / x;
             assert_relative_eq!(half_sinc(t), closed, max_relative = 1e-12);
-            let h = 1e-6 * t.max(1e-3);
+            let h = 1e-5 * t.max(1.0);
             let fd = (half_sinc(t + h) - half_sinc(t - h)) / (2.0 * h);
             assert_relative_eq!(half_sinc_derivative(t), fd, max_relative = 1e-6);
             let fd2 = (half_sinc_derivative(t + h) - half_sinc_derivative(t - h)) / (2.0 * h);

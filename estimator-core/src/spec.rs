@@ -83,9 +83,16 @@ pub trait MeasurementVisitor<const NX: usize> {
 pub trait ParamSet: Sized {
     /// Each parameter's name and number of components, in argument order.
     const FIELDS: &'static [(&'static str, usize)];
-    /// The parameters from the concatenation of their components in [`FIELDS`](Self::FIELDS)
-    /// order (a matrix row by row); `None` when `values` has the wrong length.
+    /// The parameters from the concatenation of their components in
+    /// [`fields`](Self::fields) order (a matrix row by row); `None` when `values` has the wrong
+    /// length.
     fn from_values(values: &[f64]) -> Option<Self>;
+    /// The parameters by name and size, in the order [`from_values`](Self::from_values) takes
+    /// them: [`FIELDS`](Self::FIELDS), unless the set is built from others at run time (the
+    /// `At` of a model with rotations: `x`, `u`, then the function's own).
+    fn fields() -> &'static [(&'static str, usize)] {
+        Self::FIELDS
+    }
 }
 
 impl ParamSet for () {
@@ -127,20 +134,40 @@ const fn total(fields: &[(&str, usize)]) -> usize {
 }
 
 /// The parameters of a model function of a state with rotations: the nominal state `x` (its
-/// stored components, a rotation as w, i, j, k), the input `u` and the function's own
-/// parameters `params` (in their [`ParamSet::FIELDS`] order), one after the other.
-impl<X: ParamValue, U: ParamValue, P: ParamSet> ParamSet for crate::rotation::At<X, U, P> {
+/// stored components, a rotation as w, i, j, k), the input `u`, then the function's own
+/// parameters by their own names ([`ParamSet::fields`]).
+impl<X: ParamValue + 'static, U: ParamValue + 'static, P: ParamSet + 'static> ParamSet
+    for crate::rotation::At<X, U, P>
+{
     const FIELDS: &'static [(&'static str, usize)] =
         &[("x", X::LEN), ("u", U::LEN), ("params", total(P::FIELDS))];
     fn from_values(values: &[f64]) -> Option<Self> {
         let (nx, nu) = (X::LEN, U::LEN);
-        if values.len() != nx + nu + total(P::FIELDS) {
+        if values.len() != nx + nu + total(P::fields()) {
             return None;
         }
         Some(Self {
             x: X::from_row_slice(&values[..nx]),
             u: U::from_row_slice(&values[nx..nx + nu]),
             params: P::from_values(&values[nx + nu..])?,
+        })
+    }
+    fn fields() -> &'static [(&'static str, usize)] {
+        use std::any::TypeId;
+        use std::collections::HashMap;
+        use std::sync::{Mutex, OnceLock};
+        type Lists = HashMap<TypeId, &'static [(&'static str, usize)]>;
+        static LISTS: OnceLock<Mutex<Lists>> = OnceLock::new();
+        let lists = LISTS.get_or_init(|| Mutex::new(HashMap::new()));
+        let mut lists = lists.lock().unwrap_or_else(|e| e.into_inner());
+        lists.entry(TypeId::of::<Self>()).or_insert_with(|| {
+            let mut v = vec![("x", X::LEN)];
+            if U::LEN > 0 {
+                v.push(("u", U::LEN));
+            }
+            v.extend_from_slice(P::fields());
+            // Built once per parameter type and kept for the program's life.
+            Box::leak(v.into_boxed_slice())
         })
     }
 }

@@ -19,10 +19,21 @@ pub fn symbolic(l: &Lowered) -> TokenStream {
         FnKind::Process => quote!(#p::Kind::Process),
         _ => quote!(#p::Kind::Measurement),
     };
-    let params: Vec<String> = l
-        .params
+    // A function of a state with rotations takes the nominal state `x` (and the process its
+    // input `u`) among its parameters (`rotation::At`).
+    let nominal: &[&str] = match (l.rotation, l.func.kind, l.nu) {
+        (false, _, _) => &[],
+        (true, FnKind::Process, nu) if nu > 0 => &["x", "u"],
+        (true, _, _) => &["x"],
+    };
+    let params: Vec<String> = nominal
         .iter()
-        .flat_map(|p| p.fields.iter().map(|(n, _)| n.clone()))
+        .map(|s| s.to_string())
+        .chain(
+            l.params
+                .iter()
+                .flat_map(|p| p.fields.iter().map(|(n, _)| n.clone())),
+        )
         .collect();
     let params = strs(&params);
     let outputs = strs(&l.output_names);

@@ -8,8 +8,9 @@
 //! at its line; repeated times and long gaps are warned about). With truth the BROAD metric is
 //! printed: the RMSE of the total, heading and inclination error of q̂ ⊗ conj(q_truth) over the
 //! `movement == 1` samples with a truth. Without truth the run's summary alone. The run is
-//! [`broad::filter`]'s, row by row on [the run loop](crate::run_loop) ([`Broad`], through the
-//! public [`Ahrs`] API), so the figures are the library's.
+//! [`broad::filter`]'s: the library's step ([`broad::Broad`]) on
+//! [the run loop](estimator_core::run_loop), recording the estimate after every row, so the
+//! figures are the library's.
 //!
 //! The settings are [`AhrsConfig::default`] unless `--config FILE.toml` gives some of them
 //! (`examples/ahrs.toml` documents every key; `--print-config` prints the defaults).
@@ -18,12 +19,13 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use estimator_models::ahrs::broad::{self, Warning};
-use estimator_models::ahrs::{Ahrs, AhrsConfig, MagMode};
+use estimator_models::ahrs::broad;
+use estimator_models::ahrs::{AhrsConfig, MagMode};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use crate::run_loop::{self, Source, Step, Times};
+use estimator_core::run_loop::{self, Step};
+
 use crate::CliError;
 
 /// Arguments of `estimator ahrs`.
@@ -225,174 +227,47 @@ struct OutRow {
     sigma: [f64; 3],
 }
 
-impl Source for [broad::Row] {
-    fn len(&self) -> usize {
-        <[broad::Row]>::len(self)
-    }
-
-    fn time(&self, k: usize) -> f64 {
-        self[k].t
-    }
-}
-
-/// The AHRS's step over the rows of a trial, as [`broad::filter`] defines the run: predict with
-/// the row's gyro over the step from the time column, fuse its accelerometer, the zero-rate
-/// update if at rest, then its magnetometer unless the reading repeats the previous one (the
-/// logger holds values); the estimate after each row is scored by [`broad::errors`] over the
-/// `movement == 1` rows with a truth.
-struct Broad<'a> {
+/// [`broad::Broad`], the library's step over the rows of a trial, recording the output row of
+/// each and naming the row a failing step stopped at.
+struct Recorded<'a> {
+    step: broad::Broad<'a>,
     rows: &'a [broad::Row],
     trial: &'a Path,
-    ahrs: Ahrs,
-    /// Σ e² of total, heading and inclination error over the scored rows, and their number.
-    sums: [f64; 3],
-    scored: usize,
-    mag_repeats: usize,
-    /// The current and the longest run of magnetometer readings not fused: (readings, first
-    /// time, last time).
-    rejected: (usize, f64, f64),
-    longest: (usize, f64, f64),
 }
 
-impl<'a> Broad<'a> {
-    /// The filter started from the first row's accelerometer and magnetometer
-    /// ([`Ahrs::from_first_sample`]).
+impl<'a> Recorded<'a> {
+    /// The filter started from the first row ([`broad::Broad::start`]).
     fn start(rows: &'a [broad::Row], trial: &'a Path, cfg: AhrsConfig) -> Result<Self, CliError> {
-        let first = rows.first().ok_or_else(|| {
-            stopped(
-                trial,
-                None,
-                estimator_core::Error::InvalidArgument {
-                    what: "trial",
-                    reason: "has no rows",
-                },
-            )
-        })?;
-        let ahrs = Ahrs::from_first_sample(&first.acc, &first.mag, cfg)
-            .map_err(|e| stopped(trial, Some((0, first.t)), e))?;
-        Ok(Broad {
-            rows,
-            trial,
-            ahrs,
-            sums: [0.0; 3],
-            scored: 0,
-            mag_repeats: 0,
-            rejected: (0, 0.0, 0.0),
-            longest: (0, 0.0, 0.0),
-        })
+        let step = broad::Broad::start(rows, cfg)
+            .map_err(|e| stopped(trial, rows.first().map(|r| (0, r.t)), e))?;
+        Ok(Recorded { step, rows, trial })
     }
 
     /// The error `e` of the filter at row `k`.
     fn at(&self, k: usize) -> impl Fn(estimator_core::Error) -> CliError + '_ {
         move |e| stopped(self.trial, Some((k, self.rows[k].t)), e)
     }
-
-    /// What the run counted, as [`broad::filter`] reports it, with the warnings about the time
-    /// stamps (`times`, what the run loop saw of them).
-    fn finish(self, times: &Times) -> broad::Filtered {
-        let scored = self.scored;
-        let rmse = (scored > 0).then(|| {
-            let rms = |s: f64| (s / scored as f64).sqrt().to_degrees();
-            broad::Rmse {
-                total: rms(self.sums[0]),
-                heading: rms(self.sums[1]),
-                inclination: rms(self.sums[2]),
-                samples: scored,
-            }
-        });
-        let stats = *self.ahrs.stats();
-        let log = self.ahrs.gate_log();
-        let mut warnings = Vec::new();
-        if let Some(first) = times.first_repeat {
-            warnings.push(Warning::DuplicateTimes {
-                count: times.repeats,
-                first,
-            });
-        }
-        if let Some((count, longest)) = run_loop::long_steps(self.rows, 5.0) {
-            warnings.push(Warning::TimeJumps { count, longest });
-        }
-        let (readings, from, to) = self.longest;
-        if to - from >= 1.0 {
-            warnings.push(Warning::MagRejectionRun { readings, from, to });
-        }
-        if stats.mag_disturbed > 0 {
-            let fused_or_not = log.total() + stats.mag_disturbed;
-            warnings.push(Warning::MagDisturbed {
-                count: stats.mag_disturbed,
-                fraction: stats.mag_disturbed as f64 / fused_or_not.max(1) as f64,
-            });
-        }
-        if let Some(first) = stats.first_reacquisition {
-            warnings.push(Warning::Reacquisitions {
-                count: stats.mag_reacquisitions,
-                first,
-            });
-        }
-        if stats.bias_clamps > 0 {
-            warnings.push(Warning::BiasClamped {
-                count: stats.bias_clamps,
-            });
-        }
-        broad::Filtered {
-            rmse,
-            rows: self.rows.len(),
-            mag_accepted: log.accepted,
-            mag_rejected: log.rejected() + stats.mag_disturbed,
-            mag_disturbed: stats.mag_disturbed,
-            mag_repeats: self.mag_repeats,
-            rest_updates: stats.rest_updates,
-            gyro_bias: self.ahrs.gyro_bias(),
-            warnings,
-        }
-    }
 }
 
-impl Step for Broad<'_> {
+impl Step for Recorded<'_> {
     type Out = OutRow;
+    type Error = CliError;
 
     fn predict(&mut self, k: usize, dt: f64) -> Result<(), CliError> {
-        let row = &self.rows[k];
-        self.ahrs.predict(&row.gyr, dt).map_err(self.at(k))
+        let r = self.step.predict(k, dt);
+        r.map_err(self.at(k))
     }
 
     #[allow(non_snake_case)]
     fn fuse(&mut self, k: usize) -> Result<OutRow, CliError> {
-        let row = &self.rows[k];
-        if k > 0 {
-            let at = |e| stopped(self.trial, Some((k, row.t)), e);
-            self.ahrs.update_accelerometer(&row.acc).map_err(at)?;
-            self.ahrs.update_rest(&row.gyr).map_err(at)?;
-            if row.mag != self.rows[k - 1].mag {
-                let o = self.ahrs.update_magnetometer(&row.mag, row.t).map_err(at)?;
-                let run = &mut self.rejected;
-                if o.accepted {
-                    run.0 = 0;
-                } else {
-                    if run.0 == 0 {
-                        run.1 = row.t;
-                    }
-                    run.0 += 1;
-                    run.2 = row.t;
-                    if run.2 - run.1 > self.longest.2 - self.longest.1 {
-                        self.longest = *run;
-                    }
-                }
-            } else {
-                self.mag_repeats += 1;
-            }
-        }
-        let q = self.ahrs.attitude();
-        if let (true, Some(truth)) = (row.movement, row.truth) {
-            for (s, e) in self.sums.iter_mut().zip(broad::errors(&q, &truth)) {
-                *s += e * e;
-            }
-            self.scored += 1;
-        }
-        let b = self.ahrs.gyro_bias();
-        let P = self.ahrs.covariance();
+        let r = self.step.fuse(k);
+        r.map_err(self.at(k))?;
+        let ahrs = self.step.ahrs();
+        let q = ahrs.attitude();
+        let b = ahrs.gyro_bias();
+        let P = ahrs.covariance();
         Ok(OutRow {
-            t: row.t,
+            t: self.rows[k].t,
             q: [q.w, q.i, q.j, q.k],
             bias: [b.x, b.y, b.z],
             sigma: [0, 1, 2].map(|i| P[(i, i)].sqrt()),
@@ -426,9 +301,9 @@ pub fn ahrs(args: &AhrsArgs) -> Result<(), CliError> {
     let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
     let trial = broad::parse_trial(&text)
         .map_err(|e| CliError::input(path, e.line, e.column, e.message))?;
-    let mut step = Broad::start(&trial.rows, path, cfg)?;
-    let run = run_loop::run(trial.rows.as_slice(), &mut step, &mut |_| {})?;
-    let f = step.finish(&run.times);
+    let mut step = Recorded::start(&trial.rows, path, cfg)?;
+    let run = run_loop::run(&broad::Rows(&trial.rows), &mut step, &mut |_| {})?;
+    let f = step.step.finish(&run.times);
     let rows = run.out;
 
     if let Some(o) = &args.output {
@@ -526,6 +401,7 @@ fn write_csv(w: &mut impl Write, rows: &[OutRow]) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use broad::Warning;
     use estimator_core::nalgebra::Vector3;
     use estimator_models::ahrs::{simulate, SimConfig};
 
@@ -557,20 +433,21 @@ mod tests {
         rows
     }
 
-    /// The step over the run loop is the run of [`broad::filter`]: the same estimate after
-    /// every row, the same counts, metric and warnings.
+    /// The program's run is [`broad::filter`]'s: the same estimate after every row, the same
+    /// counts, metric and warnings.
     #[test]
-    fn the_step_on_the_run_loop_is_broad_filter() {
+    fn the_run_is_broad_filter() {
         let rows = trial();
         let cfg = AhrsConfig::default();
         let mut attitudes = Vec::new();
         let f = broad::filter(&rows, cfg, |_, a| attitudes.push(a.attitude())).unwrap();
-        let mut step = Broad::start(&rows, Path::new("trial.csv"), cfg).unwrap();
-        let run = run_loop::run(rows.as_slice(), &mut step, &mut |_| {}).unwrap();
-        let g = step.finish(&run.times);
+        let mut step = Recorded::start(&rows, Path::new("trial.csv"), cfg).unwrap();
+        let run = run_loop::run(&broad::Rows(&rows), &mut step, &mut |_| {}).unwrap();
+        let g = step.step.finish(&run.times);
         assert_eq!(run.out.len(), attitudes.len());
-        for (o, q) in run.out.iter().zip(&attitudes) {
+        for ((o, q), r) in run.out.iter().zip(&attitudes).zip(&rows) {
             assert_eq!(o.q, [q.w, q.i, q.j, q.k]);
+            assert_eq!(o.t, r.t);
         }
         assert_eq!(g.rmse, f.rmse);
         assert!(f.rmse.is_some());
@@ -602,7 +479,7 @@ mod tests {
     fn a_failing_step_names_its_row() {
         let mut rows = trial();
         rows[0].mag = Vector3::zeros();
-        let e = Broad::start(&rows, Path::new("t.csv"), AhrsConfig::default())
+        let e = Recorded::start(&rows, Path::new("t.csv"), AhrsConfig::default())
             .err()
             .unwrap();
         let expected = format!(

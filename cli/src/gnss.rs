@@ -1,29 +1,28 @@
 //! `estimator gnss OBS NAV`: SPP and the EKF over RINEX files. (Owned by the demo/gnss/plot work.)
 //!
 //! Everything GNSS is `estimator_models::gnss`: the RINEX readers (plain, gzip, Unix compress,
-//! CRINEX; RINEX 2, 3 and 4 navigation), single-point positioning ([`solve_epoch`]) and the pv
-//! EKF ([`PvFilter`]) with [`SppOptions`] (15° mask, elevation weights, Klobuchar ionosphere,
-//! Saastamoinen troposphere, GDOP limit 30 by default; the flags change the mask, the two
-//! corrections and the GDOP limit). This file reads the files, runs both over the epochs in one
-//! pass of [the run loop](crate::run_loop) (the same solutions as the library's `spp` and
-//! `run_ekf`), maps their errors to [`CliError`], and prints (as text or one JSON object) and
-//! writes what they return.
+//! CRINEX; RINEX 2, 3 and 4 navigation), single-point positioning
+//! ([`solve_epoch`](estimator_models::gnss::positioning::solve_epoch)) and the pv EKF
+//! ([`PvFilter`](estimator_models::gnss::positioning::PvFilter)) with [`SppOptions`] (15° mask,
+//! elevation weights, Klobuchar ionosphere, Saastamoinen troposphere, GDOP limit 30 by default;
+//! the flags change the mask, the two corrections and the GDOP limit). This file reads the
+//! files, runs both over the epochs with the library's [`spp_and_ekf`] (one pass of
+//! [the run loop](estimator_core::run_loop); the same solutions as its `spp` and `run_ekf`),
+//! maps the files' errors to [`CliError`], and prints (as text or one JSON object) and writes
+//! what they return.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use estimator_core::nalgebra::SMatrix;
 use estimator_core::nalgebra::Vector3;
 use estimator_models::gnss::geodesy::ecef_to_enu;
 use estimator_models::gnss::positioning::{
-    enu_statistics, solve_epoch, EkfEpoch, EkfOptions, EnuStats, EpochSolution, NoSolution,
-    PvFilter, SppOptions,
+    enu_statistics, spp_and_ekf, EkfOptions, EnuStats, NoSolution, SppAndEkf, SppOptions,
 };
 use estimator_models::gnss::rinex::{self, NavFile, ObsFile, RinexError};
 use serde_json::{json, Value};
 
-use crate::run_loop::{self, Source, Step};
 use crate::CliError;
 
 /// Arguments of `estimator gnss`.
@@ -123,7 +122,7 @@ pub fn gnss(args: &GnssArgs) -> Result<(), CliError> {
             args.nav.display()
         );
     }
-    let run = solve(&obs, &nav, &options)?;
+    let run = solve(&obs, &nav, &options);
     let summary = Summary::new(&run, reference.as_ref());
 
     let out = std::io::stdout();
@@ -163,119 +162,14 @@ pub fn gnss(args: &GnssArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The SPP solutions (one per observation epoch) and the EKF's epochs with their covariances.
-#[allow(non_snake_case)]
-struct Run {
-    spp: Vec<EpochSolution>,
-    ekf: Vec<EkfEpoch>,
-    P: Vec<SMatrix<f64, 8, 8>>,
-    /// Why the EKF did not start (no epoch gives a first fix); its epochs are then empty.
-    ekf_not_started: Option<NoSolution>,
-}
-
-impl Source for ObsFile {
-    fn len(&self) -> usize {
-        self.epochs.len()
-    }
-
-    fn time(&self, k: usize) -> f64 {
-        let t = &self.epochs[k].time;
-        f64::from(t.week) * 604_800.0 + t.tow
-    }
-
-    fn interval(&self, k: usize) -> f64 {
-        self.epochs[k].time.diff(&self.epochs[k - 1].time)
-    }
-}
-
-/// The pv EKF before, during and after its start.
-enum Pv {
-    /// No epoch has given a fix yet: the last epoch's reason.
-    Waiting(NoSolution),
-    Running(Box<PvFilter>),
-    /// The first fix did not start it ([`PvFilter::start`]); it stays stopped.
-    Failed(NoSolution),
-}
-
-/// The step over the epochs of an observation file: the single-point fix of each epoch
-/// ([`solve_epoch`], as [`spp`] computes it), and the pv EKF as [`run_ekf`] runs it: started at
-/// the first epoch with a fix, then predicted from epoch to epoch and updated with each.
-struct Epochs<'a> {
-    obs: &'a ObsFile,
-    nav: &'a NavFile,
-    options: &'a SppOptions,
-    ekf_options: EkfOptions,
-    pv: Pv,
-}
-
-impl Step for Epochs<'_> {
-    /// The epoch's fix, and the EKF's epoch with its covariance once it runs.
-    type Out = (EpochSolution, Option<(EkfEpoch, SMatrix<f64, 8, 8>)>);
-
-    fn predict(&mut self, _: usize, dt: f64) -> Result<(), CliError> {
-        if let Pv::Running(f) = &mut self.pv {
-            f.predict(dt);
-        }
-        Ok(())
-    }
-
-    fn fuse(&mut self, k: usize) -> Result<Self::Out, CliError> {
-        let epoch = &self.obs.epochs[k];
-        let result = solve_epoch(epoch, self.nav, self.options);
-        if let (Pv::Waiting(last), fix) = (&mut self.pv, &result) {
-            match fix {
-                Ok(fix) => {
-                    self.pv = match PvFilter::start(fix, self.nav, &self.ekf_options) {
-                        Ok(f) => Pv::Running(Box::new(f)),
-                        Err(e) => Pv::Failed(e),
-                    }
-                }
-                Err(e) => *last = e.clone(),
-            }
-        }
-        let ekf = match &mut self.pv {
-            Pv::Running(f) => Some((f.update(epoch, self.nav), *f.covariance())),
-            _ => None,
-        };
-        let spp = EpochSolution {
-            time: epoch.time,
-            result,
-        };
-        Ok((spp, ekf))
-    }
-}
-
-/// SPP on every epoch and the pv EKF over them, in one pass of [the run loop](crate::run_loop).
-#[allow(non_snake_case)]
-fn solve(obs: &ObsFile, nav: &NavFile, options: &SppOptions) -> Result<Run, CliError> {
-    let mut step = Epochs {
-        obs,
-        nav,
-        options,
-        ekf_options: EkfOptions {
-            spp: *options,
-            ..EkfOptions::default()
-        },
-        pv: Pv::Waiting(NoSolution::TooFewSatellites { usable: 0 }),
+/// SPP on every epoch and the pv EKF over them, in one pass ([`spp_and_ekf`], on the run loop
+/// of [`estimator_core::run_loop`]), with the EKF's options of the SPP options.
+fn solve(obs: &ObsFile, nav: &NavFile, options: &SppOptions) -> SppAndEkf {
+    let ekf_options = EkfOptions {
+        spp: *options,
+        ..EkfOptions::default()
     };
-    let epochs = run_loop::run(obs, &mut step, &mut |_| {})?.out;
-    let mut run = Run {
-        spp: Vec::with_capacity(epochs.len()),
-        ekf: Vec::new(),
-        P: Vec::new(),
-        ekf_not_started: match step.pv {
-            Pv::Waiting(e) | Pv::Failed(e) => Some(e),
-            Pv::Running(_) => None,
-        },
-    };
-    for (spp, ekf) in epochs {
-        run.spp.push(spp);
-        if let Some((e, P)) = ekf {
-            run.ekf.push(e);
-            run.P.push(P);
-        }
-    }
-    Ok(run)
+    spp_and_ekf(obs, nav, &ekf_options)
 }
 
 /// Why SPP epochs have no fix, counted.
@@ -324,7 +218,7 @@ struct Summary {
 }
 
 impl Summary {
-    fn new(run: &Run, reference: Option<&Vector3<f64>>) -> Summary {
+    fn new(run: &SppAndEkf, reference: Option<&Vector3<f64>>) -> Summary {
         let fixes: Vec<_> = run
             .spp
             .iter()
@@ -547,7 +441,7 @@ fn report(
     args: &GnssArgs,
     obs: &ObsFile,
     nav: &NavFile,
-    run: &Run,
+    run: &SppAndEkf,
     summary: &Summary,
     iono_missing: bool,
 ) -> std::io::Result<()> {
@@ -678,7 +572,7 @@ fn report(
 #[allow(non_snake_case)]
 fn write_csv(
     out: &mut impl Write,
-    run: &Run,
+    run: &SppAndEkf,
     reference: Option<&Vector3<f64>>,
 ) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
@@ -759,11 +653,12 @@ mod tests {
     use super::*;
     use estimator_models::gnss::positioning::{run_ekf, spp};
 
-    /// The one pass over the epochs gives what the library's two functions give: the SPP
-    /// solution of every epoch and the EKF's epochs and covariances, or why it did not start.
+    /// The program's one pass over the epochs gives what the library's two functions give with
+    /// its options: the SPP solution of every epoch and the EKF's epochs and covariances, or
+    /// why it did not start.
     #[test]
     #[allow(non_snake_case)]
-    fn the_pass_on_the_run_loop_is_spp_and_run_ekf() {
+    fn the_pass_is_spp_and_run_ekf() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/gnss/rtklib-0759");
         let obs = read(&dir.join("07590920.05o"), rinex::parse_obs_bytes).unwrap();
         let nav = read(&dir.join("07590920.05n"), rinex::parse_nav_bytes).unwrap();
@@ -777,7 +672,7 @@ mod tests {
                 elevation_mask: f64::to_radians(mask),
                 ..SppOptions::default()
             };
-            let run = solve(obs, &nav, &options).unwrap();
+            let run = solve(obs, &nav, &options);
             assert_eq!(run.spp, spp(obs, &nav, &options));
             let ekf_options = EkfOptions {
                 spp: options,

@@ -30,7 +30,6 @@ mod registry_ins;
 mod registry_lever;
 mod registry_tight;
 mod run;
-mod run_loop;
 mod simulate;
 mod simulate_log;
 mod table;

@@ -8,10 +8,10 @@
 use std::collections::BTreeMap;
 
 use estimator_core::nalgebra::{SMatrix, SVector};
+use estimator_core::run_loop::{self, Source, Step};
 use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::Layout;
 
-use crate::run_loop::{self, Source, Step};
 use crate::tuning::Tuning;
 use crate::CliError;
 
@@ -256,7 +256,7 @@ pub(crate) fn columns(data: &[&str], states: &[&str]) -> Vec<String> {
         .collect()
 }
 
-/// A filter over `log` row by row, as every model runs, on [the run loop](crate::run_loop): at
+/// A filter over `log` row by row, as every model runs, on [the run loop](estimator_core::run_loop): at
 /// each row after the first, `predict` over the time `dt` since the previous row (when it is
 /// positive) with that row's inputs (an input reading holds over [t, t + dt]), then `fuse` the
 /// row's samples into the row's estimate; `progress` is called with each row's index first.
@@ -300,6 +300,7 @@ where
     U: FnMut(&mut F, usize) -> Result<Estimate, CliError>,
 {
     type Out = Estimate;
+    type Error = CliError;
 
     fn predict(&mut self, k: usize, dt: f64) -> Result<(), CliError> {
         (self.predict)(self.filter, k, dt, &self.log.u[k - 1])

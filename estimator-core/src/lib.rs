@@ -164,6 +164,7 @@
 //! | [`monte_carlo`] | seeded Monte Carlo runs on all cores, identical for any thread count |
 //! | [`noise`] | process noise from datasheets (VRW, ARW, Gauss–Markov bias), Van Loan |
 //! | [`dynamic`] | dynamic-size least squares and filter on faer, for hundreds of states |
+//! | [`run_loop`] | one filter run over time-ordered events: predict over each positive step, fuse, record |
 #![allow(non_snake_case)]
 
 extern crate self as estimator_core;
@@ -184,6 +185,7 @@ pub mod model;
 pub mod monte_carlo;
 pub mod noise;
 pub mod rotation;
+pub mod run_loop;
 pub mod smoother;
 pub mod spec;
 pub mod symbolic;

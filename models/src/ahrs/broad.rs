@@ -4,6 +4,7 @@
 
 use super::{Ahrs, AhrsConfig};
 use estimator_core::nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use estimator_core::run_loop::{self, Source, Step, Times};
 use std::fmt;
 
 /// The IMU columns, in order; the header may go on with [`TRUTH_COLUMNS`].
@@ -363,6 +364,223 @@ pub struct Filtered {
     pub warnings: Vec<Warning>,
 }
 
+/// The rows of a trial as the events of [the run loop](estimator_core::run_loop), at their
+/// time column.
+#[derive(Debug, Clone, Copy)]
+pub struct Rows<'a>(pub &'a [Row]);
+
+impl Source for Rows<'_> {
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    fn time(&self, k: usize) -> f64 {
+        self.0[k].t
+    }
+}
+
+/// The AHRS's step over the rows of a trial on [the run loop](estimator_core::run_loop), the
+/// run [`filter`] makes: started from the first row's accelerometer and magnetometer
+/// ([`Ahrs::from_first_sample`]); at each later row, predict with that row's gyro over the
+/// step from the time column (the loop skips the prediction for a repeated time), fuse its
+/// accelerometer, the zero-rate update if at rest, then its magnetometer unless the reading
+/// repeats the previous one (the logger holds values). The estimate after each row is scored
+/// by [`errors`] over the `movement == 1` rows with a truth; [`Broad::finish`] gives the
+/// counts, the metric and the warnings.
+///
+/// Each event's row is `()`: the filter after event `k` is [`Broad::ahrs`], for a caller that
+/// records more (a wrapping [`Step`] that calls this one).
+///
+/// # Example
+///
+/// ```
+/// use estimator_core::run_loop;
+/// use estimator_models::ahrs::broad::{self, Broad};
+/// use estimator_models::ahrs::{simulate, AhrsConfig, SimConfig};
+///
+/// let rows: Vec<broad::Row> = simulate(&SimConfig { steps: 500, ..SimConfig::default() }, 1)
+///     .iter()
+///     .map(|s| broad::Row {
+///         t: s.t,
+///         gyr: s.gyro_prev,
+///         acc: s.acc,
+///         mag: s.mag,
+///         truth: Some(s.q),
+///         movement: true,
+///     })
+///     .collect();
+/// let mut step = Broad::start(&rows, AhrsConfig::default()).unwrap();
+/// let run = run_loop::run(&broad::Rows(&rows), &mut step, &mut |_| {}).unwrap();
+/// let f = step.finish(&run.times);
+/// assert_eq!(f.rows, rows.len());
+/// assert_eq!(f.rmse.unwrap().samples, rows.len());
+/// ```
+#[derive(Debug, Clone)]
+pub struct Broad<'a> {
+    rows: &'a [Row],
+    ahrs: Ahrs,
+    /// Σ e² of total, heading and inclination error over the scored rows, and their number.
+    sums: [f64; 3],
+    scored: usize,
+    mag_repeats: usize,
+    /// The current and the longest run of magnetometer readings not fused: (readings, first
+    /// time, last time).
+    rejected: (usize, f64, f64),
+    longest: (usize, f64, f64),
+}
+
+impl<'a> Broad<'a> {
+    /// The filter at the first row's accelerometer and magnetometer
+    /// ([`Ahrs::from_first_sample`]).
+    ///
+    /// Fails if there are no rows or the first row does not start the filter.
+    pub fn start(rows: &'a [Row], cfg: AhrsConfig) -> estimator_core::Result<Self> {
+        let first = rows.first().ok_or(estimator_core::Error::InvalidArgument {
+            what: "trial",
+            reason: "has no rows",
+        })?;
+        let ahrs = Ahrs::from_first_sample(&first.acc, &first.mag, cfg)?;
+        Ok(Broad {
+            rows,
+            ahrs,
+            sums: [0.0; 3],
+            scored: 0,
+            mag_repeats: 0,
+            rejected: (0, 0.0, 0.0),
+            longest: (0, 0.0, 0.0),
+        })
+    }
+
+    /// The filter (after the last event fused).
+    pub fn ahrs(&self) -> &Ahrs {
+        &self.ahrs
+    }
+
+    /// What the run counted, with the warnings about the time stamps (`times`, what the run
+    /// loop saw of them).
+    pub fn finish(self, times: &Times) -> Filtered {
+        let scored = self.scored;
+        let rmse = (scored > 0).then(|| {
+            let rms = |s: f64| (s / scored as f64).sqrt().to_degrees();
+            Rmse {
+                total: rms(self.sums[0]),
+                heading: rms(self.sums[1]),
+                inclination: rms(self.sums[2]),
+                samples: scored,
+            }
+        });
+        let stats = *self.ahrs.stats();
+        let log = self.ahrs.gate_log();
+        let mut warnings = Vec::new();
+        if let Some(first) = times.first_repeat {
+            warnings.push(Warning::DuplicateTimes {
+                count: times.repeats,
+                first,
+            });
+        }
+        if let Some((count, longest)) = run_loop::long_steps(&Rows(self.rows), 5.0) {
+            warnings.push(Warning::TimeJumps { count, longest });
+        }
+        let (readings, from, to) = self.longest;
+        if to - from >= 1.0 {
+            warnings.push(Warning::MagRejectionRun { readings, from, to });
+        }
+        if stats.mag_disturbed > 0 {
+            let fused_or_not = log.total() + stats.mag_disturbed;
+            warnings.push(Warning::MagDisturbed {
+                count: stats.mag_disturbed,
+                fraction: stats.mag_disturbed as f64 / fused_or_not.max(1) as f64,
+            });
+        }
+        if let Some(first) = stats.first_reacquisition {
+            warnings.push(Warning::Reacquisitions {
+                count: stats.mag_reacquisitions,
+                first,
+            });
+        }
+        if stats.bias_clamps > 0 {
+            warnings.push(Warning::BiasClamped {
+                count: stats.bias_clamps,
+            });
+        }
+        Filtered {
+            rmse,
+            rows: self.rows.len(),
+            mag_accepted: log.accepted,
+            mag_rejected: log.rejected() + stats.mag_disturbed,
+            mag_disturbed: stats.mag_disturbed,
+            mag_repeats: self.mag_repeats,
+            rest_updates: stats.rest_updates,
+            gyro_bias: self.ahrs.gyro_bias(),
+            warnings,
+        }
+    }
+}
+
+impl Step for Broad<'_> {
+    type Out = ();
+    type Error = estimator_core::Error;
+
+    fn predict(&mut self, k: usize, dt: f64) -> estimator_core::Result<()> {
+        self.ahrs.predict(&self.rows[k].gyr, dt)
+    }
+
+    fn fuse(&mut self, k: usize) -> estimator_core::Result<()> {
+        let row = &self.rows[k];
+        if k > 0 {
+            self.ahrs.update_accelerometer(&row.acc)?;
+            self.ahrs.update_rest(&row.gyr)?;
+            if row.mag != self.rows[k - 1].mag {
+                let o = self.ahrs.update_magnetometer(&row.mag, row.t)?;
+                let run = &mut self.rejected;
+                if o.accepted {
+                    run.0 = 0;
+                } else {
+                    if run.0 == 0 {
+                        run.1 = row.t;
+                    }
+                    run.0 += 1;
+                    run.2 = row.t;
+                    if run.2 - run.1 > self.longest.2 - self.longest.1 {
+                        self.longest = *run;
+                    }
+                }
+            } else {
+                self.mag_repeats += 1;
+            }
+        }
+        if let (true, Some(truth)) = (row.movement, row.truth) {
+            let e = errors(&self.ahrs.attitude(), &truth);
+            for (s, e) in self.sums.iter_mut().zip(e) {
+                *s += e * e;
+            }
+            self.scored += 1;
+        }
+        Ok(())
+    }
+}
+
+/// [`Broad`] calling `inspect` with each row and the filter after it.
+struct Inspected<'a, F> {
+    step: Broad<'a>,
+    inspect: F,
+}
+
+impl<F: FnMut(&Row, &Ahrs)> Step for Inspected<'_, F> {
+    type Out = ();
+    type Error = estimator_core::Error;
+
+    fn predict(&mut self, k: usize, dt: f64) -> estimator_core::Result<()> {
+        self.step.predict(k, dt)
+    }
+
+    fn fuse(&mut self, k: usize) -> estimator_core::Result<()> {
+        self.step.fuse(k)?;
+        (self.inspect)(&self.step.rows[k], &self.step.ahrs);
+        Ok(())
+    }
+}
+
 /// Runs the AHRS over the rows, initialised from the first acc/mag sample
 /// ([`Ahrs::from_first_sample`]); at each later row: predict over the time step from the
 /// time column with that row's gyro (no prediction for a repeated time), fuse its
@@ -371,131 +589,20 @@ pub struct Filtered {
 /// row and the filter after it. The estimate after each row is scored against the truth by
 /// [`errors`] over the `movement == 1` rows with a truth.
 ///
+/// This is [`Broad`] on [the run loop](estimator_core::run_loop).
+///
 /// Fails if there are no rows or a filter step fails.
 pub fn filter(
     rows: &[Row],
     cfg: AhrsConfig,
-    mut inspect: impl FnMut(&Row, &Ahrs),
+    inspect: impl FnMut(&Row, &Ahrs),
 ) -> estimator_core::Result<Filtered> {
-    let first = rows.first().ok_or(estimator_core::Error::InvalidArgument {
-        what: "trial",
-        reason: "has no rows",
-    })?;
-    let mut ahrs = Ahrs::from_first_sample(&first.acc, &first.mag, cfg)?;
-    let mut sums = [0.0f64; 3];
-    let mut samples = 0;
-    let mut mag_repeats = 0;
-    let mut score = |ahrs: &Ahrs, row: &Row| {
-        inspect(row, ahrs);
-        if let (true, Some(truth)) = (row.movement, row.truth) {
-            let e = errors(&ahrs.attitude(), &truth);
-            for (s, e) in sums.iter_mut().zip(e) {
-                *s += e * e;
-            }
-            samples += 1;
-        }
+    let mut step = Inspected {
+        step: Broad::start(rows, cfg)?,
+        inspect,
     };
-    score(&ahrs, first);
-    let mut steps: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
-    let mut duplicates = (0, None);
-    let mut run = (0usize, 0.0, 0.0);
-    let mut longest_run = (0usize, 0.0, 0.0);
-    for (k, w) in rows.windows(2).enumerate() {
-        let (prev, row) = (&w[0], &w[1]);
-        let dt = row.t - prev.t;
-        if dt > 0.0 {
-            ahrs.predict(&row.gyr, dt)?;
-        } else {
-            duplicates.0 += 1;
-            duplicates.1.get_or_insert((row.t, k + 1));
-        }
-        ahrs.update_accelerometer(&row.acc)?;
-        ahrs.update_rest(&row.gyr)?;
-        if row.mag != prev.mag {
-            let o = ahrs.update_magnetometer(&row.mag, row.t)?;
-            if o.accepted {
-                run.0 = 0;
-            } else {
-                if run.0 == 0 {
-                    run.1 = row.t;
-                }
-                run.0 += 1;
-                run.2 = row.t;
-                if run.2 - run.1 > longest_run.2 - longest_run.1 {
-                    longest_run = run;
-                }
-            }
-        } else {
-            mag_repeats += 1;
-        }
-        score(&ahrs, row);
-    }
-    let rmse = (samples > 0).then(|| {
-        let rms = |s: f64| (s / samples as f64).sqrt().to_degrees();
-        Rmse {
-            total: rms(sums[0]),
-            heading: rms(sums[1]),
-            inclination: rms(sums[2]),
-            samples,
-        }
-    });
-    let stats = *ahrs.stats();
-    let mag_rejected = ahrs.gate_log().rejected() + stats.mag_disturbed;
-    let mut warnings = Vec::new();
-    if let (n, Some(first)) = duplicates {
-        warnings.push(Warning::DuplicateTimes { count: n, first });
-    }
-    let jumps: Vec<(f64, f64)> = {
-        steps.retain(|d| *d > 0.0);
-        steps.sort_by(f64::total_cmp);
-        let median = steps.get(steps.len() / 2).copied().unwrap_or(0.0);
-        rows.windows(2)
-            .filter(|w| median > 0.0 && w[1].t - w[0].t > 5.0 * median)
-            .map(|w| (w[1].t - w[0].t, w[0].t))
-            .collect()
-    };
-    if let Some(longest) = jumps.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0)) {
-        warnings.push(Warning::TimeJumps {
-            count: jumps.len(),
-            longest,
-        });
-    }
-    if longest_run.2 - longest_run.1 >= 1.0 {
-        warnings.push(Warning::MagRejectionRun {
-            readings: longest_run.0,
-            from: longest_run.1,
-            to: longest_run.2,
-        });
-    }
-    let fused_or_not = ahrs.gate_log().total() + stats.mag_disturbed;
-    if stats.mag_disturbed > 0 {
-        warnings.push(Warning::MagDisturbed {
-            count: stats.mag_disturbed,
-            fraction: stats.mag_disturbed as f64 / fused_or_not.max(1) as f64,
-        });
-    }
-    if let Some(first) = stats.first_reacquisition {
-        warnings.push(Warning::Reacquisitions {
-            count: stats.mag_reacquisitions,
-            first,
-        });
-    }
-    if stats.bias_clamps > 0 {
-        warnings.push(Warning::BiasClamped {
-            count: stats.bias_clamps,
-        });
-    }
-    Ok(Filtered {
-        rmse,
-        rows: rows.len(),
-        mag_accepted: ahrs.gate_log().accepted,
-        mag_rejected,
-        mag_disturbed: stats.mag_disturbed,
-        mag_repeats,
-        rest_updates: stats.rest_updates,
-        gyro_bias: ahrs.gyro_bias(),
-        warnings,
-    })
+    let run = run_loop::run(&Rows(rows), &mut step, &mut |_| {})?;
+    Ok(step.step.finish(&run.times))
 }
 
 /// The result of running the AHRS over a trial with truth.
@@ -540,4 +647,234 @@ pub fn run_with(
         mag_repeats: f.mag_repeats,
         gyro_bias: f.gyro_bias,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ahrs::{simulate, Disturbance, SimConfig};
+
+    /// [`filter`] as it was written before it ran on the run loop: its own loop over the rows.
+    fn filter_before_the_run_loop(
+        rows: &[Row],
+        cfg: AhrsConfig,
+        mut inspect: impl FnMut(&Row, &Ahrs),
+    ) -> estimator_core::Result<Filtered> {
+        let first = rows.first().ok_or(estimator_core::Error::InvalidArgument {
+            what: "trial",
+            reason: "has no rows",
+        })?;
+        let mut ahrs = Ahrs::from_first_sample(&first.acc, &first.mag, cfg)?;
+        let mut sums = [0.0f64; 3];
+        let mut samples = 0;
+        let mut mag_repeats = 0;
+        let mut score = |ahrs: &Ahrs, row: &Row| {
+            inspect(row, ahrs);
+            if let (true, Some(truth)) = (row.movement, row.truth) {
+                let e = errors(&ahrs.attitude(), &truth);
+                for (s, e) in sums.iter_mut().zip(e) {
+                    *s += e * e;
+                }
+                samples += 1;
+            }
+        };
+        score(&ahrs, first);
+        let mut steps: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
+        let mut duplicates = (0, None);
+        let mut run = (0usize, 0.0, 0.0);
+        let mut longest_run = (0usize, 0.0, 0.0);
+        for (k, w) in rows.windows(2).enumerate() {
+            let (prev, row) = (&w[0], &w[1]);
+            let dt = row.t - prev.t;
+            if dt > 0.0 {
+                ahrs.predict(&row.gyr, dt)?;
+            } else {
+                duplicates.0 += 1;
+                duplicates.1.get_or_insert((row.t, k + 1));
+            }
+            ahrs.update_accelerometer(&row.acc)?;
+            ahrs.update_rest(&row.gyr)?;
+            if row.mag != prev.mag {
+                let o = ahrs.update_magnetometer(&row.mag, row.t)?;
+                if o.accepted {
+                    run.0 = 0;
+                } else {
+                    if run.0 == 0 {
+                        run.1 = row.t;
+                    }
+                    run.0 += 1;
+                    run.2 = row.t;
+                    if run.2 - run.1 > longest_run.2 - longest_run.1 {
+                        longest_run = run;
+                    }
+                }
+            } else {
+                mag_repeats += 1;
+            }
+            score(&ahrs, row);
+        }
+        let rmse = (samples > 0).then(|| {
+            let rms = |s: f64| (s / samples as f64).sqrt().to_degrees();
+            Rmse {
+                total: rms(sums[0]),
+                heading: rms(sums[1]),
+                inclination: rms(sums[2]),
+                samples,
+            }
+        });
+        let stats = *ahrs.stats();
+        let mag_rejected = ahrs.gate_log().rejected() + stats.mag_disturbed;
+        let mut warnings = Vec::new();
+        if let (n, Some(first)) = duplicates {
+            warnings.push(Warning::DuplicateTimes { count: n, first });
+        }
+        let jumps: Vec<(f64, f64)> = {
+            steps.retain(|d| *d > 0.0);
+            steps.sort_by(f64::total_cmp);
+            let median = steps.get(steps.len() / 2).copied().unwrap_or(0.0);
+            rows.windows(2)
+                .filter(|w| median > 0.0 && w[1].t - w[0].t > 5.0 * median)
+                .map(|w| (w[1].t - w[0].t, w[0].t))
+                .collect()
+        };
+        if let Some(longest) = jumps.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0)) {
+            warnings.push(Warning::TimeJumps {
+                count: jumps.len(),
+                longest,
+            });
+        }
+        if longest_run.2 - longest_run.1 >= 1.0 {
+            warnings.push(Warning::MagRejectionRun {
+                readings: longest_run.0,
+                from: longest_run.1,
+                to: longest_run.2,
+            });
+        }
+        let fused_or_not = ahrs.gate_log().total() + stats.mag_disturbed;
+        if stats.mag_disturbed > 0 {
+            warnings.push(Warning::MagDisturbed {
+                count: stats.mag_disturbed,
+                fraction: stats.mag_disturbed as f64 / fused_or_not.max(1) as f64,
+            });
+        }
+        if let Some(first) = stats.first_reacquisition {
+            warnings.push(Warning::Reacquisitions {
+                count: stats.mag_reacquisitions,
+                first,
+            });
+        }
+        if stats.bias_clamps > 0 {
+            warnings.push(Warning::BiasClamped {
+                count: stats.bias_clamps,
+            });
+        }
+        Ok(Filtered {
+            rmse,
+            rows: rows.len(),
+            mag_accepted: ahrs.gate_log().accepted,
+            mag_rejected,
+            mag_disturbed: stats.mag_disturbed,
+            mag_repeats,
+            rest_updates: stats.rest_updates,
+            gyro_bias: ahrs.gyro_bias(),
+            warnings,
+        })
+    }
+
+    /// A simulated trial with what the warnings are about: a repeated time, a gap, held
+    /// magnetometer readings and a magnetic disturbance.
+    fn trial() -> Vec<Row> {
+        let cfg = SimConfig {
+            steps: 3000,
+            disturbance: Some(Disturbance {
+                start: 12.0,
+                end: 16.0,
+                field: Vector3::new(30.0, -20.0, 10.0),
+                ramp: 0.5,
+            }),
+            ..SimConfig::default()
+        };
+        let mut rows: Vec<Row> = simulate(&cfg, 7)
+            .iter()
+            .map(|s| Row {
+                t: s.t,
+                gyr: s.gyro_prev,
+                acc: s.acc,
+                mag: s.mag,
+                truth: Some(s.q),
+                movement: s.t > 1.0,
+            })
+            .collect();
+        rows[500].t = rows[499].t;
+        rows[501].t = rows[499].t;
+        for r in &mut rows[1000..] {
+            r.t += 0.5;
+        }
+        for k in (1..rows.len()).step_by(3) {
+            rows[k].mag = rows[k - 1].mag;
+        }
+        rows
+    }
+
+    /// A run of the filter over rows, `inspect`ing each.
+    type Filter = fn(&[Row], AhrsConfig, &mut dyn FnMut(&Row, &Ahrs)) -> Filtered;
+
+    /// The same filter after every row (attitude, covariance, bias), the same counts, metric
+    /// and warnings as the loop before the run loop, bit for bit.
+    #[test]
+    fn filter_on_the_run_loop_is_the_loop_it_replaces() {
+        let rows = trial();
+        let cfg = AhrsConfig::default();
+        let seen = |f: Filter| {
+            let mut states = Vec::new();
+            let out = f(&rows, cfg, &mut |r, a| {
+                states.push((r.t, a.attitude(), a.gyro_bias(), *a.covariance()))
+            });
+            (out, states)
+        };
+        let (new, new_states) = seen(|r, c, i| filter(r, c, i).unwrap());
+        let (old, old_states) = seen(|r, c, i| filter_before_the_run_loop(r, c, i).unwrap());
+        assert_eq!(new_states.len(), rows.len());
+        assert_eq!(new_states, old_states);
+        assert_eq!(new.rmse, old.rmse);
+        assert!(new.rmse.is_some_and(|r| r.samples < rows.len()));
+        assert_eq!(
+            (
+                new.rows,
+                new.mag_accepted,
+                new.mag_rejected,
+                new.mag_disturbed
+            ),
+            (
+                old.rows,
+                old.mag_accepted,
+                old.mag_rejected,
+                old.mag_disturbed
+            )
+        );
+        assert_eq!(
+            (new.mag_repeats, new.rest_updates, new.gyro_bias),
+            (old.mag_repeats, old.rest_updates, old.gyro_bias)
+        );
+        assert_eq!(new.warnings, old.warnings);
+        assert!(matches!(
+            new.warnings[..2],
+            [
+                Warning::DuplicateTimes {
+                    count: 2,
+                    first: (_, 500)
+                },
+                Warning::TimeJumps { count: 1, .. }
+            ]
+        ));
+        assert!(new.mag_disturbed > 0, "{:?}", new.warnings);
+    }
+
+    /// An empty trial cannot start, as before.
+    #[test]
+    fn an_empty_trial_is_an_error() {
+        let e = filter(&[], AhrsConfig::default(), |_, _| {}).unwrap_err();
+        let before = filter_before_the_run_loop(&[], AhrsConfig::default(), |_, _| {});
+        assert_eq!(e.to_string(), before.unwrap_err().to_string());
+    }
 }

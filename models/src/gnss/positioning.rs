@@ -45,6 +45,7 @@ use std::fmt;
 
 use estimator_core::gating::Gate;
 use estimator_core::lsq::{gauss_newton, GaussNewtonOptions};
+use estimator_core::run_loop::{self, Source, Step};
 use estimator_core::{chi2, Ekf, Measurement, Update};
 use nalgebra::{DMatrix, DVector, Matrix1, Matrix4, SMatrix, SVector, Vector1, Vector3};
 
@@ -677,13 +678,17 @@ impl EkfEpoch {
 ///
 /// Started at the first epoch with a single-point fix: x = (r, 0, b, 0) with the fix's
 /// covariance, velocity σ and drift σ from the options. Then at each epoch: predict over the
-/// time since the previous one with the exact [`discrete_q`], and — outside the outage — fuse the
+/// time since the previous one with the exact [`discrete_q`] (when it is positive: an epoch at
+/// the previous one's time is fused without a prediction), and — outside the outage — fuse the
 /// satellites above the mask one scalar pseudorange at a time (corrections and Sagnac at the
 /// current estimate, R from the weights), each behind the χ² gate if one is set. An epoch with
 /// nothing usable is a prediction only. Errors of the filter (a non-finite reading, a refused
-/// update) leave it unchanged and skip that satellite.
+/// update) leave it unchanged and skip that satellite. The epochs go through
+/// [the run loop](estimator_core::run_loop) ([`spp_and_ekf`] is the same pass with the
+/// single-point solution of every epoch).
 ///
-/// Returns `Err` if no epoch gives a first fix.
+/// Returns `Err` if no epoch gives a first fix (the last epoch's reason), or if the first fix
+/// does not start the filter ([`PvFilter::start`]).
 ///
 /// # Example
 ///
@@ -703,29 +708,158 @@ pub fn run_ekf(
     nav: &NavFile,
     options: &EkfOptions,
 ) -> Result<(Vec<EkfEpoch>, Vec<SMatrix<f64, 8, 8>>), NoSolution> {
-    let mut last_error = NoSolution::TooFewSatellites { usable: 0 };
-    let mut start = None;
-    for (k, e) in obs.epochs.iter().enumerate() {
-        match solve_epoch(e, nav, &options.spp) {
-            Ok(fix) => {
-                start = Some((k, fix));
-                break;
+    let run = pass(obs, nav, options, false);
+    match run.ekf_not_started {
+        Some(e) => Err(e),
+        None => Ok((run.ekf, run.P)),
+    }
+}
+
+/// Single-point positioning of every epoch ([`spp`]) and the pv EKF over them ([`run_ekf`]), in
+/// one pass over the epochs on [the run loop](estimator_core::run_loop).
+///
+/// # Example
+///
+/// ```
+/// use estimator_models::gnss::positioning::{run_ekf, spp, spp_and_ekf, EkfOptions};
+/// use estimator_models::gnss::rinex;
+/// use std::path::Path;
+///
+/// let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/gnss/rtklib-0759");
+/// let obs = rinex::read_obs(&dir.join("07590920.05o")).unwrap();
+/// let nav = rinex::read_nav(&dir.join("07590920.05n")).unwrap();
+/// let options = EkfOptions::default();
+/// let run = spp_and_ekf(&obs, &nav, &options);
+/// assert_eq!(run.spp, spp(&obs, &nav, &options.spp));
+/// assert_eq!((run.ekf, run.P), run_ekf(&obs, &nav, &options).unwrap());
+/// assert_eq!(run.ekf_not_started, None);
+/// ```
+pub fn spp_and_ekf(obs: &ObsFile, nav: &NavFile, options: &EkfOptions) -> SppAndEkf {
+    pass(obs, nav, options, true)
+}
+
+/// What [`spp_and_ekf`] returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SppAndEkf {
+    /// The single-point solution of every epoch.
+    pub spp: Vec<EpochSolution>,
+    /// The EKF's epochs, from the first with a fix on (empty if it did not start).
+    pub ekf: Vec<EkfEpoch>,
+    /// The EKF's covariance at each of its epochs.
+    pub P: Vec<SMatrix<f64, 8, 8>>,
+    /// Why the EKF did not start: no epoch gives a first fix (the last epoch's reason), or the
+    /// first fix did not start it ([`PvFilter::start`]).
+    pub ekf_not_started: Option<NoSolution>,
+}
+
+/// The pass over the epochs: the EKF, and the single-point solution of every epoch if `spp`
+/// (else [`SppAndEkf::spp`] is empty, and only the epochs until the EKF starts are solved).
+fn pass(obs: &ObsFile, nav: &NavFile, options: &EkfOptions, spp: bool) -> SppAndEkf {
+    let mut step = Epochs {
+        obs,
+        nav,
+        options,
+        spp,
+        pv: Pv::Waiting(NoSolution::TooFewSatellites { usable: 0 }),
+    };
+    let Ok(run) = run_loop::run(obs, &mut step, &mut |_| {});
+    let mut out = SppAndEkf {
+        spp: Vec::with_capacity(if spp { run.out.len() } else { 0 }),
+        ekf: Vec::with_capacity(run.out.len()),
+        P: Vec::with_capacity(run.out.len()),
+        ekf_not_started: match step.pv {
+            Pv::Waiting(e) | Pv::Failed(e) => Some(e),
+            Pv::Running(_) => None,
+        },
+    };
+    for (fix, ekf) in run.out {
+        out.spp.extend(fix);
+        if let Some((e, P)) = ekf {
+            out.ekf.push(e);
+            out.P.push(P);
+        }
+    }
+    out
+}
+
+impl Source for ObsFile {
+    fn len(&self) -> usize {
+        self.epochs.len()
+    }
+
+    /// Seconds since the GPS epoch.
+    fn time(&self, k: usize) -> f64 {
+        let t = &self.epochs[k].time;
+        f64::from(t.week) * 604_800.0 + t.tow
+    }
+
+    /// [`GpsTime::diff`] of the two epochs' time tags.
+    fn interval(&self, k: usize) -> f64 {
+        self.epochs[k].time.diff(&self.epochs[k - 1].time)
+    }
+}
+
+/// The pv EKF before, during and after its start.
+enum Pv {
+    /// No epoch has given a fix yet: the last epoch's reason.
+    Waiting(NoSolution),
+    Running(Box<PvFilter>),
+    /// The first fix did not start it ([`PvFilter::start`]); it stays stopped.
+    Failed(NoSolution),
+}
+
+/// The step over the epochs of an observation file: the single-point fix of each epoch
+/// ([`solve_epoch`], as [`spp`] computes it; only until the EKF starts unless `spp`), and the
+/// pv EKF: started at the first epoch with a fix, then predicted from epoch to epoch and
+/// updated with each.
+struct Epochs<'a> {
+    obs: &'a ObsFile,
+    nav: &'a NavFile,
+    options: &'a EkfOptions,
+    spp: bool,
+    pv: Pv,
+}
+
+impl Step for Epochs<'_> {
+    /// The epoch's fix (if computed), and the EKF's epoch with its covariance once it runs.
+    type Out = (
+        Option<EpochSolution>,
+        Option<(EkfEpoch, SMatrix<f64, 8, 8>)>,
+    );
+    type Error = std::convert::Infallible;
+
+    fn predict(&mut self, _: usize, dt: f64) -> Result<(), Self::Error> {
+        if let Pv::Running(f) = &mut self.pv {
+            f.predict(dt);
+        }
+        Ok(())
+    }
+
+    fn fuse(&mut self, k: usize) -> Result<Self::Out, Self::Error> {
+        let epoch = &self.obs.epochs[k];
+        let waiting = matches!(self.pv, Pv::Waiting(_));
+        let result = (self.spp || waiting).then(|| solve_epoch(epoch, self.nav, &self.options.spp));
+        if let (Pv::Waiting(last), Some(fix)) = (&mut self.pv, &result) {
+            match fix {
+                Ok(fix) => {
+                    self.pv = match PvFilter::start(fix, self.nav, self.options) {
+                        Ok(f) => Pv::Running(Box::new(f)),
+                        Err(e) => Pv::Failed(e),
+                    }
+                }
+                Err(e) => *last = e.clone(),
             }
-            Err(err) => last_error = err,
         }
+        let ekf = match &mut self.pv {
+            Pv::Running(f) => Some((f.update(epoch, self.nav), *f.covariance())),
+            _ => None,
+        };
+        let spp = result.filter(|_| self.spp).map(|result| EpochSolution {
+            time: epoch.time,
+            result,
+        });
+        Ok((spp, ekf))
     }
-    let (k0, fix) = start.ok_or(last_error)?;
-    let mut filter = PvFilter::start(&fix, nav, options)?;
-    let mut out = Vec::with_capacity(obs.epochs.len());
-    let mut covariances = Vec::with_capacity(obs.epochs.len());
-    for (k, epoch) in obs.epochs.iter().enumerate().skip(k0) {
-        if k > k0 {
-            filter.predict(epoch.time.diff(&obs.epochs[k - 1].time));
-        }
-        out.push(filter.update(epoch, nav));
-        covariances.push(*filter.covariance());
-    }
-    Ok((out, covariances))
 }
 
 /// The [`pv`] EKF of [`run_ekf`], one epoch at a time: started from a first fix, predicted
@@ -917,6 +1051,103 @@ pub fn read_rtklib_pos(text: &str) -> Result<Vec<RtklibRow>, String> {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    /// [`run_ekf`] as it was written before it ran on the run loop: its own loop over the
+    /// epochs from the first fix.
+    fn run_ekf_before_the_run_loop(
+        obs: &ObsFile,
+        nav: &NavFile,
+        options: &EkfOptions,
+    ) -> Result<(Vec<EkfEpoch>, Vec<SMatrix<f64, 8, 8>>), NoSolution> {
+        let mut last_error = NoSolution::TooFewSatellites { usable: 0 };
+        let mut start = None;
+        for (k, e) in obs.epochs.iter().enumerate() {
+            match solve_epoch(e, nav, &options.spp) {
+                Ok(fix) => {
+                    start = Some((k, fix));
+                    break;
+                }
+                Err(err) => last_error = err,
+            }
+        }
+        let (k0, fix) = start.ok_or(last_error)?;
+        let mut filter = PvFilter::start(&fix, nav, options)?;
+        let mut out = Vec::with_capacity(obs.epochs.len());
+        let mut covariances = Vec::with_capacity(obs.epochs.len());
+        for (k, epoch) in obs.epochs.iter().enumerate().skip(k0) {
+            if k > k0 {
+                filter.predict(epoch.time.diff(&obs.epochs[k - 1].time));
+            }
+            out.push(filter.update(epoch, nav));
+            covariances.push(*filter.covariance());
+        }
+        Ok((out, covariances))
+    }
+
+    /// The RTKLIB test file and variants of it: the first five epochs without a fix, and the
+    /// first ten with an event flag.
+    fn files() -> (Vec<ObsFile>, NavFile) {
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/gnss/rtklib-0759");
+        let obs = super::super::rinex::read_obs(&dir.join("07590920.05o")).unwrap();
+        let nav = super::super::rinex::read_nav(&dir.join("07590920.05n")).unwrap();
+        let mut later = obs.clone();
+        for e in &mut later.epochs[..5] {
+            e.observations.truncate(3);
+        }
+        let mut events = obs.clone();
+        for e in &mut events.epochs[..10] {
+            e.flag = 3;
+        }
+        (vec![obs, later, events], nav)
+    }
+
+    /// [`run_ekf`] on the run loop gives what its own loop gave, bit for bit: with and without
+    /// a gate, with an outage, with epochs before the first fix, and the error when no epoch
+    /// has one; [`spp_and_ekf`] gives the same with [`spp`]'s solutions.
+    #[test]
+    fn run_ekf_on_the_run_loop_is_the_loop_it_replaces() {
+        let (files, nav) = files();
+        let base = EkfOptions::default();
+        let outage = (files[0].epochs[30].time, 20.0);
+        let options = [
+            base,
+            EkfOptions { gate: None, ..base },
+            EkfOptions {
+                outage: Some(outage),
+                ..base
+            },
+            EkfOptions {
+                spp: SppOptions {
+                    elevation_mask: 89f64.to_radians(),
+                    ..base.spp
+                },
+                ..base
+            },
+        ];
+        let mut failed = 0;
+        for obs in &files {
+            for o in &options {
+                let new = run_ekf(obs, &nav, o);
+                assert_eq!(new, run_ekf_before_the_run_loop(obs, &nav, o));
+                let both = spp_and_ekf(obs, &nav, o);
+                assert_eq!(both.spp, spp(obs, &nav, &o.spp));
+                match new {
+                    Ok((ekf, P)) => {
+                        assert!(!ekf.is_empty());
+                        assert_eq!((both.ekf, both.P, both.ekf_not_started), (ekf, P, None));
+                    }
+                    Err(e) => {
+                        failed += 1;
+                        assert!(both.ekf.is_empty() && both.P.is_empty());
+                        assert_eq!(both.ekf_not_started, Some(e));
+                    }
+                }
+            }
+        }
+        // The 89° mask leaves no fix in any file.
+        assert_eq!(failed, files.len());
+    }
 
     #[test]
     fn ura_rounds_up_to_the_table() {

@@ -256,10 +256,11 @@ pub(crate) fn columns(data: &[&str], states: &[&str]) -> Vec<String> {
         .collect()
 }
 
-/// A filter over `log` row by row, as every model runs, on [the run loop](estimator_core::run_loop): at
-/// each row after the first, `predict` over the time `dt` since the previous row (when it is
-/// positive) with that row's inputs (an input reading holds over [t, t + dt]), then `fuse` the
-/// row's samples into the row's estimate; `progress` is called with each row's index first.
+/// A filter over `log` row by row, as every model runs, on
+/// [the run loop](estimator_core::run_loop): at each row after the first, `predict` over the
+/// time `dt` since the previous row (when it is positive) with that row's inputs (an input
+/// reading holds over [t, t + dt]), then `fuse` the row's samples into the row's estimate;
+/// `progress` is called with each row's index first.
 pub(crate) fn each_row<F>(
     log: &Log,
     filter: &mut F,

@@ -11,8 +11,11 @@
 //! The loop owns the order (predict, then fuse; no prediction over a step that is not
 //! positive); the step owns the model (what to predict with, what to fuse, what to record,
 //! how its errors read). The ready-made models' runs (`estimator_models::ahrs::broad::filter`,
-//! `estimator_models::gnss::positioning::run_ekf`) and the command-line program's run every
-//! model this way.
+//! `estimator_models::gnss::positioning::run_ekf`, `estimator_models::gnss_ins::run`) and the
+//! command-line program's run every model this way. A source whose filter keeps its own clock
+//! gives the intervals itself ([`Source::interval`]): the IMU and GNSS run merges its two
+//! streams into one and predicts up to each event more than 1 ns after the clock, giving 0
+//! (no prediction) for the others.
 //!
 //! # Example
 //!

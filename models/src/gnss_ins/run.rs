@@ -11,6 +11,7 @@ use super::frame::{euler_to_ctm, percentile};
 use super::noise::median_interval;
 use super::read::{GnssEpoch, ImuSample};
 use crate::strapdown::{coarse_level, error_state, heading_from_velocity, Ins, Nominal, Switches};
+use estimator_core::run_loop::{self, Source, Step};
 
 /// A finished run: the real-time output and, if recorded, the smoothed one.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,6 +59,9 @@ pub struct Run {
 ///   velocity, behind the gate; epochs in the outages are withheld.
 /// - Output at every IMU epoch (after the updates at or before it) from the first to the last
 ///   GNSS epoch.
+/// - The IMU samples and GNSS epochs go through [the run loop](estimator_core::run_loop) as
+///   one stream of events in time order, each with the interval the filter is predicted over
+///   before it (a GNSS epoch within 1 ns of the filter's clock is fused without a prediction).
 pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run, RunError> {
     let n_level = cfg.level_samples.max(1);
     let t_ref = imu.first().map_or(0.0, |s| s.t);
@@ -165,123 +169,32 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
         filt.steps.reserve(imu.len() + gnss.len());
     }
     let t_end = gnss[gnss.len() - 1].t;
-    let withheld = |t: f64| cfg.outages.iter().any(|o| o.t_a < t && t < o.t_b);
-    let mut out: Vec<Output> = Vec::with_capacity(imu.len());
-    // Per output: (the filter's nominal state, its body rate, the number of predict steps).
-    let mut record: Vec<(Nominal, Vector3<f64>, usize)> = Vec::new();
-    let mut next_gnss = i_start;
-    let lever = cfg.lever;
-    let mut aligned_at = cfg.heading.map(|_| gnss[i_start - 1].t);
-    let mut at_rest = 0usize;
-    // (yaw − course) at the epochs after the alignment whose course is known to 2°.
-    let mut yaw_course: Vec<f64> = Vec::new();
-    let g_local = error_state::gravity(g0.lla.x, g0.lla.z);
-    let emit = |filt: &Filter, t: f64, out: &mut Vec<Output>, rec: &mut Vec<_>| {
-        let n = *filt.ins.nominal();
-        let w = filt.ins.body_rate();
-        out.push(output_of(
-            &n,
-            &w,
-            &cfg.lever,
-            t,
-            Some(filt.ins.covariance()),
-        ));
-        if cfg.smooth {
-            rec.push((n, w, filt.steps.len()));
-        }
+    let timeline = Timeline::new(imu, gnss, i_start, t_end, &t_imu);
+    let mut step = Steps {
+        events: &timeline.events,
+        imu,
+        gnss,
+        cfg,
+        t_ref,
+        t_end,
+        g_local: error_state::gravity(g0.lla.x, g0.lla.z),
+        filt,
+        k: 0,
+        out: Vec::with_capacity(imu.len()),
+        record: Vec::new(),
+        aligned_at: cfg.heading.map(|_| gnss[i_start - 1].t),
+        at_rest: 0,
+        yaw_course: Vec::new(),
     };
-    for k in 0..imu.len() - 1 {
-        let (tk, tk1) = (t_imu(&imu[k]), t_imu(&imu[k + 1]));
-        if tk > t_end {
-            break;
-        }
-        if k == 0 {
-            emit(&filt, tk, &mut out, &mut record);
-        }
-        let (f, w) = body(&imu[k]);
-        let mut tc = tk;
-        while next_gnss < gnss.len() && gnss[next_gnss].t <= tk1 {
-            let g = &gnss[next_gnss];
-            next_gnss += 1;
-            if g.t - tc > 1e-9 {
-                filt.predict(&f, &w, g.t - tc)?;
-                tc = g.t;
-            }
-            let sv = (0.5 * (g.sdv.x * g.sdv.x + g.sdv.y * g.sdv.y)).sqrt();
-            let course_sigma = sv.max(1e-3) / g.velocity.xy().norm();
-            if withheld(g.t) {
-                filt.counts.withheld += 1;
-            } else if aligned_at.is_none() && g.q == 1 && course_sigma < cfg.align_course_sigma {
-                // The course is observable: the heading from it, and the position and
-                // velocity afresh from this fix (integrated along a wrong heading before).
-                let psi = heading_from_velocity(&g.velocity);
-                filt.ins
-                    .set_heading(psi, cfg.align_sigma.max(course_sigma))?;
-                let fix = crate::strapdown::Fix {
-                    lla: g.lla,
-                    velocity: g.velocity,
-                    position_std: g.sd,
-                    velocity_std: sv,
-                };
-                filt.ins.reset_to_fix(&fix, &lever)?;
-                aligned_at = Some(g.t);
-                filt.aligned = true;
-            } else {
-                filt.gnss(g)?;
-                if aligned_at.is_some() && course_sigma < 2f64.to_radians() {
-                    let yaw = filt.ins.nominal().q.euler_angles().2;
-                    yaw_course.push(estimator_core::wrap_angle(
-                        yaw - heading_from_velocity(&g.velocity),
-                    ));
-                }
-            }
-        }
-        if tk1 - tc > 1e-9 {
-            filt.predict(&f, &w, tk1 - tc)?;
-        }
-        // Constraints with the sample at the new epoch.
-        let (f1, w1) = body(&imu[k + 1]);
-        let wc = w1 - filt.ins.nominal().bg;
-        if let Some(z) = &cfg.zupt {
-            let still = (f1.norm() - g_local).abs() < z.accel && wc.norm() < z.rate;
-            at_rest = if still { at_rest + 1 } else { 0 };
-            if at_rest >= z.window && (at_rest - z.window).is_multiple_of(z.every.max(1)) {
-                let before = *filt.ins.nominal();
-                let Rv = Matrix3::identity() * z.velocity_sigma.powi(2);
-                filt.ins
-                    .update_velocity(&Vector3::zeros(), &Rv, &Vector3::zeros(), None)?;
-                let n = *filt.ins.nominal();
-                let earth = n.q.inverse() * error_state::earth_rate(n.lat);
-                let zr = w1 - n.bg - earth;
-                let Rr = Matrix3::identity() * z.rate_sigma.powi(2);
-                filt.ins
-                    .update_with(&constraints::ZeroRate, &zr, &(), &Rr, None)?;
-                filt.note(&before);
-                filt.counts.zupt += 1;
-            }
-        }
-        // ANCHOR: real_gnss_ins_nhc
-        if let Some(c) = &cfg.nhc {
-            if aligned_at.is_some() && (k + 1).is_multiple_of(c.every.max(1)) {
-                let before = *filt.ins.nominal();
-                let n = *filt.ins.nominal();
-                let s = c.sigma + c.per_rate * wc.norm();
-                let params = constraints::NhcParams {
-                    ct: n.rotation().transpose(),
-                    v: n.v,
-                };
-                let R = Matrix2::identity() * s * s;
-                filt.ins
-                    .update_with(&constraints::Nhc, &Vector2::zeros(), &params, &R, None)?;
-                filt.note(&before);
-                filt.counts.nhc += 1;
-            }
-        }
-        // ANCHOR_END: real_gnss_ins_nhc
-        if tk1 <= t_end {
-            emit(&filt, tk1, &mut out, &mut record);
-        }
-    }
+    run_loop::run(&timeline, &mut step, &mut |_| {})?;
+    let Steps {
+        filt,
+        out,
+        record,
+        aligned_at,
+        yaw_course,
+        ..
+    } = step;
     // ANCHOR: real_gnss_ins_smoother
     let smoothed = cfg.smooth.then(|| {
         // Backward pass over the predict steps; e is the smoothed error after step j.
@@ -439,4 +352,297 @@ pub fn run(imu: &[ImuSample], gnss: &[GnssEpoch], cfg: &RunConfig) -> Result<Run
         yaw_minus_course,
         lever_from_data,
     })
+}
+
+/// An event of the run, by index: an IMU sample or a GNSS epoch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Event {
+    Imu(usize),
+    Gnss(usize),
+}
+
+/// The events of [`run`] in time order, with the time the filter is predicted over before
+/// each: the IMU samples from the first (at the filter's start) while the step from one begins
+/// by the last GNSS epoch, and within the step from sample k to k + 1 the GNSS epochs after
+/// sample k up to and including k + 1's time (fused before the constraints at k + 1). The
+/// filter's clock goes to each event more than 1 ns after it, predicted with sample k's
+/// reading; an event within 1 ns is fused without a prediction (interval 0), and the clock
+/// stays where it was, except that it is at each IMU sample's time after it.
+struct Timeline {
+    /// (event, its time (s), the interval predicted over before it (s)).
+    events: Vec<(Event, f64, f64)>,
+}
+
+impl Timeline {
+    fn new(
+        imu: &[ImuSample],
+        gnss: &[GnssEpoch],
+        i_start: usize,
+        t_end: f64,
+        t_imu: &dyn Fn(&ImuSample) -> f64,
+    ) -> Timeline {
+        let mut events = Vec::with_capacity(imu.len() + gnss.len());
+        let mut next_gnss = i_start;
+        let piece = |t: f64, tc: &mut f64| {
+            if t - *tc > 1e-9 {
+                let dt = t - *tc;
+                *tc = t;
+                dt
+            } else {
+                0.0
+            }
+        };
+        for k in 0..imu.len() - 1 {
+            let (tk, tk1) = (t_imu(&imu[k]), t_imu(&imu[k + 1]));
+            if tk > t_end {
+                break;
+            }
+            if k == 0 {
+                events.push((Event::Imu(0), tk, 0.0));
+            }
+            let mut tc = tk;
+            while next_gnss < gnss.len() && gnss[next_gnss].t <= tk1 {
+                let t = gnss[next_gnss].t;
+                events.push((Event::Gnss(next_gnss), t, piece(t, &mut tc)));
+                next_gnss += 1;
+            }
+            events.push((Event::Imu(k + 1), tk1, piece(tk1, &mut tc)));
+        }
+        Timeline { events }
+    }
+}
+
+impl Source for Timeline {
+    fn len(&self) -> usize {
+        self.events.len()
+    }
+
+    fn time(&self, k: usize) -> f64 {
+        self.events[k].1
+    }
+
+    fn interval(&self, k: usize) -> f64 {
+        self.events[k].2
+    }
+}
+
+/// The filter's step over the [`Timeline`]: a prediction with the reading of the last IMU
+/// sample; at a GNSS epoch, withheld in an outage, the heading alignment from its course, or
+/// its fusion; at an IMU sample, the constraints (ZUPT, NHC) with that sample and the output.
+struct Steps<'a> {
+    events: &'a [(Event, f64, f64)],
+    imu: &'a [ImuSample],
+    gnss: &'a [GnssEpoch],
+    cfg: &'a RunConfig,
+    t_ref: f64,
+    t_end: f64,
+    g_local: f64,
+    filt: Filter<'a>,
+    /// The last IMU sample fused: its reading is held until the next.
+    k: usize,
+    out: Vec<Output>,
+    /// Per output: (the filter's nominal state, its body rate, the number of predict steps).
+    record: Vec<(Nominal, Vector3<f64>, usize)>,
+    aligned_at: Option<f64>,
+    at_rest: usize,
+    /// (yaw − course) at the epochs after the alignment whose course is known to 2°.
+    yaw_course: Vec<f64>,
+}
+
+impl Steps<'_> {
+    fn body(&self, s: &ImuSample) -> (Vector3<f64>, Vector3<f64>) {
+        (self.cfg.c_bi * s.f, self.cfg.c_bi * s.w)
+    }
+
+    fn t_imu(&self, s: &ImuSample) -> f64 {
+        s.t + self.cfg.time_offset + self.cfg.time_drift * (s.t - self.t_ref)
+    }
+
+    fn emit(&mut self, t: f64) {
+        let filt = &self.filt;
+        let n = *filt.ins.nominal();
+        let w = filt.ins.body_rate();
+        self.out.push(output_of(
+            &n,
+            &w,
+            &self.cfg.lever,
+            t,
+            Some(filt.ins.covariance()),
+        ));
+        if self.cfg.smooth {
+            self.record.push((n, w, filt.steps.len()));
+        }
+    }
+
+    fn gnss_epoch(&mut self, j: usize) -> Result<(), RunError> {
+        let (cfg, g) = (self.cfg, &self.gnss[j]);
+        let filt = &mut self.filt;
+        let sv = (0.5 * (g.sdv.x * g.sdv.x + g.sdv.y * g.sdv.y)).sqrt();
+        let course_sigma = sv.max(1e-3) / g.velocity.xy().norm();
+        if cfg.outages.iter().any(|o| o.t_a < g.t && g.t < o.t_b) {
+            filt.counts.withheld += 1;
+        } else if self.aligned_at.is_none() && g.q == 1 && course_sigma < cfg.align_course_sigma {
+            // The course is observable: the heading from it, and the position and
+            // velocity afresh from this fix (integrated along a wrong heading before).
+            let psi = heading_from_velocity(&g.velocity);
+            filt.ins
+                .set_heading(psi, cfg.align_sigma.max(course_sigma))?;
+            let fix = crate::strapdown::Fix {
+                lla: g.lla,
+                velocity: g.velocity,
+                position_std: g.sd,
+                velocity_std: sv,
+            };
+            filt.ins.reset_to_fix(&fix, &cfg.lever)?;
+            self.aligned_at = Some(g.t);
+            filt.aligned = true;
+        } else {
+            filt.gnss(g)?;
+            if self.aligned_at.is_some() && course_sigma < 2f64.to_radians() {
+                let yaw = filt.ins.nominal().q.euler_angles().2;
+                self.yaw_course.push(estimator_core::wrap_angle(
+                    yaw - heading_from_velocity(&g.velocity),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    #[allow(non_snake_case)]
+    fn imu_sample(&mut self, k1: usize) -> Result<(), RunError> {
+        let cfg = self.cfg;
+        // Constraints with the sample at the new epoch.
+        let (f1, w1) = self.body(&self.imu[k1]);
+        let filt = &mut self.filt;
+        let wc = w1 - filt.ins.nominal().bg;
+        if let Some(z) = &cfg.zupt {
+            let still = (f1.norm() - self.g_local).abs() < z.accel && wc.norm() < z.rate;
+            self.at_rest = if still { self.at_rest + 1 } else { 0 };
+            let at_rest = self.at_rest;
+            if at_rest >= z.window && (at_rest - z.window).is_multiple_of(z.every.max(1)) {
+                let before = *filt.ins.nominal();
+                let Rv = Matrix3::identity() * z.velocity_sigma.powi(2);
+                filt.ins
+                    .update_velocity(&Vector3::zeros(), &Rv, &Vector3::zeros(), None)?;
+                let n = *filt.ins.nominal();
+                let earth = n.q.inverse() * error_state::earth_rate(n.lat);
+                let zr = w1 - n.bg - earth;
+                let Rr = Matrix3::identity() * z.rate_sigma.powi(2);
+                filt.ins
+                    .update_with(&constraints::ZeroRate, &zr, &(), &Rr, None)?;
+                filt.note(&before);
+                filt.counts.zupt += 1;
+            }
+        }
+        // ANCHOR: real_gnss_ins_nhc
+        if let Some(c) = &cfg.nhc {
+            if self.aligned_at.is_some() && k1.is_multiple_of(c.every.max(1)) {
+                let before = *filt.ins.nominal();
+                let n = *filt.ins.nominal();
+                let s = c.sigma + c.per_rate * wc.norm();
+                let params = constraints::NhcParams {
+                    ct: n.rotation().transpose(),
+                    v: n.v,
+                };
+                let R = Matrix2::identity() * s * s;
+                filt.ins
+                    .update_with(&constraints::Nhc, &Vector2::zeros(), &params, &R, None)?;
+                filt.note(&before);
+                filt.counts.nhc += 1;
+            }
+        }
+        // ANCHOR_END: real_gnss_ins_nhc
+        let tk1 = self.t_imu(&self.imu[k1]);
+        if tk1 <= self.t_end {
+            self.emit(tk1);
+        }
+        Ok(())
+    }
+}
+
+impl<'a> Step for Steps<'a> {
+    type Out = ();
+    type Error = RunError;
+
+    fn predict(&mut self, _: usize, dt: f64) -> Result<(), RunError> {
+        let (f, w) = self.body(&self.imu[self.k]);
+        self.filt.predict(&f, &w, dt)
+    }
+
+    fn fuse(&mut self, e: usize) -> Result<(), RunError> {
+        match self.events[e].0 {
+            Event::Imu(0) => {
+                let t0 = self.t_imu(&self.imu[0]);
+                self.emit(t0);
+            }
+            Event::Imu(k1) => {
+                self.imu_sample(k1)?;
+                self.k = k1;
+            }
+            Event::Gnss(j) => self.gnss_epoch(j)?,
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn imu_at(t: f64) -> ImuSample {
+        ImuSample {
+            t,
+            f: Vector3::zeros(),
+            w: Vector3::zeros(),
+        }
+    }
+
+    fn gnss_at(t: f64) -> GnssEpoch {
+        GnssEpoch {
+            t,
+            lla: Vector3::zeros(),
+            q: 1,
+            ns: 8,
+            sd: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            sdv: Vector3::zeros(),
+        }
+    }
+
+    /// The events and intervals of the run's clock: a GNSS epoch inside a step splits it, one
+    /// at an IMU sample's time comes before that sample, one within 1 ns of the clock is
+    /// fused without a prediction (and the clock stays), epochs at or before the first sample
+    /// and IMU steps that begin after the last epoch are not on the timeline.
+    #[test]
+    fn the_timeline_keeps_the_clock_of_the_loop() {
+        let imu: Vec<ImuSample> = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0].map(imu_at).to_vec();
+        let gnss: Vec<GnssEpoch> = [-1.0, 0.0, 0.25, 1.0, 2.0 + 5e-10, 2.5, 3.5]
+            .map(gnss_at)
+            .to_vec();
+        let i_start = gnss.partition_point(|g| g.t <= 0.0);
+        assert_eq!(i_start, 2);
+        let t_end = gnss[gnss.len() - 1].t;
+        let line = Timeline::new(&imu, &gnss, i_start, t_end, &|s: &ImuSample| s.t);
+        let events: Vec<(Event, f64)> = line.events.iter().map(|e| (e.0, e.2)).collect();
+        use Event::{Gnss, Imu};
+        assert_eq!(
+            events,
+            [
+                (Imu(0), 0.0),
+                (Gnss(2), 0.25),
+                (Gnss(3), 0.75),
+                (Imu(1), 0.0),
+                (Imu(2), 1.0),
+                (Gnss(4), 0.0),
+                (Gnss(5), 0.5),
+                (Imu(3), 0.5),
+                (Gnss(6), 0.5),
+                (Imu(4), 0.5),
+            ]
+        );
+        assert_eq!(line.len(), events.len());
+        assert_eq!(line.time(5), 2.0 + 5e-10);
+        // The piece after the epoch within 1 ns starts at the IMU sample, not at the epoch.
+        assert_eq!(line.interval(6), 2.5 - 2.0);
+    }
 }

@@ -164,6 +164,8 @@
 //! | [`monte_carlo`] | seeded Monte Carlo runs on all cores, identical for any thread count |
 //! | [`noise`] | process noise from datasheets (VRW, ARW, Gauss–Markov bias), Van Loan |
 //! | [`dynamic`] | dynamic-size least squares and filter on faer, for hundreds of states: [`DynEkf`] holds a [`DynEstimate`], takes a [`DynObserver`] ([`DynRecording`] for the RTS smoother) and fuses with the kernel's [`Method`]s and a [`Gate`] |
+//! | [`run_loop`] | one filter run over time-ordered events: predict over each positive step, fuse, record |
+//! | [`rotation`] | rotations as state fields: the exponential map, ⊕ and ⊖, the nominal point `At` |
 #![allow(non_snake_case)]
 
 extern crate self as estimator_core;
@@ -184,6 +186,7 @@ pub mod model;
 pub mod monte_carlo;
 pub mod noise;
 pub mod rotation;
+pub mod run_loop;
 pub mod smoother;
 pub mod spec;
 pub mod symbolic;

@@ -96,6 +96,7 @@ pub mod first {
     }
 }
 
+#[allow(non_snake_case)]
 fn check_tangent<const R: usize, const C: usize>(
     which: Which,
     J: &SMatrix<f64, R, C>,

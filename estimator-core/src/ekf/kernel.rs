@@ -25,7 +25,7 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 use super::numerics::{
     check_estimate, check_finite, check_noise_covariance, check_process_noise, check_result,
     check_sized_covariance, check_state, check_variances, joseph_update, joseph_update_in_place,
-    symmetrise, StructuredH,
+    symmetrise, symmetrise_mut, StructuredH,
 };
 use crate::error::{Error, Result};
 use crate::gating::{Gate, Gated};
@@ -554,7 +554,11 @@ fn sequential<M: Measurement<NX, NZ>, const NX: usize, const NZ: usize>(
         // Joseph form with A = I − K h: A P = P − K (h P), (A P) Aᵀ = A P − (A P hᵀ) Kᵀ.
         let AP = P - K * PHt.transpose();
         let APAt = AP - (AP * h.transpose()) * K.transpose();
-        P = symmetrise(APAt + K * K.transpose() * r);
+        // Symmetrised in place, where it is stored: `symmetrise` by value, whose body (the
+        // `Covariance` method) is not inlined in this loop, copied P in and out of each call
+        // (about 490 more instructions on the INS15 sequential update).
+        P = APAt + K * K.transpose() * r;
+        symmetrise_mut(&mut P);
     }
     check_result(&x, "updated state")?;
     check_result(&P, "updated covariance")?;

@@ -20,8 +20,8 @@ use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::{Ekf, Gate, Gated, Measurement, Process, ProcessNoise, Update};
 
 use crate::registry::{
-    each_row, param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params,
-    SensorInfo, Sim, SimOptions, Var,
+    each_row, param, rows, vars, vector, Estimate, Evaluation, Info, Log, Model, Params, Progress,
+    RunResult, SensorInfo, Sim, SimOptions, Var,
 };
 use crate::tuning::{Tuning, Value};
 use crate::CliError;
@@ -687,12 +687,7 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
         }
     }
 
-    fn run(
-        &self,
-        log: &Log,
-        tuning: &Tuning,
-        progress: &mut dyn FnMut(usize),
-    ) -> Result<Vec<Estimate>, CliError> {
+    fn run(&self, log: &Log, tuning: &Tuning, progress: Progress<'_>) -> RunResult {
         let i = &self.info;
         let x0 = tuning.x0.numbers("x0", names(&i.states))?;
         let s0 = tuning.sigma0.numbers("sigma0", names(&i.states))?;
@@ -748,10 +743,14 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
                             extra = rest;
                             v.to_vec()
                         });
-                        Some(
-                            s.update(ekf, z, &p, &r[j], gate.as_ref(), spec.angle)
-                                .map_err(|e| at(k, e))?,
-                        )
+                        let sample = Sample {
+                            z,
+                            params: &p,
+                            sigma: &r[j],
+                            gate: gate.as_ref(),
+                            angle: spec.angle,
+                        };
+                        Some(s.update(ekf, &sample).map_err(|e| at(k, e))?)
                     }
                 });
             }
@@ -797,17 +796,22 @@ trait DynSensor<const NX: usize> {
     ) -> Result<(Vec<f64>, Vec<Vec<f64>>), CliError>;
     /// The declared σ of each component, if declared.
     fn default_sigma(&self) -> Option<Vec<f64>>;
-    /// A (gated) update with `z` and R = diag(σ²): the NIS and whether it was rejected.
-    /// Component `angle` of z is moved by whole turns to lie near h(x).
-    fn update(
-        &self,
-        ekf: &mut Ekf<NX>,
-        z: &[f64],
-        params: &[f64],
-        sigma: &[f64],
-        gate: Option<&Gate>,
-        angle: Option<usize>,
-    ) -> Result<(f64, bool), CliError>;
+    /// A (gated) update with a sample: the NIS and whether it was rejected.
+    fn update(&self, ekf: &mut Ekf<NX>, sample: &Sample<'_>) -> Result<(f64, bool), CliError>;
+}
+
+/// One sensor's sample of a row, as a [`DynSensor`] fuses it.
+struct Sample<'a> {
+    /// The reading.
+    z: &'a [f64],
+    /// The measurement's runtime parameters, flattened in the order of its fields.
+    params: &'a [f64],
+    /// R = diag(σ²).
+    sigma: &'a [f64],
+    /// The gate, if any.
+    gate: Option<&'a Gate>,
+    /// The component of z that is an angle, moved by whole turns to lie near h(x).
+    angle: Option<usize>,
 }
 
 /// A generated measurement model.
@@ -858,23 +862,15 @@ where
             .map(|v| v.iter().map(|v| v.sqrt()).collect())
     }
 
-    fn update(
-        &self,
-        ekf: &mut Ekf<NX>,
-        z: &[f64],
-        params: &[f64],
-        sigma: &[f64],
-        gate: Option<&Gate>,
-        angle: Option<usize>,
-    ) -> Result<(f64, bool), CliError> {
-        let params = build(params)?;
-        let mut z = vector::<NZ>(z)?;
-        if let Some(i) = angle.filter(|&i| i < NZ) {
+    fn update(&self, ekf: &mut Ekf<NX>, sample: &Sample<'_>) -> Result<(f64, bool), CliError> {
+        let params = build(sample.params)?;
+        let mut z = vector::<NZ>(sample.z)?;
+        if let Some(i) = sample.angle.filter(|&i| i < NZ) {
             let zhat = self.0.value(ekf.state(), &params);
             z[i] = near(z[i], zhat[i]);
         }
-        let R = SMatrix::<f64, NZ, NZ>::from_diagonal(&vector::<NZ>(sigma)?.map(|s| s * s));
-        match gate {
+        let R = SMatrix::<f64, NZ, NZ>::from_diagonal(&vector::<NZ>(sample.sigma)?.map(|s| s * s));
+        match sample.gate {
             None => {
                 let nu = ekf.update(&self.0, &z, &params, &R)?;
                 Ok((nu.nis, false))

@@ -40,7 +40,8 @@ use std::path::PathBuf;
 pub use entry::{main, run_with, EkfModel, Entry, ExactQ, Param, SensorSpec, Simulator};
 pub use error::CliError;
 pub use registry::{
-    Estimate, Evaluation, Info, Log, Model, Params, SensorInfo, Sim, SimOptions, Var,
+    Estimate, Evaluation, Info, Log, Model, Params, Progress, RunResult, SensorInfo, Sim,
+    SimOptions, Var,
 };
 pub use tuning::{Item, Key, Overrides, Section, Tuning, Value};
 

@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 
-use estimator_core::nalgebra::{SMatrix, SVector};
+use estimator_core::nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use estimator_core::run_loop::{self, Source, Step};
 use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::Layout;
@@ -136,6 +136,12 @@ pub struct Log {
     pub truth: Option<Vec<Vec<f64>>>,
 }
 
+/// Called with each row's index as a run reaches it.
+pub type Progress<'a> = &'a mut dyn FnMut(usize);
+
+/// What a run gives: an estimate per row of the log.
+pub type RunResult = Result<Vec<Estimate>, CliError>;
+
 /// The filter's result at one row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimate {
@@ -170,12 +176,7 @@ pub trait Model {
     /// Simulates a log with truth (an error for a model without a simulator).
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError>;
     /// Runs the filter over `log`, calling `progress` with each row's index.
-    fn run(
-        &self,
-        log: &Log,
-        tuning: &Tuning,
-        progress: &mut dyn FnMut(usize),
-    ) -> Result<Vec<Estimate>, CliError>;
+    fn run(&self, log: &Log, tuning: &Tuning, progress: Progress<'_>) -> RunResult;
     /// A line on the last estimate the summary adds, for a model with a quantity worth naming
     /// (the lever-arm INS's lever arm).
     fn report(&self, last: &Estimate) -> Option<String> {
@@ -264,10 +265,10 @@ pub(crate) fn columns(data: &[&str], states: &[&str]) -> Vec<String> {
 pub(crate) fn each_row<F>(
     log: &Log,
     filter: &mut F,
-    progress: &mut dyn FnMut(usize),
+    progress: Progress<'_>,
     predict: impl FnMut(&mut F, usize, f64, &[f64]) -> Result<(), CliError>,
     fuse: impl FnMut(&mut F, usize) -> Result<Estimate, CliError>,
-) -> Result<Vec<Estimate>, CliError> {
+) -> RunResult {
     let mut step = Rows {
         log,
         filter,
@@ -315,4 +316,41 @@ where
 /// The error `e` of the filter of model `name` at row `k` of `log`.
 pub(crate) fn at_row(name: &str, log: &Log, k: usize, e: impl std::fmt::Display) -> CliError {
     CliError::Run(format!("{name} at t = {} s: {e}", log.t[k]))
+}
+
+/// The frame an attitude error δθ is taken in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum ErrorFrame {
+    /// q ⊗ Exp(δθ): the body frame (the AHRS).
+    Body,
+    /// Exp(δθ) ⊗ q: the navigation frame (the strapdown INS).
+    Navigation,
+}
+
+/// ∂(roll, pitch, yaw)/∂δθ at `q` for an error δθ in `frame`, by central differences of
+/// step 10⁻⁶ rad (the angle differences wrapped), the angles as `euler` gives them.
+#[allow(non_snake_case)]
+pub(crate) fn euler_jacobian(
+    q: &UnitQuaternion<f64>,
+    frame: ErrorFrame,
+    euler: impl Fn(&UnitQuaternion<f64>) -> Vector3<f64>,
+) -> Matrix3<f64> {
+    let h = 1e-6;
+    let at = |d: Vector3<f64>| {
+        let e = UnitQuaternion::from_scaled_axis(d);
+        euler(&match frame {
+            ErrorFrame::Body => q * e,
+            ErrorFrame::Navigation => e * q,
+        })
+    };
+    let mut J = Matrix3::zeros();
+    for c in 0..3 {
+        let mut d = Vector3::zeros();
+        d[c] = h;
+        let (plus, minus) = (at(d), at(-d));
+        for r in 0..3 {
+            J[(r, c)] = estimator_core::wrap_angle(plus[r] - minus[r]) / (2.0 * h);
+        }
+    }
+    J
 }

@@ -13,12 +13,13 @@
 //! the 6×6 error covariance, with the true q from the `true_` Euler angles.
 #![allow(non_snake_case)]
 
-use estimator_core::nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
+use estimator_core::nalgebra::{SMatrix, UnitQuaternion, Vector3};
 use estimator_models::ahrs::{self, attitude};
 
 use crate::entry::explain_by_spec;
 use crate::registry::{
-    at_row, each_row, steps, vars, Estimate, Info, Log, Model, SensorInfo, Sim, SimOptions, Var,
+    at_row, each_row, euler_jacobian, steps, vars, ErrorFrame, Estimate, Info, Log, Model,
+    Progress, RunResult, SensorInfo, Sim, SimOptions, Var,
 };
 use crate::tuning::{typed_tuning, Tuning};
 use crate::CliError;
@@ -31,46 +32,31 @@ typed_tuning! {
     #[derive(Debug, Clone, PartialEq)]
     struct AhrsTuning {
         /// probability of the χ² gate on the magnetometer (1: no gating)
-        gate: f64 = "gate",
+        gate: f64 = "gate" => f.mag_gate.unwrap_or(1.0),
         /// initial σ of each attitude-error axis (rad)
-        attitude0: f64 = "sigma0.attitude",
+        attitude0: f64 = "sigma0.attitude" => f.initial_attitude_std,
         /// initial σ of each gyro-bias axis (rad/s); the bias starts at zero
-        bias0: f64 = "sigma0.bias",
+        bias0: f64 = "sigma0.bias" => f.initial_bias_std,
         /// gyro angle random walk N (rad/√s); one reading has σ = N/√dt
-        gyro: f64 = "q.gyro",
+        gyro: f64 = "q.gyro" => f.gyro_arw,
         /// gyro-bias random walk (rad/s/√s)
-        bias_walk: f64 = "random_walk.bias",
+        bias_walk: f64 = "random_walk.bias" => f.gyro_bias_rw,
         /// accelerometer σ per axis (m/s²), with any allowance for motion
-        accelerometer: f64 = "r.accelerometer",
+        accelerometer: f64 = "r.accelerometer" => f.accel_std,
         /// magnetometer σ per axis (µT)
-        magnetometer: f64 = "r.magnetometer",
+        magnetometer: f64 = "r.magnetometer" => f.mag_std,
         /// magnetic declination (rad, east positive) of the frame's north
-        declination: f64 = "params.declination",
+        declination: f64 = "params.declination" => sim.declination,
         /// gravity g (m/s²)
-        gravity: f64 = "params.gravity",
+        gravity: f64 = "params.gravity" => f.gravity,
         /// the Earth's magnetic field in the frame (ENU, µT), the magnetometer's
         /// reference
-        field: [f64; 3] = "params.field",
+        field: [f64; 3] = "params.field" => sim.field().into(),
     }
-}
-
-impl Default for AhrsTuning {
     /// The library's filter configuration for the simulator's sensors.
-    fn default() -> AhrsTuning {
+    defaults {
         let f = sim_config().filter_config();
         let sim = sim_config();
-        AhrsTuning {
-            gate: f.mag_gate.unwrap_or(1.0),
-            attitude0: f.initial_attitude_std,
-            bias0: f.initial_bias_std,
-            gyro: f.gyro_arw,
-            bias_walk: f.gyro_bias_rw,
-            accelerometer: f.accel_std,
-            magnetometer: f.mag_std,
-            declination: sim.declination,
-            gravity: f.gravity,
-            field: sim.field().into(),
-        }
     }
 }
 
@@ -156,12 +142,7 @@ impl Model for Ahrs {
         Ok(Sim { columns, rows: out })
     }
 
-    fn run(
-        &self,
-        log: &Log,
-        tuning: &Tuning,
-        progress: &mut dyn FnMut(usize),
-    ) -> Result<Vec<Estimate>, CliError> {
+    fn run(&self, log: &Log, tuning: &Tuning, progress: Progress<'_>) -> RunResult {
         let t = AhrsTuning::from_tuning(tuning)?;
         let cfg = ahrs::AhrsConfig {
             gyro_arw: t.gyro,
@@ -219,7 +200,7 @@ impl Model for Ahrs {
             let q = filter.attitude();
             let P = *filter.covariance();
             let euler = ahrs::euler_zyx(&q);
-            let J = euler_jacobian(&q);
+            let J = euler_jacobian(&q, ErrorFrame::Body, ahrs::euler_zyx);
             let th = attitude::State::Q;
             let Pe = J * P.fixed_view::<3, 3>(th, th) * J.transpose();
             let b = filter.gyro_bias();
@@ -250,21 +231,4 @@ impl Model for Ahrs {
         };
         each_row(log, &mut filter, progress, predict, fuse)
     }
-}
-
-/// ∂(roll, pitch, yaw)/∂δθ at q, for q ⊗ Exp(δθ), by central differences (angle differences
-/// wrapped).
-fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
-    let h = 1e-6;
-    let mut J = Matrix3::zeros();
-    for c in 0..3 {
-        let mut d = Vector3::zeros();
-        d[c] = h;
-        let plus = ahrs::euler_zyx(&(q * UnitQuaternion::from_scaled_axis(d)));
-        let minus = ahrs::euler_zyx(&(q * UnitQuaternion::from_scaled_axis(-d)));
-        for r in 0..3 {
-            J[(r, c)] = estimator_core::wrap_angle(plus[r] - minus[r]) / (2.0 * h);
-        }
-    }
-    J
 }

@@ -17,7 +17,8 @@ use estimator_models::strapdown::{self, error_state as es, ImuNoise, Nominal, Sw
 
 use crate::entry::explain_by_spec;
 use crate::registry::{
-    at_row, each_row, steps, vars, Estimate, Info, Log, Model, SensorInfo, Sim, SimOptions, Var,
+    at_row, each_row, euler_jacobian, steps, vars, ErrorFrame, Estimate, Info, Log, Model,
+    Progress, RunResult, SensorInfo, Sim, SimOptions, Var,
 };
 use crate::tuning::{typed_tuning, Key, Tuning};
 use crate::CliError;
@@ -102,27 +103,6 @@ pub(crate) fn euler(q: &UnitQuaternion<f64>) -> Vector3<f64> {
     Vector3::new(r, p, y)
 }
 
-fn wrap(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    a - tau * (a / tau).round()
-}
-
-/// ∂(roll, pitch, yaw)/∂δθ for q' = Exp(δθ) q, by central differences.
-fn euler_jacobian(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
-    let h = 1e-6;
-    let mut J = Matrix3::zeros();
-    for c in 0..3 {
-        let mut d = Vector3::zeros();
-        d[c] = h;
-        let plus = euler(&(UnitQuaternion::from_scaled_axis(d) * q));
-        let minus = euler(&(UnitQuaternion::from_scaled_axis(-d) * q));
-        for r in 0..3 {
-            J[(r, c)] = wrap(plus[r] - minus[r]) / (2.0 * h);
-        }
-    }
-    J
-}
-
 /// The σ of the log's values of an INS at attitude `q` whose error state (covariance `P`)
 /// starts with the strapdown 15: √diag(P), the attitude's as roll, pitch and yaw (J P_θθ Jᵀ,
 /// J = ∂(roll, pitch, yaw)/∂δθ).
@@ -131,7 +111,7 @@ pub(crate) fn ins_sigma<const N: usize>(
     q: &UnitQuaternion<f64>,
 ) -> Vec<f64> {
     const TH: usize = es::State::DTH;
-    let J = euler_jacobian(q);
+    let J = euler_jacobian(q, ErrorFrame::Navigation, euler);
     let Pe = J * P.fixed_view::<3, 3>(TH, TH) * J.transpose();
     (0..N)
         .map(|i| match i {
@@ -188,82 +168,55 @@ typed_tuning! {
     #[derive(Debug, Clone, PartialEq)]
     pub(crate) struct InsTuning {
         /// probability of the χ² gate on every GNSS update (1: no gating)
-        gate: f64 = "gate",
+        gate: f64 = "gate" => 0.9999,
         /// initial latitude (rad); the origin of n, e, d
-        lat: f64 = "x0.lat",
+        lat: f64 = "x0.lat" => cfg.start.x,
         /// initial longitude (rad)
-        lon: f64 = "x0.lon",
+        lon: f64 = "x0.lon" => cfg.start.y,
         /// initial ellipsoidal height (m)
-        h: f64 = "x0.h",
+        h: f64 = "x0.h" => cfg.start.z,
         /// initial north velocity (m/s)
-        vn: f64 = "x0.vn",
+        vn: f64 = "x0.vn" => 0.0,
         /// initial east velocity (m/s)
-        ve: f64 = "x0.ve",
+        ve: f64 = "x0.ve" => 0.0,
         /// initial down velocity (m/s)
-        vd: f64 = "x0.vd",
+        vd: f64 = "x0.vd" => 0.0,
         /// initial roll (rad)
-        roll: f64 = "x0.roll",
+        roll: f64 = "x0.roll" => cfg.attitude.x,
         /// initial pitch (rad)
-        pitch: f64 = "x0.pitch",
+        pitch: f64 = "x0.pitch" => cfg.attitude.y,
         /// initial yaw (rad)
-        yaw: f64 = "x0.yaw",
+        yaw: f64 = "x0.yaw" => cfg.attitude.z,
         /// initial position σ per axis (m)
-        sigma_position: f64 = "sigma0.position",
+        sigma_position: f64 = "sigma0.position" => 0.5,
         /// initial velocity σ per axis (m/s)
-        sigma_velocity: f64 = "sigma0.velocity",
+        sigma_velocity: f64 = "sigma0.velocity" => 0.05,
         /// initial roll and pitch σ (rad)
-        sigma_tilt: f64 = "sigma0.tilt",
+        sigma_tilt: f64 = "sigma0.tilt" => 0.005,
         /// initial heading σ (rad)
-        sigma_heading: f64 = "sigma0.heading",
+        sigma_heading: f64 = "sigma0.heading" => 0.01,
         /// initial accelerometer-bias σ (m/s²); the biases start at zero
-        sigma_accel_bias: f64 = "sigma0.accel_bias",
+        sigma_accel_bias: f64 = "sigma0.accel_bias" => n.accel_bias.sigma(),
         /// initial gyro-bias σ (rad/s)
-        sigma_gyro_bias: f64 = "sigma0.gyro_bias",
+        sigma_gyro_bias: f64 = "sigma0.gyro_bias" => n.gyro_bias.sigma(),
         /// accelerometer velocity random walk (m/s/√h)
-        vrw: f64 = "q.vrw",
+        vrw: f64 = "q.vrw" => 0.05,
         /// gyro angle random walk (deg/√h)
-        arw: f64 = "q.arw",
+        arw: f64 = "q.arw" => 0.1,
         /// accelerometer bias instability (µg), a Gauss–Markov process of time constant
         /// params.bias_tau
-        accel_bias_instability: f64 = "random_walk.accel_bias",
+        accel_bias_instability: f64 = "random_walk.accel_bias" => 100.0,
         /// gyro bias instability (deg/h), Gauss–Markov
-        gyro_bias_instability: f64 = "random_walk.gyro_bias",
+        gyro_bias_instability: f64 = "random_walk.gyro_bias" => 2.0,
         /// time constant of the Gauss–Markov biases (s)
-        bias_tau: f64 = "params.bias_tau",
+        bias_tau: f64 = "params.bias_tau" => 3600.0,
         /// the origin of n, e, d: latitude, longitude (rad), height (m)
-        origin: [f64; 3] = "params.origin",
+        origin: [f64; 3] = "params.origin" => cfg.start.into(),
     }
-}
-
-impl Default for InsTuning {
     /// The simulator's start and a tactical-grade IMU.
-    fn default() -> InsTuning {
+    defaults {
         let cfg = strapdown::SimConfig::default();
         let n = ImuNoise::tactical();
-        InsTuning {
-            gate: 0.9999,
-            lat: cfg.start.x,
-            lon: cfg.start.y,
-            h: cfg.start.z,
-            vn: 0.0,
-            ve: 0.0,
-            vd: 0.0,
-            roll: cfg.attitude.x,
-            pitch: cfg.attitude.y,
-            yaw: cfg.attitude.z,
-            sigma_position: 0.5,
-            sigma_velocity: 0.05,
-            sigma_tilt: 0.005,
-            sigma_heading: 0.01,
-            sigma_accel_bias: n.accel_bias.sigma(),
-            sigma_gyro_bias: n.gyro_bias.sigma(),
-            vrw: 0.05,
-            arw: 0.1,
-            accel_bias_instability: 100.0,
-            gyro_bias_instability: 2.0,
-            bias_tau: 3600.0,
-            origin: cfg.start.into(),
-        }
     }
 }
 
@@ -272,27 +225,18 @@ typed_tuning! {
     #[derive(Debug, Clone, PartialEq)]
     pub(crate) struct FixTuning {
         /// GNSS position σ north (m)
-        position_n: f64 = "r.position_n",
+        position_n: f64 = "r.position_n" => p.x,
         /// GNSS position σ east (m)
-        position_e: f64 = "r.position_e",
+        position_e: f64 = "r.position_e" => p.y,
         /// GNSS position σ down (m)
-        position_d: f64 = "r.position_d",
+        position_d: f64 = "r.position_d" => p.z,
         /// GNSS velocity σ per axis (m/s)
-        velocity: f64 = "r.velocity",
+        velocity: f64 = "r.velocity" => cfg.gnss_velocity_std,
     }
-}
-
-impl Default for FixTuning {
     /// The simulator's.
-    fn default() -> FixTuning {
+    defaults {
         let cfg = strapdown::SimConfig::default();
         let p = cfg.gnss_position_std;
-        FixTuning {
-            position_n: p.x,
-            position_e: p.y,
-            position_d: p.z,
-            velocity: cfg.gnss_velocity_std,
-        }
     }
 }
 
@@ -312,16 +256,10 @@ typed_tuning! {
     #[derive(Debug, Clone, PartialEq)]
     pub(crate) struct LeverTuning {
         /// lever arm from the IMU to the GNSS antenna, body frame (m)
-        lever: [f64; 3] = "params.lever",
+        lever: [f64; 3] = "params.lever" => strapdown::SimConfig::default().lever.into(),
     }
-}
-
-impl Default for LeverTuning {
     /// The simulator's.
-    fn default() -> LeverTuning {
-        LeverTuning {
-            lever: strapdown::SimConfig::default().lever.into(),
-        }
+    defaults {
     }
 }
 
@@ -340,12 +278,7 @@ impl Model for Strapdown {
         simulate(opts, false)
     }
 
-    fn run(
-        &self,
-        log: &Log,
-        tuning: &Tuning,
-        progress: &mut dyn FnMut(usize),
-    ) -> Result<Vec<Estimate>, CliError> {
+    fn run(&self, log: &Log, tuning: &Tuning, progress: Progress<'_>) -> RunResult {
         let t = InsTuning::from_tuning(tuning)?;
         let (o, x0, noise) = (origin(&t), start(&t), imu_noise(&t)?);
         let sigmas = initial_sigmas(&t);
@@ -446,13 +379,13 @@ pub(crate) fn fuse_fixes<F>(
 pub(crate) fn run_ins<F: InsFilter<N>, const N: usize>(
     name: &str,
     log: &Log,
-    progress: &mut dyn FnMut(usize),
+    progress: Progress<'_>,
     o: &Nominal,
     mut ins: F,
     mut fuse: impl FnMut(&mut F, usize) -> Result<Vec<Option<(f64, bool)>>, CliError>,
     error: impl Fn(&F, &Nominal, &[f64]) -> SVector<f64, N>,
     more: impl Fn(&F) -> Vec<f64>,
-) -> Result<Vec<Estimate>, CliError> {
+) -> RunResult {
     let at = |k: usize, e: estimator_core::Error| at_row(name, log, k, e);
     let predict = |ins: &mut F, k: usize, dt: f64, u: &[f64]| {
         ins.predict(

@@ -15,7 +15,7 @@ use estimator_models::lever_arm::{self, error_state as es};
 use estimator_models::strapdown::{self, Nominal, Switches};
 
 use crate::entry::explain_by_spec;
-use crate::registry::{at_row, Estimate, Info, Log, Model, Sim, SimOptions};
+use crate::registry::{at_row, Estimate, Info, Log, Model, Progress, RunResult, Sim, SimOptions};
 use crate::registry_ins::{
     fix_sensors, fuse_fixes, imu_inputs, imu_noise, initial_sigmas, ins_filter, ins_states,
     ins_tuning, origin, run_ins, start, FixTuning, InsTuning, LEVER,
@@ -31,30 +31,20 @@ typed_tuning! {
     #[derive(Debug, Clone, PartialEq)]
     struct LeverArmTuning {
         /// initial lever arm estimate from the IMU to the GNSS antenna, body axis x (m)
-        lx: f64 = "x0.lx",
+        lx: f64 = "x0.lx" => lever[0],
         /// initial lever arm estimate from the IMU to the GNSS antenna, body axis y (m)
-        ly: f64 = "x0.ly",
+        ly: f64 = "x0.ly" => lever[1],
         /// initial lever arm estimate from the IMU to the GNSS antenna, body axis z (m)
-        lz: f64 = "x0.lz",
+        lz: f64 = "x0.lz" => lever[2],
         /// initial σ of each lever arm component (m)
-        sigma: f64 = "sigma0.lever",
+        sigma: f64 = "sigma0.lever" => 0.3,
         /// random walk of each lever arm component (m/√s); the lever arm is constant, the
         /// walk only keeps the filter from locking on its first estimate
-        walk: f64 = "random_walk.lever",
+        walk: f64 = "random_walk.lever" => 1e-5,
     }
-}
-
-impl Default for LeverArmTuning {
     /// The simulator's lever arm, known to 0.3 m.
-    fn default() -> LeverArmTuning {
+    defaults {
         let lever = strapdown::SimConfig::default().lever;
-        LeverArmTuning {
-            lx: lever[0],
-            ly: lever[1],
-            lz: lever[2],
-            sigma: 0.3,
-            walk: 1e-5,
-        }
     }
 }
 
@@ -93,12 +83,7 @@ impl Model for LeverArm {
         crate::registry_ins::simulate(opts, true)
     }
 
-    fn run(
-        &self,
-        log: &Log,
-        tuning: &Tuning,
-        progress: &mut dyn FnMut(usize),
-    ) -> Result<Vec<Estimate>, CliError> {
+    fn run(&self, log: &Log, tuning: &Tuning, progress: Progress<'_>) -> RunResult {
         let t = InsTuning::from_tuning(tuning)?;
         let l = LeverArmTuning::from_tuning(tuning)?;
         let (o, x0, noise) = (origin(&t), start(&t), imu_noise(&t)?);

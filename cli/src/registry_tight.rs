@@ -28,7 +28,9 @@ use estimator_models::lever_arm::tight::{self, error_state as es, PseudorangeSim
 use estimator_models::strapdown::{self, Nominal, Switches};
 
 use crate::entry::explain_by_spec;
-use crate::registry::{at_row, vars, Estimate, Info, Log, Model, SensorInfo, Sim, SimOptions};
+use crate::registry::{
+    at_row, vars, Info, Log, Model, Progress, RunResult, SensorInfo, Sim, SimOptions,
+};
 use crate::registry_ins::{
     imu_inputs, imu_noise, initial_sigmas, ins_filter, ins_states, ins_tuning, origin, outcome,
     run_ins, sim_config, start, truth_row, InsTuning, LeverTuning, STATES,
@@ -44,29 +46,19 @@ typed_tuning! {
     #[derive(Debug, Clone, PartialEq)]
     struct ClockTuning {
         /// initial receiver clock bias c·δt (m)
-        b: f64 = "x0.clock_b",
+        b: f64 = "x0.clock_b" => sim.clock0.0,
         /// initial receiver clock drift c·δṫ (m/s)
-        d: f64 = "x0.clock_d",
+        d: f64 = "x0.clock_d" => sim.clock0.1,
         /// initial σ of the clock bias (m)
-        sigma_b: f64 = "sigma0.clock_b",
+        sigma_b: f64 = "sigma0.clock_b" => 30.0,
         /// initial σ of the clock drift (m/s)
-        sigma_d: f64 = "sigma0.clock_d",
+        sigma_d: f64 = "sigma0.clock_d" => 1.0,
         /// pseudorange σ (m); the clock's noise is the library's TCXO densities (fixed)
-        pseudorange: f64 = "r.pseudorange",
+        pseudorange: f64 = "r.pseudorange" => sim.sigma,
     }
-}
-
-impl Default for ClockTuning {
     /// The simulator's clock and pseudorange σ.
-    fn default() -> ClockTuning {
+    defaults {
         let sim = PseudorangeSim::default();
-        ClockTuning {
-            b: sim.clock0.0,
-            d: sim.clock0.1,
-            sigma_b: 30.0,
-            sigma_d: 1.0,
-            pseudorange: sim.sigma,
-        }
     }
 }
 
@@ -162,12 +154,7 @@ impl Model for Tight {
         Ok(Sim { columns, rows: out })
     }
 
-    fn run(
-        &self,
-        log: &Log,
-        tuning: &Tuning,
-        progress: &mut dyn FnMut(usize),
-    ) -> Result<Vec<Estimate>, CliError> {
+    fn run(&self, log: &Log, tuning: &Tuning, progress: Progress<'_>) -> RunResult {
         let t = InsTuning::from_tuning(tuning)?;
         let c = ClockTuning::from_tuning(tuning)?;
         let (o, x0, noise) = (origin(&t), start(&t), imu_noise(&t)?);

@@ -461,20 +461,51 @@ impl<const N: usize> TuningValue for [f64; N] {
 }
 
 /// A model's tuning as a struct whose every field is one key, declared once: its doc (the
-/// meaning and unit, printed by `--print-config`), its name and type, and its key
-/// `section.name` (or `gate`). The struct converts to its keys (`keys`, in the order declared,
-/// with the struct's values as defaults; several structs' keys make one model's tuning), to a
-/// [`Tuning`] (`to_tuning`) and back (`from_tuning`).
+/// meaning and unit, printed by `--print-config`), its name and type, its key `section.name`
+/// (or `gate`) and, after `=>`, its default. The `defaults` block runs before the defaults are
+/// evaluated (the configuration they are read from) and its doc is the `Default` impl's. The
+/// struct converts to its keys (`keys`, in the order declared, with the struct's values as
+/// defaults; several structs' keys make one model's tuning), to a [`Tuning`] (`to_tuning`) and
+/// back (`from_tuning`).
+///
+/// ```ignore
+/// typed_tuning! {
+///     /// The lever arm's keys.
+///     #[derive(Debug, Clone, PartialEq)]
+///     struct LeverArmTuning {
+///         /// initial σ of each lever arm component (m)
+///         sigma: f64 = "sigma0.lever" => 0.3,
+///         /// the lever arm (m)
+///         lever: [f64; 3] = "x0.lever" => sim.lever.into(),
+///     }
+///     /// The simulator's lever arm, known to 0.3 m.
+///     defaults {
+///         let sim = strapdown::SimConfig::default();
+///     }
+/// }
+/// ```
 macro_rules! typed_tuning {
     (
         $(#[$meta:meta])*
         $vis:vis struct $name:ident {
-            $( $(#[doc = $doc:literal])+ $field:ident: $ty:ty = $key:literal, )*
+            $( $(#[doc = $doc:literal])+ $field:ident: $ty:ty = $key:literal => $default:expr, )*
         }
+        $(#[doc = $ddoc:literal])*
+        defaults { $($pre:tt)* }
     ) => {
         $(#[$meta])*
         $vis struct $name {
             $( $(#[doc = $doc])+ pub $field: $ty, )*
+        }
+
+        impl Default for $name {
+            $(#[doc = $ddoc])*
+            fn default() -> $name {
+                $($pre)*
+                $name {
+                    $( $field: $default, )*
+                }
+            }
         }
 
         impl $name {

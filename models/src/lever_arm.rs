@@ -107,18 +107,21 @@ pub mod error_state {
     // ANCHOR_END: lever_arm_composed
 
     // ANCHOR: lever_arm_measurements
+    /// The strapdown model's antenna position and velocity, through a known lever arm.
+    #[helpers]
+    use crate::strapdown::error_state::{position as ins_position, velocity as ins_velocity};
+
     /// GNSS antenna position in NED about the nominal IMU position through the estimated lever
-    /// arm `lever` (l̂): z = δp + C_true (l̂ + δl). The innovation is z − Ĉ l̂.
+    /// arm `lever` (l̂): the strapdown model's z = δp + C_true l with l = l̂ + δl. The innovation
+    /// is z − Ĉ l̂.
     #[measurement(std = 0.5)]
     pub fn position(x: &State, c: &Matrix3<f64>, lever: &Vector3<f64>) -> Vector3<f64> {
-        let l = c * (lever + x.dl);
-        x.ins.dp + l + x.ins.dth.cross(&l)
+        ins_position(&x.ins, c, &(lever + x.dl))
     }
 
-    // ANCHOR_END: lever_arm_measurements
-    /// GNSS antenna velocity minus the nominal IMU velocity:
-    /// z = δv + C_true (ω_true × l) − ω_in × (C_true l) with l = l̂ + δl, ω_true = ŵ − δb_g
-    /// (`w` the bias-corrected gyro rate, `w_in` the nominal ω_in in NED).
+    /// GNSS antenna velocity minus the nominal IMU velocity through the estimated lever arm:
+    /// the strapdown model's z = δv + C_true (ω_true × l) − ω_in × (C_true l) with l = l̂ + δl,
+    /// ω_true = ŵ − δb_g (`w` the bias-corrected gyro rate, `w_in` the nominal ω_in in NED).
     #[measurement(std = 0.05)]
     pub fn velocity(
         x: &State,
@@ -127,12 +130,9 @@ pub mod error_state {
         w_in: &Vector3<f64>,
         lever: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let l = lever + x.dl;
-        let cl = c * l;
-        let cl_t = cl + x.ins.dth.cross(&cl);
-        let rot = c * (w - x.ins.dbg).cross(&l);
-        x.ins.dv + rot + x.ins.dth.cross(&rot) - w_in.cross(&cl_t)
+        ins_velocity(&x.ins, c, w, w_in, &(lever + x.dl))
     }
+    // ANCHOR_END: lever_arm_measurements
 }
 
 // The 18 states are the strapdown 15, in its order, then δl.

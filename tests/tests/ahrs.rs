@@ -525,7 +525,7 @@ fn a_magnet_brought_near_while_the_hand_moves_does_not_lock_the_filter_out() {
 /// over −5.7° to 4.4°); trusting the field less fixes trial 06 but loses 15 and 28. What does
 /// hold, and is asserted: the total below Mahony's and no more than 0.1° above Madgwick's; the
 /// error mostly heading; the inclination below both published inclination figures.
-/// `cli/tests/run.rs` (`ahrs_on_the_broad_trials_beats_madgwick_and_mahony`) checks all twelve
+/// `cli/tests/cli/run.rs` (`ahrs_on_the_broad_trials_beats_madgwick_and_mahony`) checks all twelve
 /// trials.
 #[test]
 fn broad_02_beats_mahony_and_trails_madgwick_in_heading_only() {

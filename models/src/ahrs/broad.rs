@@ -654,133 +654,6 @@ mod tests {
     use super::*;
     use crate::ahrs::{simulate, Disturbance, SimConfig};
 
-    /// [`filter`] as it was written before it ran on the run loop: its own loop over the rows.
-    fn filter_before_the_run_loop(
-        rows: &[Row],
-        cfg: AhrsConfig,
-        mut inspect: impl FnMut(&Row, &Ahrs),
-    ) -> estimator_core::Result<Filtered> {
-        let first = rows.first().ok_or(estimator_core::Error::InvalidArgument {
-            what: "trial",
-            reason: "has no rows",
-        })?;
-        let mut ahrs = Ahrs::from_first_sample(&first.acc, &first.mag, cfg)?;
-        let mut sums = [0.0f64; 3];
-        let mut samples = 0;
-        let mut mag_repeats = 0;
-        let mut score = |ahrs: &Ahrs, row: &Row| {
-            inspect(row, ahrs);
-            if let (true, Some(truth)) = (row.movement, row.truth) {
-                let e = errors(&ahrs.attitude(), &truth);
-                for (s, e) in sums.iter_mut().zip(e) {
-                    *s += e * e;
-                }
-                samples += 1;
-            }
-        };
-        score(&ahrs, first);
-        let mut steps: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
-        let mut duplicates = (0, None);
-        let mut run = (0usize, 0.0, 0.0);
-        let mut longest_run = (0usize, 0.0, 0.0);
-        for (k, w) in rows.windows(2).enumerate() {
-            let (prev, row) = (&w[0], &w[1]);
-            let dt = row.t - prev.t;
-            if dt > 0.0 {
-                ahrs.predict(&row.gyr, dt)?;
-            } else {
-                duplicates.0 += 1;
-                duplicates.1.get_or_insert((row.t, k + 1));
-            }
-            ahrs.update_accelerometer(&row.acc)?;
-            ahrs.update_rest(&row.gyr)?;
-            if row.mag != prev.mag {
-                let o = ahrs.update_magnetometer(&row.mag, row.t)?;
-                if o.accepted {
-                    run.0 = 0;
-                } else {
-                    if run.0 == 0 {
-                        run.1 = row.t;
-                    }
-                    run.0 += 1;
-                    run.2 = row.t;
-                    if run.2 - run.1 > longest_run.2 - longest_run.1 {
-                        longest_run = run;
-                    }
-                }
-            } else {
-                mag_repeats += 1;
-            }
-            score(&ahrs, row);
-        }
-        let rmse = (samples > 0).then(|| {
-            let rms = |s: f64| (s / samples as f64).sqrt().to_degrees();
-            Rmse {
-                total: rms(sums[0]),
-                heading: rms(sums[1]),
-                inclination: rms(sums[2]),
-                samples,
-            }
-        });
-        let stats = *ahrs.stats();
-        let mag_rejected = ahrs.gate_log().rejected() + stats.mag_disturbed;
-        let mut warnings = Vec::new();
-        if let (n, Some(first)) = duplicates {
-            warnings.push(Warning::DuplicateTimes { count: n, first });
-        }
-        let jumps: Vec<(f64, f64)> = {
-            steps.retain(|d| *d > 0.0);
-            steps.sort_by(f64::total_cmp);
-            let median = steps.get(steps.len() / 2).copied().unwrap_or(0.0);
-            rows.windows(2)
-                .filter(|w| median > 0.0 && w[1].t - w[0].t > 5.0 * median)
-                .map(|w| (w[1].t - w[0].t, w[0].t))
-                .collect()
-        };
-        if let Some(longest) = jumps.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0)) {
-            warnings.push(Warning::TimeJumps {
-                count: jumps.len(),
-                longest,
-            });
-        }
-        if longest_run.2 - longest_run.1 >= 1.0 {
-            warnings.push(Warning::MagRejectionRun {
-                readings: longest_run.0,
-                from: longest_run.1,
-                to: longest_run.2,
-            });
-        }
-        let fused_or_not = ahrs.gate_log().total() + stats.mag_disturbed;
-        if stats.mag_disturbed > 0 {
-            warnings.push(Warning::MagDisturbed {
-                count: stats.mag_disturbed,
-                fraction: stats.mag_disturbed as f64 / fused_or_not.max(1) as f64,
-            });
-        }
-        if let Some(first) = stats.first_reacquisition {
-            warnings.push(Warning::Reacquisitions {
-                count: stats.mag_reacquisitions,
-                first,
-            });
-        }
-        if stats.bias_clamps > 0 {
-            warnings.push(Warning::BiasClamped {
-                count: stats.bias_clamps,
-            });
-        }
-        Ok(Filtered {
-            rmse,
-            rows: rows.len(),
-            mag_accepted: ahrs.gate_log().accepted,
-            mag_rejected,
-            mag_disturbed: stats.mag_disturbed,
-            mag_repeats,
-            rest_updates: stats.rest_updates,
-            gyro_bias: ahrs.gyro_bias(),
-            warnings,
-        })
-    }
-
     /// A simulated trial with what the warnings are about: a repeated time, a gap, held
     /// magnetometer readings and a magnetic disturbance.
     fn trial() -> Vec<Row> {
@@ -816,49 +689,19 @@ mod tests {
         rows
     }
 
-    /// A run of the filter over rows, `inspect`ing each.
-    type Filter = fn(&[Row], AhrsConfig, &mut dyn FnMut(&Row, &Ahrs)) -> Filtered;
-
-    /// The same filter after every row (attitude, covariance, bias), the same counts, metric
-    /// and warnings as the loop before the run loop, bit for bit.
+    /// The filter sees every row once, in order; the counts and warnings name what the trial
+    /// holds: the repeated time at row 500 (two rows), one jump of 0.5 s, the held
+    /// magnetometer readings (every third) and the disturbance.
     #[test]
-    fn filter_on_the_run_loop_is_the_loop_it_replaces() {
+    fn the_warnings_name_what_the_trial_holds() {
         let rows = trial();
-        let cfg = AhrsConfig::default();
-        let seen = |f: Filter| {
-            let mut states = Vec::new();
-            let out = f(&rows, cfg, &mut |r, a| {
-                states.push((r.t, a.attitude(), a.gyro_bias(), *a.covariance()))
-            });
-            (out, states)
-        };
-        let (new, new_states) = seen(|r, c, i| filter(r, c, i).unwrap());
-        let (old, old_states) = seen(|r, c, i| filter_before_the_run_loop(r, c, i).unwrap());
-        assert_eq!(new_states.len(), rows.len());
-        assert_eq!(new_states, old_states);
-        assert_eq!(new.rmse, old.rmse);
-        assert!(new.rmse.is_some_and(|r| r.samples < rows.len()));
-        assert_eq!(
-            (
-                new.rows,
-                new.mag_accepted,
-                new.mag_rejected,
-                new.mag_disturbed
-            ),
-            (
-                old.rows,
-                old.mag_accepted,
-                old.mag_rejected,
-                old.mag_disturbed
-            )
-        );
-        assert_eq!(
-            (new.mag_repeats, new.rest_updates, new.gyro_bias),
-            (old.mag_repeats, old.rest_updates, old.gyro_bias)
-        );
-        assert_eq!(new.warnings, old.warnings);
+        let mut seen = Vec::new();
+        let out = filter(&rows, AhrsConfig::default(), |r, _| seen.push(r.t)).unwrap();
+        assert_eq!(seen, rows.iter().map(|r| r.t).collect::<Vec<_>>());
+        assert_eq!(out.rows, rows.len());
+        assert!(out.rmse.is_some_and(|r| r.samples < rows.len()));
         assert!(matches!(
-            new.warnings[..2],
+            out.warnings[..2],
             [
                 Warning::DuplicateTimes {
                     count: 2,
@@ -867,14 +710,15 @@ mod tests {
                 Warning::TimeJumps { count: 1, .. }
             ]
         ));
-        assert!(new.mag_disturbed > 0, "{:?}", new.warnings);
+        let held = (1..rows.len()).step_by(3).count();
+        assert_eq!(out.mag_repeats, held);
+        assert!(out.mag_disturbed > 0, "{:?}", out.warnings);
     }
 
-    /// An empty trial cannot start, as before.
+    /// An empty trial cannot start.
     #[test]
     fn an_empty_trial_is_an_error() {
         let e = filter(&[], AhrsConfig::default(), |_, _| {}).unwrap_err();
-        let before = filter_before_the_run_loop(&[], AhrsConfig::default(), |_, _| {});
-        assert_eq!(e.to_string(), before.unwrap_err().to_string());
+        assert!(e.to_string().contains("has no rows"), "{e}");
     }
 }

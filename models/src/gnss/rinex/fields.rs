@@ -167,19 +167,37 @@ pub(super) fn full_year(yy: i64) -> i64 {
     }
 }
 
-/// The GPS time of calendar fields read from line `i`, or an error at `column`.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn calendar(
-    src: &Source,
-    i: usize,
-    column: usize,
-    year: i64,
-    month: i64,
-    day: i64,
-    hour: i64,
-    minute: i64,
-    second: f64,
-) -> Result<GpsTime> {
+/// Where a record writes its time: the year at byte `year` (two digits in RINEX 2, else four)
+/// over `year_width` bytes, then month, day, hour and minute as I3 each, then the second over
+/// `second_width` bytes (an I3 integer where `integer_second`); a date that is no GPS time is
+/// an error at byte `column`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TimeFields {
+    pub(super) year: usize,
+    pub(super) year_width: usize,
+    pub(super) two_digit_year: bool,
+    pub(super) second_width: usize,
+    pub(super) integer_second: bool,
+    pub(super) column: usize,
+}
+
+/// The GPS time written on line `i` as `f` says, each field checked for its range.
+pub(super) fn time_fields(src: &Source, i: usize, line: &str, f: TimeFields) -> Result<GpsTime> {
+    let year = if f.two_digit_year {
+        full_year(int_in(src, i, line, f.year, f.year_width, "year", 0, 99)?)
+    } else {
+        int_in(src, i, line, f.year, f.year_width, "year", 1980, 9999)?
+    };
+    let at = |k: usize| f.year + f.year_width + 3 * k;
+    let month = int_in(src, i, line, at(0), 3, "month", 1, 12)?;
+    let day = int_in(src, i, line, at(1), 3, "day", 1, 31)?;
+    let hour = int_in(src, i, line, at(2), 3, "hour", 0, 23)?;
+    let minute = int_in(src, i, line, at(3), 3, "minute", 0, 59)?;
+    let second = if f.integer_second {
+        int_in(src, i, line, at(4), f.second_width, "second", 0, 60)? as f64
+    } else {
+        float_req(src, i, line, at(4), f.second_width, "second")?
+    };
     let t = match (
         i32::try_from(year),
         u32::try_from(month),
@@ -193,7 +211,7 @@ pub(super) fn calendar(
     t.ok_or_else(|| {
         src.err(
             i,
-            Some(column),
+            Some(f.column),
             format!(
                 "{year:04}-{month:02}-{day:02} {hour:02}:{minute:02}:{second} is not a valid GPS date and time"
             ),

@@ -4,13 +4,24 @@
 use std::path::Path;
 
 use super::fields::{
-    calendar, col, float, float_req, full_year, int, int_in, label, read_bytes, sat_at,
-    version_line, Result, Source,
+    col, float, float_req, int, int_in, label, read_bytes, sat_at, time_fields, version_line,
+    Result, Source, TimeFields,
 };
 use super::types::{NavFile, NavHeader, RinexError, SatId, System};
 use crate::gnss::compressed;
 use crate::gnss::ephemeris::GpsEphemeris;
 use crate::gnss::time::{GpsTime, SECONDS_PER_WEEK};
+
+/// The time of a RINEX 3/4 navigation record or message: `yyyy mm dd hh mm ss` (4X, I4 or a
+/// 5-byte field after the satellite, then 5(1X, I2.2)).
+const V3_RECORD_TIME: TimeFields = TimeFields {
+    year: 4,
+    year_width: 4,
+    two_digit_year: false,
+    second_width: 3,
+    integer_second: true,
+    column: 4,
+};
 
 /// Parses a RINEX 2.xx GPS or 3.xx navigation file from its text; `file` names it in errors.
 ///
@@ -244,14 +255,7 @@ fn nav_records_v4(
                 expect(3)?;
                 let (a, b) = (i + 1, i + 2);
                 // The transmission time (4X, I4, 5(1X, I2.2)) is checked, not kept.
-                let first = record[0];
-                let year = int_in(src, a, first, 4, 4, "year", 1980, 9999)?;
-                let month = int_in(src, a, first, 8, 3, "month", 1, 12)?;
-                let day = int_in(src, a, first, 11, 3, "day", 1, 31)?;
-                let hour = int_in(src, a, first, 14, 3, "hour", 0, 23)?;
-                let minute = int_in(src, a, first, 17, 3, "minute", 0, 59)?;
-                let second = int_in(src, a, first, 20, 3, "second", 0, 60)?;
-                calendar(src, a, 4, year, month, day, hour, minute, second as f64)?;
+                time_fields(src, a, record[0], V3_RECORD_TIME)?;
                 let at = |k: usize| 4 + 19 * k;
                 let mut alpha = [0.0; 4];
                 let mut beta = [0.0; 4];
@@ -289,13 +293,19 @@ fn gps_record(src: &Source, i: usize, record: &[&str], v2: bool) -> Result<GpsEp
     let first = record[0];
     let (sat, toc, values_at) = if v2 {
         let prn = int_in(src, i, first, 0, 2, "satellite number", 1, 99)? as u8;
-        let yy = int_in(src, i, first, 2, 3, "year", 0, 99)?;
-        let month = int_in(src, i, first, 5, 3, "month", 1, 12)?;
-        let day = int_in(src, i, first, 8, 3, "day", 1, 31)?;
-        let hour = int_in(src, i, first, 11, 3, "hour", 0, 23)?;
-        let minute = int_in(src, i, first, 14, 3, "minute", 0, 59)?;
-        let second = float_req(src, i, first, 17, 5, "second")?;
-        let toc = calendar(src, i, 3, full_year(yy), month, day, hour, minute, second)?;
+        let toc = time_fields(
+            src,
+            i,
+            first,
+            TimeFields {
+                year: 2,
+                year_width: 3,
+                two_digit_year: true,
+                second_width: 5,
+                integer_second: false,
+                column: 3,
+            },
+        )?;
         let sat = SatId {
             system: System::Gps,
             prn,
@@ -303,13 +313,16 @@ fn gps_record(src: &Source, i: usize, record: &[&str], v2: bool) -> Result<GpsEp
         (sat, toc, 3)
     } else {
         let sat = sat_at(src, i, first, 0)?;
-        let year = int_in(src, i, first, 3, 5, "year", 1980, 9999)?;
-        let month = int_in(src, i, first, 8, 3, "month", 1, 12)?;
-        let day = int_in(src, i, first, 11, 3, "day", 1, 31)?;
-        let hour = int_in(src, i, first, 14, 3, "hour", 0, 23)?;
-        let minute = int_in(src, i, first, 17, 3, "minute", 0, 59)?;
-        let second = int_in(src, i, first, 20, 3, "second", 0, 60)?;
-        let toc = calendar(src, i, 4, year, month, day, hour, minute, second as f64)?;
+        let toc = time_fields(
+            src,
+            i,
+            first,
+            TimeFields {
+                year: 3,
+                year_width: 5,
+                ..V3_RECORD_TIME
+            },
+        )?;
         (sat, toc, 4)
     };
     // Field (line, slot) of the record: line 0 holds af0..af2 in slots 1..3.

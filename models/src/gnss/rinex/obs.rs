@@ -6,8 +6,8 @@ use std::path::Path;
 use nalgebra::Vector3;
 
 use super::fields::{
-    calendar, col, float, float_req, full_year, int, int_in, label, read_bytes, sat_at,
-    version_line, Result, Source,
+    col, float, float_req, int, int_in, label, read_bytes, sat_at, time_fields, version_line,
+    Result, Source, TimeFields,
 };
 use super::types::{ObsEpoch, ObsFile, ObsHeader, ObsValue, RinexError, SatObservation, System};
 use crate::gnss::compressed;
@@ -395,22 +395,18 @@ fn epoch_line_v2(src: &Source, i: usize, line: &str) -> Result<EpochHead> {
     let time = if (2..=5).contains(&flag) && time_blank {
         None
     } else {
-        let yy = int_in(src, i, line, 0, 3, "year", 0, 99)?;
-        let month = int_in(src, i, line, 3, 3, "month", 1, 12)?;
-        let day = int_in(src, i, line, 6, 3, "day", 1, 31)?;
-        let hour = int_in(src, i, line, 9, 3, "hour", 0, 23)?;
-        let minute = int_in(src, i, line, 12, 3, "minute", 0, 59)?;
-        let second = float_req(src, i, line, 15, 11, "second")?;
-        Some(calendar(
+        Some(time_fields(
             src,
             i,
-            1,
-            full_year(yy),
-            month,
-            day,
-            hour,
-            minute,
-            second,
+            line,
+            TimeFields {
+                year: 0,
+                year_width: 3,
+                two_digit_year: true,
+                second_width: 11,
+                integer_second: false,
+                column: 1,
+            },
         )?)
     };
     let clock = float(src, i, line, 68, 12, "receiver clock offset")?;
@@ -432,13 +428,19 @@ fn epoch_line_v3(src: &Source, i: usize, line: &str) -> Result<EpochHead> {
     let time = if (2..=5).contains(&flag) && time_blank {
         None
     } else {
-        let year = int_in(src, i, line, 2, 4, "year", 1980, 9999)?;
-        let month = int_in(src, i, line, 6, 3, "month", 1, 12)?;
-        let day = int_in(src, i, line, 9, 3, "day", 1, 31)?;
-        let hour = int_in(src, i, line, 12, 3, "hour", 0, 23)?;
-        let minute = int_in(src, i, line, 15, 3, "minute", 0, 59)?;
-        let second = float_req(src, i, line, 18, 11, "second")?;
-        Some(calendar(src, i, 2, year, month, day, hour, minute, second)?)
+        Some(time_fields(
+            src,
+            i,
+            line,
+            TimeFields {
+                year: 2,
+                year_width: 4,
+                two_digit_year: false,
+                second_width: 11,
+                integer_second: false,
+                column: 2,
+            },
+        )?)
     };
     let clock = float(src, i, line, 41, 15, "receiver clock offset")?;
     Ok(EpochHead {

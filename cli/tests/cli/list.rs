@@ -1,13 +1,6 @@
 //! `estimator list`, end to end.
 
-use std::process::Command;
-
-fn estimator(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_estimator"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use crate::common::estimator;
 
 fn models() -> Vec<serde_json::Value> {
     let out = estimator(&["list", "--json"]);

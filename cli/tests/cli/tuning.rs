@@ -2,26 +2,7 @@
 //! name inside a section) and a value of the wrong type are errors naming the key, its
 //! file:line and column and the valid names; `--print-config` read back is the same run.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn estimator(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_estimator"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = estimator(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{args:?}: {err}");
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use crate::common::{estimator, ok, s};
 
 /// The error of `run crane` over a short log with `toml` as its `--config` (exit 1).
 fn config_error(toml: &str) -> (String, String) {

@@ -1,15 +1,7 @@
 //! Bad input never crashes and never loses data silently: each case is an error naming the
 //! file, line and column (exit 1), or bad usage (exit 2); `--skip-bad-rows` skips and counts.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn estimator(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_estimator"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use crate::common::{estimator, s};
 
 /// Runs and expects exit `code`; returns standard error.
 fn fails(args: &[&str], code: i32) -> String {
@@ -18,10 +10,6 @@ fn fails(args: &[&str], code: i32) -> String {
     assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
     assert!(err.starts_with("error: "), "{err}");
     err
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 const GOOD: &str = "t,f,range\n0,0.1,5.0\n0.01,0.1,\n0.02,0.1,\n0.1,0.1,5.02\n";
@@ -35,6 +23,13 @@ fn run_crane(text: &str, extra: &[&str], code: i32) -> (String, String) {
     args.extend(extra);
     let err = fails(&args, code);
     (err, s(&path).to_string())
+}
+
+/// Runs the crane over `text`, which must fail with exit 1 and an error at `at` of the log
+/// (`line:column: message`, or `line: message`).
+fn crane_fails_at(text: &str, at: &str) {
+    let (err, file) = run_crane(text, &[], 1);
+    assert!(err.starts_with(&format!("error: {file}:{at}")), "{err}");
 }
 
 #[test]
@@ -61,64 +56,47 @@ fn a_non_numeric_cell_names_line_and_column() {
 
 #[test]
 fn a_nan_or_an_infinity_names_line_and_column() {
-    let (err, file) = run_crane(&GOOD.replace("5.02", "NaN"), &[], 1);
-    assert!(
-        err.starts_with(&format!("error: {file}:5:3: column `range`")),
-        "{err}"
-    );
-    let (err, file) = run_crane(&GOOD.replace("0.01,0.1,", "0.01,inf,"), &[], 1);
-    assert!(err.starts_with(&format!("error: {file}:3:2:")), "{err}");
+    crane_fails_at(&GOOD.replace("5.02", "NaN"), "5:3: column `range`");
+    crane_fails_at(&GOOD.replace("0.01,0.1,", "0.01,inf,"), "3:2:");
 }
 
 #[test]
 fn a_malformed_row_names_its_line() {
-    let (err, file) = run_crane(&GOOD.replace("0.01,0.1,", "0.01,0.1,,7"), &[], 1);
-    assert!(
-        err.starts_with(&format!("error: {file}:3: 4 cells where the header has 3")),
-        "{err}"
+    crane_fails_at(
+        &GOOD.replace("0.01,0.1,", "0.01,0.1,,7"),
+        "3: 4 cells where the header has 3",
     );
-    let (err, file) = run_crane(&GOOD.replace("0.02,0.1,", "0.02"), &[], 1);
-    assert!(
-        err.starts_with(&format!("error: {file}:4: 1 cells")),
-        "{err}"
-    );
+    crane_fails_at(&GOOD.replace("0.02,0.1,", "0.02"), "4: 1 cells");
 }
 
 #[test]
 fn a_missing_column_is_named() {
-    let (err, file) = run_crane("t,f\n0,0.1\n", &[], 1);
-    assert!(
-        err.starts_with(&format!("error: {file}:1: missing column `range`")),
-        "{err}"
-    );
+    crane_fails_at("t,f\n0,0.1\n", "1: missing column `range`");
     let (err, _) = run_crane("f,range,t\n0.1,5,0\n", &[], 1);
     assert!(err.contains(":1:1: the first column must be `t`"), "{err}");
 }
 
 #[test]
 fn an_unknown_column_is_named() {
-    let (err, file) = run_crane("t,f,range,rnage\n0,0.1,5,5\n", &[], 1);
-    assert!(
-        err.starts_with(&format!("error: {file}:1:4: unknown column `rnage`")),
-        "{err}"
+    crane_fails_at(
+        "t,f,range,rnage\n0,0.1,5,5\n",
+        "1:4: unknown column `rnage`",
     );
 }
 
 #[test]
 fn time_going_backwards_names_line_and_column() {
-    let (err, file) = run_crane(&GOOD.replace("0.02,0.1,", "0.005,0.1,"), &[], 1);
-    assert!(
-        err.starts_with(&format!("error: {file}:4:1: time goes backwards")),
-        "{err}"
+    crane_fails_at(
+        &GOOD.replace("0.02,0.1,", "0.005,0.1,"),
+        "4:1: time goes backwards",
     );
 }
 
 #[test]
 fn an_input_without_a_first_reading_is_an_error() {
-    let (err, file) = run_crane("t,f,range\n0,,5\n0.1,0.1,5\n", &[], 1);
-    assert!(
-        err.starts_with(&format!("error: {file}:2:2: input `f` has no reading yet")),
-        "{err}"
+    crane_fails_at(
+        "t,f,range\n0,,5\n0.1,0.1,5\n",
+        "2:2: input `f` has no reading yet",
     );
 }
 

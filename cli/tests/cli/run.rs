@@ -1,47 +1,11 @@
 //! `estimator run`, end to end: `simulate | run` consistency over seeds, the round trip of the
 //! output, tuning from files and flags, gating, the plot.
 
+use crate::common::{estimator, ok, read_csv as read, s};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use estimator_core::chi2;
 use estimator_core::consistency::mean_bounds;
-
-fn estimator(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_estimator"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = estimator(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// A CSV file as (header, rows of optional numbers).
-fn read(path: &Path) -> (Vec<String>, Vec<Vec<Option<f64>>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| {
-            l.split(',')
-                .map(|c| (!c.is_empty()).then(|| c.parse::<f64>().unwrap()))
-                .collect()
-        })
-        .collect();
-    (header, rows)
-}
 
 fn col(header: &[String], name: &str) -> usize {
     header
@@ -394,9 +358,7 @@ fn the_gate_rejects_exactly_above_the_chi2_quantile() {
 
 #[test]
 fn tuning_comes_from_the_printed_defaults_a_file_and_flags() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("d.csv");
-    ok(&["simulate", "crane", "--duration", "10", "-o", s(&data)]);
+    let (dir, data) = simulated("crane", "10");
     let defaults = ok(&["run", "crane", "--print-config"]);
     assert!(
         defaults.contains("[r]\n# measurement σ of range (m)\nrange = 0.05\n"),
@@ -434,12 +396,18 @@ fn tuning_comes_from_the_printed_defaults_a_file_and_flags() {
     );
 }
 
-#[test]
-fn plot_writes_an_svg() {
+/// A log of `model` simulated for `duration` s, `d.csv` in a new temporary folder.
+fn simulated(model: &str, duration: &str) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("d.csv");
+    ok(&["simulate", model, "--duration", duration, "-o", s(&data)]);
+    (dir, data)
+}
+
+#[test]
+fn plot_writes_an_svg() {
+    let (dir, data) = simulated("crane", "5");
     let svg = dir.path().join("p.svg");
-    ok(&["simulate", "crane", "--duration", "5", "-o", s(&data)]);
     ok(&["run", "crane", "-i", s(&data), "--plot", s(&svg)]);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.contains("<svg"));
@@ -451,9 +419,7 @@ fn plot_writes_an_svg() {
 
 #[test]
 fn estimates_to_standard_output_keep_the_summary_off_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("d.csv");
-    ok(&["simulate", "crane", "--duration", "2", "-o", s(&data)]);
+    let (_dir, data) = simulated("crane", "2");
     let out = estimator(&["run", "crane", "-i", s(&data), "-o", "-"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
@@ -468,10 +434,8 @@ fn estimates_to_standard_output_keep_the_summary_off_it() {
 /// Off a terminal (here, a pipe) there is no progress bar: standard error stays empty.
 #[test]
 fn no_progress_bar_off_a_terminal() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("d.csv");
+    let (dir, data) = simulated("car-gyro", "30");
     let out = dir.path().join("o.csv");
-    ok(&["simulate", "car-gyro", "--duration", "30", "-o", s(&data)]);
     let o = estimator(&["run", "car-gyro", "-i", s(&data), "-o", s(&out)]);
     assert!(o.status.success());
     assert!(

@@ -1,28 +1,18 @@
 //! `estimator simulate`, end to end.
 
-use std::process::Command;
+use crate::common::{estimator, parse_csv};
 
+/// `estimator simulate ARGS`, which must succeed: the CSV's header and rows, and its bytes.
 fn simulate(args: &[&str]) -> (Vec<String>, Vec<Vec<Option<f64>>>, Vec<u8>) {
-    let out = Command::new(env!("CARGO_BIN_EXE_estimator"))
-        .arg("simulate")
-        .args(args)
-        .output()
-        .expect("the binary runs");
+    let mut all = vec!["simulate"];
+    all.extend_from_slice(args);
+    let out = estimator(&all);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let text = String::from_utf8(out.stdout.clone()).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| {
-            l.split(',')
-                .map(|c| (!c.is_empty()).then(|| c.parse::<f64>().unwrap()))
-                .collect()
-        })
-        .collect();
+    let (header, rows) = parse_csv(std::str::from_utf8(&out.stdout).unwrap());
     (header, rows, out.stdout)
 }
 

@@ -5,9 +5,9 @@
 //! RINEX 4 renderings of the same data (bit-identical figures in `--json`), the direction of
 //! each flag's effect, the JSON against the text report, and errors located in compressed files.
 
+use crate::common::command as estimator;
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 
 /// The README's reference position (RTK-fixed against GSI 3040), ECEF (m).
@@ -25,10 +25,6 @@ fn obs() -> PathBuf {
 
 fn nav() -> PathBuf {
     data().join("07590920.05n")
-}
-
-fn estimator() -> Command {
-    Command::cargo_bin("estimator").expect("the binary is built")
 }
 
 /// `estimator gnss OBS NAV` exits 1; its standard error.

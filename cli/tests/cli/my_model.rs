@@ -2,7 +2,7 @@
 //! `list`, `explain`, `simulate` and `run` work on a model the program does not ship, and a
 //! misspelt tuning key is a usage error.
 
-#[path = "../examples/my_model.rs"]
+#[path = "../../examples/my_model.rs"]
 #[allow(dead_code)]
 mod my_model;
 
@@ -44,21 +44,16 @@ fn the_users_model_simulates_and_runs_to_the_truth() {
         cli(&["simulate", "cart", "--duration", "30", "-o", &s(&data)]),
         ExitCode::SUCCESS
     );
+    // `run cart` over the simulated log into `out`, with `more` arguments.
+    let run = |out: &std::path::Path, more: &[&str]| {
+        let (data, out) = (s(&data), s(out));
+        let mut args = vec!["run", "cart", "-i", &data, "-o", &out];
+        args.extend_from_slice(more);
+        cli(&args)
+    };
     let (header, _) = read(&data);
     assert_eq!(header, ["t", "range", "true_p", "true_v"]);
-    assert_eq!(
-        cli(&[
-            "run",
-            "cart",
-            "-i",
-            &s(&data),
-            "-o",
-            &s(&out),
-            "--plot",
-            &s(&svg)
-        ]),
-        ExitCode::SUCCESS
-    );
+    assert_eq!(run(&out, &["--plot", &s(&svg)]), ExitCode::SUCCESS);
     let (header, rows) = read(&out);
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     let last = rows.last().unwrap();
@@ -74,19 +69,7 @@ fn the_users_model_simulates_and_runs_to_the_truth() {
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
     // The wall is a tuning key: moved by 1 m, the position estimate moves with it.
     let moved = dir.path().join("moved.csv");
-    assert_eq!(
-        cli(&[
-            "run",
-            "cart",
-            "-i",
-            &s(&data),
-            "-o",
-            &s(&moved),
-            "--set",
-            "params.wall=51"
-        ]),
-        ExitCode::SUCCESS
-    );
+    assert_eq!(run(&moved, &["--set", "params.wall=51"]), ExitCode::SUCCESS);
     let (_, rows) = read(&moved);
     let p: f64 = rows.last().unwrap()[col("p")].parse().unwrap();
     assert!((p - num("p") - 1.0).abs() < 0.05, "{p} vs {}", num("p"));

@@ -1,11 +1,7 @@
 //! Every documented random-walk key of `gnss-pv` is read: each component of `random_walk.p`
 //! and `random_walk.v` changes the estimates (once only `v[0]`, `b` and `d` were).
 
-use assert_cmd::Command;
-
-fn estimator() -> Command {
-    Command::cargo_bin("estimator").unwrap()
-}
+use crate::common::command as estimator;
 
 #[test]
 fn every_random_walk_component_changes_the_result() {

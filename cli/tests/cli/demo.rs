@@ -3,16 +3,11 @@
 //! fusion stays far closer to the truth than dead reckoning, inside its own 3σ, and outside it
 //! GNSS alone is as good as the receiver's noise.
 
-mod common;
+use crate::common::command as estimator;
 
-use assert_cmd::Command;
-use common::row;
+use crate::common::row;
 use estimator_models::strapdown::SimConfig;
 use predicates::prelude::*;
-
-fn estimator() -> Command {
-    Command::cargo_bin("estimator").expect("the binary is built")
-}
 
 /// The figures of one run: rows of (outside RMS, max, inside RMS, max, end error, end 3σ).
 struct Figures {

@@ -4,17 +4,15 @@
 //! temporary directory with relative paths (so no temporary path reaches the page) and seeded
 //! (so the page is the same on every run). Each output is compared with its committed copy in
 //! `book/src/generated/cli-*` and fails the test when stale; regenerate with
-//! `ESTIMATOR_BLESS=1 cargo test -p estimator-cli --test book`. The key figures the chapter's
+//! `ESTIMATOR_BLESS=1 cargo test -p estimator-cli --test cli book::`. The key figures the chapter's
 //! prose relies on are asserted as well: the tunnel's fusion far below dead reckoning, the NIS
 //! and NEES of a well- and a badly-tuned run, the gate's rejections, `explain --at` against
 //! the closed form of the crane's step, the exit codes.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 
+use crate::common::row;
 use assert_cmd::Command;
-use common::row;
 use estimator_book::generated::check_or_bless;
 
 /// One run of the program: what it printed and how it ended.

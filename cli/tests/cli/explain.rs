@@ -1,17 +1,10 @@
 //! `estimator explain`, end to end: the listing, LaTeX, JSON, and `--at` checked against
 //! central finite differences of the values it prints at nearby points.
 
-use std::process::Command;
+use crate::common::estimator;
 
 use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
-
-fn estimator(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_estimator"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
 
 fn stdout_json(args: &[&str]) -> Value {
     let out = estimator(args);

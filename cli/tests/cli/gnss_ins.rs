@@ -8,9 +8,9 @@
 //! The drive-0708 log is read from `../shared/data/ins/drive-0708/` (skipped with a notice
 //! when absent).
 
+use crate::common::command as estimator;
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
 use serde_json::Value;
 
 fn root() -> PathBuf {
@@ -29,10 +29,6 @@ fn drive() -> Option<(PathBuf, PathBuf)> {
         );
         None
     }
-}
-
-fn estimator() -> Command {
-    Command::cargo_bin("estimator").expect("the binary is built")
 }
 
 /// Runs `gnss-ins --json` and parses its output.

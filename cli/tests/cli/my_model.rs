@@ -4,14 +4,14 @@
 
 #[path = "../../examples/my_model.rs"]
 #[allow(dead_code)]
-mod my_model;
+mod example;
 
 use std::process::ExitCode;
 
 fn cli(args: &[&str]) -> ExitCode {
     let mut all = vec!["my_model"];
     all.extend_from_slice(args);
-    estimator_cli::run_with(&my_model::models(), all)
+    estimator_cli::run_with(&example::models(), all)
 }
 
 fn read(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {

@@ -34,6 +34,13 @@ use crate::CliError;
 /// entry!(my_model, name = "cart", x0 = [0.0, 1.0], sigma0 = [5.0, 1.0], simulate = my_sim)
 /// entry!(my_model, sensor = SensorSpec::new("range").columns(&["r"], &["m"]))
 /// ```
+///
+/// A model whose state holds a rotation (here the AHRS's attitude) is refused when the program
+/// is built, with a message naming the module's typed `Filter` to use instead:
+///
+/// ```compile_fail
+/// let _ = estimator_cli::entry!(estimator_models::ahrs::attitude);
+/// ```
 #[macro_export]
 macro_rules! entry {
     ($($m:ident)::+ $(, $key:ident = $value:expr)* $(,)?) => {
@@ -193,7 +200,18 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU>
     /// module, every measurement with its output names as columns, x₀ = 0, σ₀ = 1, the
     /// declared Q and R (σ = 1 where the model declares none), every parameter a tuning key of
     /// zeros, no simulator.
+    ///
+    /// A model whose state holds rotations is refused when the program is built: its error
+    /// state is filtered about a nominal state by its typed `Filter`, which this entry does not
+    /// run (the ready-made AHRS has an entry of its own).
     pub fn of(spec: S) -> Self {
+        const {
+            assert!(
+                !S::ERROR_STATE,
+                "entry!: this model's state holds a rotation; the command-line program's generic \
+                 entry runs models with vector states (filter it with the module's typed `Filter`)"
+            )
+        };
         let _ = spec;
         let sensors = sensors_of::<S, NX, NU>(None)
             .into_iter()

@@ -135,6 +135,13 @@ impl Default for IteratedOptions {
 
 /// The outcome of [`Ekf::update_iterated`] (the [`UpdateReport`](crate::ekf::UpdateReport) of
 /// [`Ekf::fuse`] holds the same).
+///
+/// Deprecated with [`Ekf::update_iterated`]: [`Ekf::fuse`] returns an
+/// [`UpdateReport`](crate::ekf::UpdateReport), with the same four fields.
+#[deprecated(
+    since = "0.1.0",
+    note = "the result of the deprecated `Ekf::update_iterated`; `Ekf::fuse` returns an `UpdateReport` with `innovation`, `iterations`, `converged` and `last_step`"
+)]
 #[derive(Debug, Clone, PartialEq)]
 pub struct IteratedUpdate<const NZ: usize> {
     /// The innovation at the prior, as [`Ekf::update`] returns it: nu = z − h(x⁻),
@@ -150,6 +157,7 @@ pub struct IteratedUpdate<const NZ: usize> {
     pub last_step: f64,
 }
 
+#[allow(deprecated)]
 impl<const NX: usize, O: Observer<NX>> Ekf<NX, O> {
     /// Fuses the measurement z with noise covariance R by the iterated EKF update (see the
     /// [module documentation](crate::iterated)).

@@ -201,7 +201,9 @@ pub use eskf::{Eskf, Inject};
 pub use estimator_macros::model;
 pub use fusion::Fusion;
 pub use gating::{Gate, GateLog, Gated};
-pub use iterated::{IteratedOptions, IteratedUpdate};
+pub use iterated::IteratedOptions;
+#[allow(deprecated)]
+pub use iterated::IteratedUpdate;
 pub use kf::Kf;
 pub use lsq::{
     gauss_newton, wls, wls_full, GaussNewtonOptions, GaussNewtonSolution, SequentialLs, WlsSolution,

@@ -67,6 +67,12 @@ pub trait ModelSpec<const NX: usize, const NU: usize> {
     const INPUT_UNITS: &'static [&'static str];
     /// The symbolic form of every function: the process first, then the measurements.
     const SYMBOLIC: &'static [&'static SymbolicFunction];
+    /// Whether the state holds rotations. Then the process and measurements are the
+    /// error-state forms about a nominal state and input (their parameters `x` and `u`), and
+    /// NX is the size of the error; such a model is filtered by an
+    /// [`Eskf`](crate::eskf::Eskf) (the module's typed `Filter`), not by an
+    /// [`Ekf`](crate::Ekf) over a state vector.
+    const ERROR_STATE: bool = false;
     /// Hands every measurement to `visitor`, in the module's order.
     fn measurements<V: MeasurementVisitor<NX>>(visitor: &mut V);
 }

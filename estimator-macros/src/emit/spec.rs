@@ -66,6 +66,7 @@ pub fn spec(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
     let (nx, nu) = (process.nx, process.nu);
     let step = type_ident(&process.func);
     let state = &c.state.ident;
+    let error_state = c.state.has_rotation();
     let module = c.model.module.ident.to_string();
     let (input_names, input_units) = match c.input {
         Some(i) => {
@@ -104,6 +105,7 @@ pub fn spec(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             const INPUT_NAMES: &'static [&'static str] = #input_names;
             const INPUT_UNITS: &'static [&'static str] = #input_units;
             const SYMBOLIC: &'static [&'static #p::SymbolicFunction] = SYMBOLIC;
+            const ERROR_STATE: bool = #error_state;
             fn measurements<__V: #p::MeasurementVisitor<#nx>>(__visitor: &mut __V) {
                 #(#visits)*
             }

@@ -185,6 +185,14 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
         p.func.ident,
         core = "::estimator_core"
     );
+    let accessors = accessors(
+        &format_ident!("ekf"),
+        &quote!(#core::Ekf<#nx>),
+        "The covariance P.",
+        "The generic filter underneath, for what the typed methods do not cover.",
+        nx,
+        nu,
+    );
     quote! {
         #[doc = #doc]
         #[derive(Debug, Clone)]
@@ -242,30 +250,48 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
                 #state::from_vector(&self.ekf.covariance().diagonal().map(f64::sqrt))
             }
 
-            /// The covariance P.
-            pub fn covariance(&self) -> &#na::SMatrix<f64, #nx, #nx> {
-                self.ekf.covariance()
-            }
+            #accessors
+        }
+    }
+}
 
-            /// The process noise `predict` uses.
-            pub fn noise(&self) -> &#core::ProcessNoise<#nx, #nu> {
-                &self.noise
-            }
+/// The methods the typed `Filter` of a vector state and of a state with rotations share: the
+/// covariance of the generic filter in field `field` (of type `ty`), the process noise `predict`
+/// uses and its setter, and the generic filter itself (`field()`, `field_mut()`).
+pub(crate) fn accessors(
+    field: &syn::Ident,
+    ty: &TokenStream,
+    covariance_doc: &str,
+    filter_doc: &str,
+    nx: usize,
+    nu: usize,
+) -> TokenStream {
+    let (na, core) = (super::na(), quote!(::estimator_core::__private));
+    let field_mut = format_ident!("{field}_mut");
+    quote! {
+        #[doc = #covariance_doc]
+        pub fn covariance(&self) -> &#na::SMatrix<f64, #nx, #nx> {
+            self.#field.covariance()
+        }
 
-            /// Replaces the process noise `predict` uses.
-            pub fn set_noise(&mut self, noise: #core::ProcessNoise<#nx, #nu>) {
-                self.noise = noise;
-            }
+        /// The process noise `predict` uses.
+        pub fn noise(&self) -> &#core::ProcessNoise<#nx, #nu> {
+            &self.noise
+        }
 
-            /// The generic filter underneath, for what the typed methods do not cover.
-            pub fn ekf(&self) -> &#core::Ekf<#nx> {
-                &self.ekf
-            }
+        /// Replaces the process noise `predict` uses.
+        pub fn set_noise(&mut self, noise: #core::ProcessNoise<#nx, #nu>) {
+            self.noise = noise;
+        }
 
-            /// The generic filter underneath, mutably.
-            pub fn ekf_mut(&mut self) -> &mut #core::Ekf<#nx> {
-                &mut self.ekf
-            }
+        #[doc = #filter_doc]
+        pub fn #field(&self) -> &#ty {
+            &self.#field
+        }
+
+        /// The generic filter underneath, mutably.
+        pub fn #field_mut(&mut self) -> &mut #ty {
+            &mut self.#field
         }
     }
 }

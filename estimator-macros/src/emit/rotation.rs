@@ -272,6 +272,14 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
          [`Eskf`](::estimator_core::Eskf) it wraps is [`Filter::eskf`].",
         p.func.ident
     );
+    let accessors = super::filter::accessors(
+        &format_ident!("eskf"),
+        &quote!(#core::Eskf<#state, #nx>),
+        "The error covariance P.",
+        "The generic error-state filter underneath.",
+        nx,
+        nu,
+    );
     quote! {
         #[doc = #doc]
         #[derive(Debug, Clone)]
@@ -335,30 +343,7 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
                 self.eskf.covariance().diagonal().map(f64::sqrt)
             }
 
-            /// The error covariance P.
-            pub fn covariance(&self) -> &#na::SMatrix<f64, #nx, #nx> {
-                self.eskf.covariance()
-            }
-
-            /// The process noise `predict` uses.
-            pub fn noise(&self) -> &#core::ProcessNoise<#nx, #nu> {
-                &self.noise
-            }
-
-            /// Replaces the process noise `predict` uses.
-            pub fn set_noise(&mut self, noise: #core::ProcessNoise<#nx, #nu>) {
-                self.noise = noise;
-            }
-
-            /// The generic error-state filter underneath.
-            pub fn eskf(&self) -> &#core::Eskf<#state, #nx> {
-                &self.eskf
-            }
-
-            /// The generic error-state filter underneath, mutably.
-            pub fn eskf_mut(&mut self) -> &mut #core::Eskf<#state, #nx> {
-                &mut self.eskf
-            }
+            #accessors
         }
     }
 }

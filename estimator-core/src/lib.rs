@@ -225,7 +225,7 @@ pub mod __private {
     pub use crate::eskf::{Eskf, Inject};
     pub use crate::model::{Layout, Measurement, Observation, Process, ProcessNoise, Transition};
     pub use crate::rotation;
-    pub use crate::spec::{MeasurementVisitor, ModelSpec, ParamSet, ParamValue};
+    pub use crate::spec::{MeasurementVisitor, ModelSpec, Nominal, ParamSet, ParamValue};
     pub use crate::symbolic::{Entry, Expr, Jacobian, Kind, Place, RuleUse, SymbolicFunction};
     pub use estimator_macros::__model_with_helpers as model_with_helpers;
     pub use nalgebra;

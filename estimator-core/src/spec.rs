@@ -46,7 +46,7 @@
 //! assert_eq!(cart::StepParams::from_values(&[0.1]), Some(cart::StepParams { dt: 0.1 }));
 //! ```
 
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, SVector};
 
 use crate::model::{Measurement, Process};
 use crate::symbolic::SymbolicFunction;
@@ -67,14 +67,41 @@ pub trait ModelSpec<const NX: usize, const NU: usize> {
     const INPUT_UNITS: &'static [&'static str];
     /// The symbolic form of every function: the process first, then the measurements.
     const SYMBOLIC: &'static [&'static SymbolicFunction];
-    /// Whether the state holds rotations. Then the process and measurements are the
-    /// error-state forms about a nominal state and input (their parameters `x` and `u`), and
-    /// NX is the size of the error; such a model is filtered by an
-    /// [`Eskf`](crate::eskf::Eskf) (the module's typed `Filter`), not by an
-    /// [`Ekf`](crate::Ekf) over a state vector.
-    const ERROR_STATE: bool = false;
+    /// For a model whose state holds rotations, how to keep its nominal state in plain numbers
+    /// (`None`, the default, for a vector state). Then the process and measurements are the
+    /// error-state forms about the nominal state and input (their parameters `x` and `u`), NX
+    /// is the size of the error, and a filter injects each correction into the nominal state
+    /// and resets the error, as [`Eskf`](crate::eskf::Eskf) (the module's typed `Filter`) does.
+    fn nominal() -> Option<Nominal<NX>> {
+        None
+    }
     /// Hands every measurement to `visitor`, in the module's order.
     fn measurements<V: MeasurementVisitor<NX>>(visitor: &mut V);
+}
+
+/// The nominal state of a model whose state holds rotations, for generic code that keeps it
+/// as numbers (the command-line program does): its stored form, each rotation a unit
+/// quaternion's w, i, j, k and the rest as declared, and the maps between it and the error δx.
+/// `#[model]` gives it as [`ModelSpec::nominal`]. Each function takes stored vectors of
+/// `storage_dim` numbers and panics on another length.
+#[derive(Debug, Clone, Copy)]
+#[allow(clippy::type_complexity)]
+pub struct Nominal<const NX: usize> {
+    /// Number of stored components.
+    pub storage_dim: usize,
+    /// Each rotation field: the offset of its three error components (the rotation vector in
+    /// the body frame) and of its four stored ones.
+    pub rotations: &'static [(usize, usize)],
+    /// x̂ ⊕ δx: each rotation q ⊗ Exp(δθ), the rest added.
+    pub retract: fn(&[f64], &SVector<f64, NX>) -> Vec<f64>,
+    /// `local(x̂, y)` = y ⊖ x̂, the error that takes x̂ to y.
+    pub local: fn(&[f64], &[f64]) -> SVector<f64, NX>,
+    /// The reset Jacobian at x̂ after injecting δx (P ← J P Jᵀ), if the state has one.
+    pub reset_jacobian: fn(&[f64], &SVector<f64, NX>) -> Option<SMatrix<f64, NX, NX>>,
+    /// The nominal step `next(x̂, u, params)` = f(x̂, u): `u` the input's components (none
+    /// without an input), `params` the values of the process's own parameters in the order of
+    /// its `…Params` fields; `None` where they are not as many as it takes.
+    pub next: fn(&[f64], &[f64], &[f64]) -> Option<Vec<f64>>,
 }
 
 /// Generic code run on each measurement of a [`ModelSpec`].

@@ -11,6 +11,7 @@ mod gnss_ins;
 mod gnss_pv_tuning;
 mod list;
 mod my_model;
+mod rotation;
 mod run;
 mod simulate;
 mod tuning;

@@ -7,7 +7,7 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use crate::check::{params_ident, type_ident, Checked};
-use crate::model::FnKind;
+use crate::model::{FnKind, Shape};
 use crate::passes::Lowered;
 
 /// `impl ParamSet` for one function's parameter struct; nothing when it has none (`()`).
@@ -66,7 +66,7 @@ pub fn spec(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
     let (nx, nu) = (process.nx, process.nu);
     let step = type_ident(&process.func);
     let state = &c.state.ident;
-    let error_state = c.state.has_rotation();
+    let nominal = nominal(c, process);
     let module = c.model.module.ident.to_string();
     let (input_names, input_units) = match c.input {
         Some(i) => {
@@ -105,11 +105,66 @@ pub fn spec(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             const INPUT_NAMES: &'static [&'static str] = #input_names;
             const INPUT_UNITS: &'static [&'static str] = #input_units;
             const SYMBOLIC: &'static [&'static #p::SymbolicFunction] = SYMBOLIC;
-            const ERROR_STATE: bool = #error_state;
+            #nominal
             fn measurements<__V: #p::MeasurementVisitor<#nx>>(__visitor: &mut __V) {
                 #(#visits)*
             }
         }
     });
     out
+}
+
+/// `ModelSpec::nominal` of a model whose state holds rotations: the stored form and the maps
+/// of its state struct, and the step's `next` on numbers. Nothing for a vector state (the
+/// trait's default, `None`).
+fn nominal(c: &Checked<'_>, process: &Lowered) -> TokenStream {
+    if !c.state.has_rotation() {
+        return TokenStream::new();
+    }
+    let p = quote!(::estimator_core::__private);
+    let na = quote!(#p::nalgebra);
+    let state = &c.state.ident;
+    let (nx, ns) = (c.state.tangent_dim(), c.state.dim());
+    let step = type_ident(&process.func);
+    let (_, pty) = super::params_struct(process);
+    let (mut rotations, mut t, mut st) = (Vec::new(), 0usize, 0usize);
+    for l in &c.state.leaves {
+        if l.field.shape == Shape::Rotation {
+            rotations.push(quote!((#t, #st)));
+        }
+        t += l.field.shape.tangent_len();
+        st += l.field.shape.len();
+    }
+    let stored = quote!(#state::from_storage(&#na::SVector::<f64, #ns>::from_column_slice(__x)));
+    let (u_value, u_arg) = match c.input {
+        Some(i) => {
+            let id = &i.ident;
+            (
+                quote!(let __u = <#id as #p::ParamValue>::from_row_slice(__u);),
+                quote!(&__u,),
+            )
+        }
+        None => (quote!(let _ = __u;), TokenStream::new()),
+    };
+    quote! {
+        fn nominal() -> ::core::option::Option<#p::Nominal<#nx>> {
+            ::core::option::Option::Some(#p::Nominal {
+                storage_dim: #ns,
+                rotations: &[#(#rotations),*],
+                retract: |__x, __dx| #stored.retract(__dx).to_storage().as_slice().to_vec(),
+                local: |__x, __y| {
+                    let __y = #state::from_storage(&#na::SVector::<f64, #ns>::from_column_slice(__y));
+                    #stored.local(&__y)
+                },
+                reset_jacobian: |__x, __dx| <#state as #p::Inject<#nx>>::reset_jacobian(&#stored, __dx),
+                next: |__x, __u, __p| {
+                    let __params = <#pty as #p::ParamSet>::from_values(__p)?;
+                    #u_value
+                    ::core::option::Option::Some(
+                        #step.next(&#stored, #u_arg &__params).to_storage().as_slice().to_vec(),
+                    )
+                },
+            })
+        }
+    }
 }

@@ -92,16 +92,7 @@ impl ObsState {
                 "continuation of # / TYPES OF OBSERV without a count",
             ));
         };
-        for k in 0..9 {
-            if list.len() == *n {
-                break;
-            }
-            let code = col(line, 6 + 6 * k, 12 + 6 * k).trim();
-            if code.is_empty() {
-                break;
-            }
-            list.push(code.to_string());
-        }
+        push_codes(list, *n, line, 9, 6, 6, 6);
         Ok(())
     }
 
@@ -122,16 +113,7 @@ impl ObsState {
                 "continuation of SYS / # / OBS TYPES without a system",
             ));
         };
-        for k in 0..13 {
-            if list.len() == *n {
-                break;
-            }
-            let code = col(line, 7 + 4 * k, 10 + 4 * k).trim();
-            if code.is_empty() {
-                break;
-            }
-            list.push(code.to_string());
-        }
+        push_codes(list, *n, line, 13, 7, 4, 3);
         Ok(())
     }
 
@@ -564,6 +546,31 @@ fn sat_records_v3(
         observations.push(SatObservation { sat, values });
     }
     Ok((observations, i + count + 1))
+}
+
+/// Appends the observation codes of one types header line to `list`, up to `n` in all: `slots`
+/// fields of `width` bytes, the first at byte `start`, one every `stride` bytes, stopping at a
+/// blank field.
+fn push_codes(
+    list: &mut Vec<String>,
+    n: usize,
+    line: &str,
+    slots: usize,
+    start: usize,
+    stride: usize,
+    width: usize,
+) {
+    for k in 0..slots {
+        if list.len() == n {
+            break;
+        }
+        let at = start + stride * k;
+        let code = col(line, at, at + width).trim();
+        if code.is_empty() {
+            break;
+        }
+        list.push(code.to_string());
+    }
 }
 
 #[cfg(test)]

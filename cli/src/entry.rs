@@ -696,9 +696,20 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
         field_len(&self.fields(), name)
     }
 
+    /// For a model whose state holds rotations, `x` is the nominal state in the log's form and
+    /// `u` the input: F, G and H are the error-state model's at that point (δx = 0, δu = 0),
+    /// the process's value is the error after the step (zero) and a measurement's h(x̂).
     fn evaluate(&self, x: &[f64], u: &[f64], params: &Params) -> Result<Vec<Evaluation>, CliError> {
         let sensors: Vec<&dyn DynSensor<NX>> = self.used().iter().map(|s| s.0.as_ref()).collect();
-        evaluate_at(&self.process, &sensors, x, u, params)
+        match S::nominal() {
+            None => evaluate_at(&self.process, &sensors, x, u, params),
+            Some(nominal) => {
+                let mut at = params.clone();
+                at.insert("x".into(), stored(&nominal, x)?);
+                at.insert("u".into(), u.to_vec());
+                evaluate_at(&self.process, &sensors, &[0.0; NX], &[0.0; NU], &at)
+            }
+        }
     }
 
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError> {

@@ -219,3 +219,58 @@ fn the_program_runs_the_models_error_state_filter() {
     }
     assert!(got("nees").is_finite());
 }
+
+/// `explain --at` of a model with rotations: at a nominal point (the log's form) and input, F
+/// and H are the error-state model's, each column a central difference of the typed model
+/// through ⊕ and ⊖: (f(x̂ ⊕ δ) ⊖ f(x̂)) and h(x̂ ⊕ δ).
+#[test]
+fn at_a_point_the_jacobians_are_the_error_states() {
+    use estimator_core::nalgebra::SVector;
+    let e = entry();
+    let (x_log, w) = ([0.3, -0.4, 1.2, 0.01, 0.02, -0.03], [0.2, -0.1, 0.05]);
+    let mut params = estimator_cli::Params::new();
+    params.insert("dt".into(), vec![0.1]);
+    let ev = e.model().evaluate(&x_log, &w, &params).unwrap();
+    let x = spinner::State {
+        q: UnitQuaternion::from_euler_angles(0.3, -0.4, 1.2),
+        b: Vector3::new(0.01, 0.02, -0.03),
+    };
+    let u = spinner::Input {
+        w: Vector3::from(w),
+    };
+    let sp = spinner::StepParams { dt: 0.1 };
+    let next = |x: &spinner::State| spinner::Step.next(x, &u, &sp);
+    let (f0, eps) = (next(&x), 1e-6);
+    let jacobian = |name: &str, k: usize| -> Vec<Vec<f64>> {
+        ev[k]
+            .jacobians
+            .iter()
+            .find(|j| j.0 == name)
+            .unwrap()
+            .1
+            .clone()
+    };
+    let (f, h_up) = (jacobian("F", 0), jacobian("H", 1));
+    for j in 0..6 {
+        let mut d = SVector::<f64, 6>::zeros();
+        d[j] = eps;
+        let f_col =
+            (f0.local(&next(&x.retract(&d))) - f0.local(&next(&x.retract(&-d)))) / (2.0 * eps);
+        let h_col = (spinner::Up.predict(&x.retract(&d), &())
+            - spinner::Up.predict(&x.retract(&-d), &()))
+            / (2.0 * eps);
+        for i in 0..6 {
+            assert!((f[i][j] - f_col[i]).abs() < 1e-7, "F[{i}][{j}]");
+        }
+        for i in 0..3 {
+            assert!((h_up[i][j] - h_col[i]).abs() < 1e-7, "H[{i}][{j}]");
+        }
+    }
+    let h = spinner::Up.predict(&x, &());
+    assert!(ev[1]
+        .values
+        .iter()
+        .zip(h.iter())
+        .all(|(a, b)| (a - b).abs() < 1e-12));
+    assert!(ev[0].values.iter().all(|v| *v == 0.0));
+}

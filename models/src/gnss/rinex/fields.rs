@@ -181,6 +181,40 @@ pub(super) struct TimeFields {
     pub(super) column: usize,
 }
 
+impl TimeFields {
+    /// A four-digit year at `year` over `year_width` bytes, the second over `second_width`
+    /// bytes (an I3 integer where `integer_second`), errors at byte `column`.
+    pub(super) const fn four_digit(
+        year: usize,
+        year_width: usize,
+        second_width: usize,
+        integer_second: bool,
+        column: usize,
+    ) -> TimeFields {
+        TimeFields {
+            year,
+            year_width,
+            two_digit_year: false,
+            second_width,
+            integer_second,
+            column,
+        }
+    }
+
+    /// RINEX 2's two-digit year (I3 at byte `year`), the second a float of `second_width`
+    /// bytes, errors at byte `column`.
+    pub(super) const fn two_digit(year: usize, second_width: usize, column: usize) -> TimeFields {
+        TimeFields {
+            year,
+            year_width: 3,
+            two_digit_year: true,
+            second_width,
+            integer_second: false,
+            column,
+        }
+    }
+}
+
 /// The GPS time written on line `i` as `f` says, each field checked for its range.
 pub(super) fn time_fields(src: &Source, i: usize, line: &str, f: TimeFields) -> Result<GpsTime> {
     let year = if f.two_digit_year {

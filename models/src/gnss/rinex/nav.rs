@@ -14,14 +14,7 @@ use crate::gnss::time::{GpsTime, SECONDS_PER_WEEK};
 
 /// The time of a RINEX 3/4 navigation record or message: `yyyy mm dd hh mm ss` (4X, I4 or a
 /// 5-byte field after the satellite, then 5(1X, I2.2)).
-const V3_RECORD_TIME: TimeFields = TimeFields {
-    year: 4,
-    year_width: 4,
-    two_digit_year: false,
-    second_width: 3,
-    integer_second: true,
-    column: 4,
-};
+const V3_RECORD_TIME: TimeFields = TimeFields::four_digit(4, 4, 3, true, 4);
 
 /// Parses a RINEX 2.xx GPS or 3.xx navigation file from its text; `file` names it in errors.
 ///
@@ -293,19 +286,7 @@ fn gps_record(src: &Source, i: usize, record: &[&str], v2: bool) -> Result<GpsEp
     let first = record[0];
     let (sat, toc, values_at) = if v2 {
         let prn = int_in(src, i, first, 0, 2, "satellite number", 1, 99)? as u8;
-        let toc = time_fields(
-            src,
-            i,
-            first,
-            TimeFields {
-                year: 2,
-                year_width: 3,
-                two_digit_year: true,
-                second_width: 5,
-                integer_second: false,
-                column: 3,
-            },
-        )?;
+        let toc = time_fields(src, i, first, TimeFields::two_digit(2, 5, 3))?;
         let sat = SatId {
             system: System::Gps,
             prn,
@@ -313,16 +294,7 @@ fn gps_record(src: &Source, i: usize, record: &[&str], v2: bool) -> Result<GpsEp
         (sat, toc, 3)
     } else {
         let sat = sat_at(src, i, first, 0)?;
-        let toc = time_fields(
-            src,
-            i,
-            first,
-            TimeFields {
-                year: 3,
-                year_width: 5,
-                ..V3_RECORD_TIME
-            },
-        )?;
+        let toc = time_fields(src, i, first, TimeFields::four_digit(3, 5, 3, true, 4))?;
         (sat, toc, 4)
     };
     // Field (line, slot) of the record: line 0 holds af0..af2 in slots 1..3.

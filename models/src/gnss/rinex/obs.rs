@@ -370,61 +370,58 @@ fn flag_and_count(
     Ok((flag, count))
 }
 
-/// A RINEX 2 epoch line: ` yy mm dd hh mm ss.sssssss  f nnn` + satellites + clock offset.
-fn epoch_line_v2(src: &Source, i: usize, line: &str) -> Result<EpochHead> {
-    let (flag, count) = flag_and_count(src, i, line, 28, 29)?;
-    let time_blank = col(line, 0, 26).trim().is_empty();
-    let time = if (2..=5).contains(&flag) && time_blank {
-        None
-    } else {
-        Some(time_fields(
-            src,
-            i,
-            line,
-            TimeFields {
-                year: 0,
-                year_width: 3,
-                two_digit_year: true,
-                second_width: 11,
-                integer_second: false,
-                column: 1,
-            },
-        )?)
-    };
-    let clock = float(src, i, line, 68, 12, "receiver clock offset")?;
-    Ok(EpochHead {
-        time,
-        flag,
-        count,
-        clock,
-    })
+/// Where an epoch line keeps its fields: the epoch flag and the satellite count, the span of
+/// its time (blank for an event without a time), the time and the receiver clock offset
+/// (byte, width).
+struct EpochLine {
+    flag: usize,
+    count: usize,
+    time_span: (usize, usize),
+    time: TimeFields,
+    clock: (usize, usize),
 }
 
-/// A RINEX 3 epoch line: `> yyyy mm dd hh mm ss.sssssss  f nnn      clock`.
+/// RINEX 2: ` yy mm dd hh mm ss.sssssss  f nnn` + satellites + clock offset.
+const V2_EPOCH: EpochLine = EpochLine {
+    flag: 28,
+    count: 29,
+    time_span: (0, 26),
+    time: TimeFields::two_digit(0, 11, 1),
+    clock: (68, 12),
+};
+
+/// RINEX 3: `> yyyy mm dd hh mm ss.sssssss  f nnn      clock`.
+const V3_EPOCH: EpochLine = EpochLine {
+    flag: 31,
+    count: 32,
+    time_span: (1, 29),
+    time: TimeFields::four_digit(2, 4, 11, false, 2),
+    clock: (41, 15),
+};
+
+/// A RINEX 2 epoch line.
+fn epoch_line_v2(src: &Source, i: usize, line: &str) -> Result<EpochHead> {
+    epoch_line(src, i, line, &V2_EPOCH)
+}
+
+/// A RINEX 3 epoch line, which starts with `>`.
 fn epoch_line_v3(src: &Source, i: usize, line: &str) -> Result<EpochHead> {
     if !line.starts_with('>') {
         return Err(src.err(i, Some(0), "expected an epoch record starting with '>'"));
     }
-    let (flag, count) = flag_and_count(src, i, line, 31, 32)?;
-    let time_blank = col(line, 1, 29).trim().is_empty();
+    epoch_line(src, i, line, &V3_EPOCH)
+}
+
+/// An epoch line laid out as `e` says; an event (flags 2–5) may leave the time blank.
+fn epoch_line(src: &Source, i: usize, line: &str, e: &EpochLine) -> Result<EpochHead> {
+    let (flag, count) = flag_and_count(src, i, line, e.flag, e.count)?;
+    let time_blank = col(line, e.time_span.0, e.time_span.1).trim().is_empty();
     let time = if (2..=5).contains(&flag) && time_blank {
         None
     } else {
-        Some(time_fields(
-            src,
-            i,
-            line,
-            TimeFields {
-                year: 2,
-                year_width: 4,
-                two_digit_year: false,
-                second_width: 11,
-                integer_second: false,
-                column: 2,
-            },
-        )?)
+        Some(time_fields(src, i, line, e.time)?)
     };
-    let clock = float(src, i, line, 41, 15, "receiver clock offset")?;
+    let clock = float(src, i, line, e.clock.0, e.clock.1, "receiver clock offset")?;
     Ok(EpochHead {
         time,
         flag,

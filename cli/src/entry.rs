@@ -40,6 +40,8 @@ use crate::CliError;
 /// `Filter` does. Its log gives each rotation `q` as `q_roll`, `q_pitch`, `q_yaw` (rad, the
 /// Euler angles of `q` in nalgebra's convention, q = R_z(yaw) R_y(pitch) R_x(roll)), in `x0`, the
 /// estimates and the truth alike; their σ are the Euler angles' through the error's covariance.
+/// Its `sigma0` and `random_walk` keys of `q_roll`, `q_pitch`, `q_yaw` are those of the three
+/// error angles δθ (rad, in the body frame: q ⊗ Exp(δθ)), the components P is kept in.
 #[macro_export]
 macro_rules! entry {
     ($($m:ident)::+ $(, $key:ident = $value:expr)* $(,)?) => {

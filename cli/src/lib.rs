@@ -13,6 +13,7 @@
 //! `estimator-book`) draw with them.
 
 mod ahrs;
+mod app;
 mod builtin;
 mod demo;
 mod entry;
@@ -37,7 +38,8 @@ mod tuning;
 
 use std::path::PathBuf;
 
-pub use entry::{main, run_with, EkfModel, Entry, ExactQ, Param, SensorSpec, Simulator};
+pub use app::{main, run_with};
+pub use entry::{EkfModel, Entry, ExactQ, Param, SensorSpec, Simulator};
 pub use error::CliError;
 pub use registry::{
     Estimate, Evaluation, Info, Log, Model, Params, Progress, RunResult, SensorInfo, Sim,

@@ -106,9 +106,7 @@ fn ranges() -> SensorSpec {
 }
 
 fn heading() -> SensorSpec {
-    SensorSpec::new("heading")
-        .columns(&["heading"], &["rad"])
-        .angle(0)
+    SensorSpec::new("heading").columns(&["heading"], &["rad"])
 }
 
 fn stations() -> Param {
@@ -161,12 +159,10 @@ fn car_mounted() -> Entry {
                        (heading a random walk, the car sliding)",
         state_units = CAR7_UNITS,
         input_units = ACCEL_UNITS,
-        sensor = SensorSpec::new("ranges_and_heading")
-            .columns(
-                &["d1", "d2", "d3", "d4", "heading"],
-                &["m", "m", "m", "m", "rad"]
-            )
-            .angle(4),
+        sensor = SensorSpec::new("ranges_and_heading").columns(
+            &["d1", "d2", "d3", "d4", "heading"],
+            &["m", "m", "m", "m", "rad"]
+        ),
         param = Param::tuning(
             "alpha",
             [MOUNTING],

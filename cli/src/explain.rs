@@ -210,11 +210,11 @@ fn function_json(f: &SymbolicFunction) -> Value {
 fn explain_json(model: &dyn Model) -> Value {
     let i = model.info();
     let mut v = info_json(i);
-    v["params"] = json!(i.params());
+    v["params"] = json!(model.point_params());
     let (xs, us) = model.point_names();
     v["point"] = json!({"state": xs, "input": us});
-    v["param_sizes"] = i
-        .params()
+    v["param_sizes"] = model
+        .point_params()
         .iter()
         .map(|p| (p.to_string(), json!(model.param_len(p))))
         .collect::<Map<String, Value>>()
@@ -362,8 +362,8 @@ pub fn evaluate_at(model: &dyn Model, path: &Path) -> Result<Value, CliError> {
         "input",
         &single(&input_names),
     )?);
-    let pnames: Vec<(String, usize)> = i
-        .params()
+    let pnames: Vec<(String, usize)> = model
+        .point_params()
         .iter()
         .map(|p| (p.to_string(), model.param_len(p)))
         .collect();

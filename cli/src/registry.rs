@@ -173,6 +173,11 @@ pub trait Model {
         let names = |v: &[Var]| v.iter().map(|v| v.name.clone()).collect();
         (names(&i.states), names(&i.inputs))
     }
+    /// The parameters a point of `explain --at` gives (those of [`Info::params`]; a model with
+    /// rotations takes its nominal state and input from the point's state and input instead).
+    fn point_params(&self) -> Vec<&'static str> {
+        self.info().params()
+    }
     /// Simulates a log with truth (an error for a model without a simulator).
     fn simulate(&self, opts: &SimOptions) -> Result<Sim, CliError>;
     /// Runs the filter over `log`, calling `progress` with each row's index.

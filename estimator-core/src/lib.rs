@@ -105,7 +105,8 @@
 //!
 //! - `#[unit("m/s")]` on a field: the unit of its components (`UNITS`, shown by the program).
 //! - `#[angle]` on a state field or a field of a measurement's struct, or
-//!   `#[measurement(angle)]` for every component of z: angles in radians. Every filter forms
+//!   `#[measurement(angle)]` for every component of z, or `#[measurement(angle = [i, …])]` for
+//!   components i, … of z (from 0): angles in radians. Every filter forms
 //!   the innovation through [`Measurement::residual`], which wraps them to (−π, π], and the UKF
 //!   takes their circular mean ([`Measurement::angles`], [`Process::angles`]); no caller wraps
 //!   an angle by hand.

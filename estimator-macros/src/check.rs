@@ -194,11 +194,23 @@ pub fn check<'m>(model: &'m Model, errors: &mut Errors) -> Option<Checked<'m>> {
                 }
                 _ => {}
             }
+            let len = match &f.ret {
+                Ty::Shape(s) => s.len(),
+                Ty::Struct(n) => model.struct_named(n).map_or(1, Struct::dim),
+            };
+            if let crate::model::Angle::Components(c) = &f.angle {
+                for &(i, span) in c.iter().filter(|(i, _)| *i >= len) {
+                    errors.at(
+                        span,
+                        format!(
+                            "`{}` has no component {i}: its z has {len} components, 0 to {}",
+                            f.ident,
+                            len.saturating_sub(1)
+                        ),
+                    );
+                }
+            }
             if let Some(spec) = &f.noise {
-                let len = match &f.ret {
-                    Ty::Shape(s) => s.len(),
-                    Ty::Struct(n) => model.struct_named(n).map_or(1, Struct::dim),
-                };
                 let n = spec.stds.len();
                 if n != 1 && n != len {
                     errors.at(

@@ -93,7 +93,7 @@
 //! ```
 //! use estimator_core::nalgebra::{SMatrix, SVector};
 //! use estimator_core::{Ekf, Process};
-//! use estimator_models::car::{both, heading_near, simulate, SimConfig};
+//! use estimator_models::car::{both, simulate, SimConfig};
 //!
 //! let cfg = SimConfig { steps: 6000, ..SimConfig::default() };
 //! let data = simulate(&cfg, 7);
@@ -118,8 +118,8 @@
 //!     let u = both::Input { a1: w[0].accel[0], a2: w[0].accel[1], w: w[0].gyro }.to_vector();
 //!     ekf.predict(&both::Step, &u, &step, &noise).unwrap();
 //!     if let (Some(d), Some(c)) = (w[1].ranges, w[1].compass) {
-//!         // The compass reads in (−π, π]; take the reading nearest the predicted heading.
-//!         let c = heading_near(c, ekf.state()[both::State::THETA]);
+//!         // The compass reads in (−π, π]; θ is declared an angle, so its innovation is
+//!         // wrapped and the reading is fused as it comes.
 //!         let z = SVector::<f64, 5>::new(d[0], d[1], d[2], d[3], c);
 //!         let nu = ekf.update_default(&both::RangesAndHeading, &z, &stations).unwrap();
 //!         assert!(nu.nis < 40.0);
@@ -240,8 +240,9 @@ pub mod compass {
         x.theta
     }
 
-    /// The course's z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass at once.
-    #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035])]
+    /// The course's z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass at once; θ (component
+    /// 4) is an angle, its innovation wrapped.
+    #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035], angle = [4])]
     pub fn ranges_and_heading(x: &State, stations: &Matrix2x4<f64>) -> Vector5<f64> {
         let d = distances(x.x, x.y, stations);
         Vector5::new(d[0], d[1], d[2], d[3], x.theta)
@@ -355,8 +356,8 @@ pub mod both {
         x.theta
     }
 
-    /// z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass at once.
-    #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035])]
+    /// z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass at once, θ an angle.
+    #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035], angle = [4])]
     pub fn ranges_and_heading(x: &State, stations: &Matrix2x4<f64>) -> Vector5<f64> {
         let d = distances(x.x, x.y, stations);
         Vector5::new(d[0], d[1], d[2], d[3], x.theta)
@@ -394,8 +395,8 @@ pub mod mounted {
         }
     }
 
-    /// z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass (the car's heading).
-    #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035])]
+    /// z = [d1 d2 d3 d4 θ]ᵀ: the four ranges and the compass (the car's heading), θ an angle.
+    #[measurement(std = [0.1, 0.1, 0.1, 0.1, 0.035], angle = [4])]
     pub fn ranges_and_heading(x: &State, stations: &Matrix2x4<f64>) -> Vector5<f64> {
         let d = distances(x.x, x.y, stations);
         Vector5::new(d[0], d[1], d[2], d[3], x.theta)

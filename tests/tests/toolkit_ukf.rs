@@ -416,7 +416,8 @@ mod log {
 }
 
 /// A turning vehicle's heading, declared as an angle: `#[angle]` on the state field and on a
-/// field of a measurement struct, `#[measurement(angle)]` on a scalar one, and the step length
+/// field of a measurement struct, `#[measurement(angle)]` on a scalar one,
+/// `#[measurement(angle = [1])]` on one component of a vector one, and the step length
 /// given the `#[dt]` role under another name.
 #[model]
 mod turning {
@@ -460,6 +461,12 @@ mod turning {
     pub fn plain(x: &State) -> Vector2<f64> {
         Vector2::new(x.psi, x.omega)
     }
+
+    /// The rate and the heading in one vector, the heading (component 1) an angle.
+    #[measurement(std = [0.1, 0.02], angle = [1])]
+    pub fn rate_and_heading(x: &State) -> Vector2<f64> {
+        Vector2::new(x.omega, x.psi)
+    }
 }
 
 /// The angle and step-length roles reach the filters: the declared angle components, the step
@@ -473,6 +480,7 @@ fn declared_angles_and_step_length_reach_the_filters() {
     assert_eq!(turning::Compass.angles(), &[0]);
     assert_eq!(turning::Course.angles(), &[1]);
     assert!(turning::Plain.angles().is_empty());
+    assert_eq!(turning::RateAndHeading.angles(), &[1]);
     assert_eq!(turning::Turn.angles(), &[0]);
     let params = turning::TurnParams { h: 0.1 };
     assert_eq!(turning::Turn.step_length(&params), Some(0.1));
@@ -488,6 +496,27 @@ fn declared_angles_and_step_length_reach_the_filters() {
         .update_default(&turning::Course, &vector![0.0, -PI + 0.03], &())
         .unwrap();
     assert!(i.nu[1].abs() < 0.1, "course innovation {}", i.nu[1]);
+    // Only the marked component is wrapped: a heading read a whole turn away is the same
+    // reading, a rate read 2π away is not.
+    let at = Ekf::new(vector![PI - 0.01, 0.0], P0).unwrap();
+    let nu = |z: SVector<f64, 2>| {
+        let mut f = at.clone();
+        f.update_default(&turning::RateAndHeading, &z, &())
+            .unwrap()
+            .nu
+    };
+    let near = nu(vector![0.05, PI - 0.03]);
+    assert_relative_eq!(near, vector![0.05, -0.02], epsilon = 1e-12);
+    assert_relative_eq!(
+        nu(vector![0.05, PI - 0.03 - 2.0 * PI]),
+        near,
+        epsilon = 1e-12
+    );
+    assert_relative_eq!(
+        nu(vector![0.05 + 2.0 * PI, PI - 0.03])[0],
+        0.05 + 2.0 * PI,
+        epsilon = 1e-12
+    );
 
     // A heading at 179° turning at 20°/s for 0.5 s, its σ 0.3 rad: the sigma points fall on
     // both sides of the cut.

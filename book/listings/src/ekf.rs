@@ -17,9 +17,7 @@ use estimator_core::monte_carlo::RunRecord;
 use estimator_core::nalgebra::{Matrix1, SMatrix, SVector, Vector1, Vector3};
 use estimator_core::symbolic::SymbolicFunction;
 use estimator_core::{Ekf, Measurement, Process};
-use estimator_models::car::{
-    both, compass, gyro, heading_near, mounted, simulate, Motion, Sample, SimConfig,
-};
+use estimator_models::car::{both, compass, gyro, mounted, simulate, Motion, Sample, SimConfig};
 use estimator_models::gnss::geodesy::{ecef_to_enu, ecef_to_geodetic, enu_rotation};
 use estimator_models::gnss::pseudorange::{self, discrete_q, pv};
 use rand::{Rng, SeedableRng};
@@ -343,14 +341,14 @@ pub fn imu(s: &Sample) -> SVector<f64, 3> {
     SVector::<f64, 3>::new(s.accel[0], s.accel[1], s.gyro)
 }
 
-/// z = (d1, d2, d3, d4, θ) when the sample has ranges and a compass reading; the compass
-/// taken nearest the predicted heading (state 2), as it reads in (−π, π].
+/// z = (d1, d2, d3, d4, θ) when the sample has ranges and a compass reading. The compass reads
+/// in (−π, π]; the model declares θ an angle (`angle = [4]`), so the filter wraps its
+/// innovation and the reading is fused as it comes.
 pub fn ranges_and_compass<const NX: usize>(
     s: &Sample,
-    x: &SVector<f64, NX>,
+    _: &SVector<f64, NX>,
 ) -> Option<SVector<f64, 5>> {
     let (d, c) = (s.ranges?, s.compass?);
-    let c = heading_near(c, x[2]);
     Some(SVector::<f64, 5>::new(d[0], d[1], d[2], d[3], c))
 }
 

@@ -81,7 +81,7 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU>
     ) -> Result<Vec<Option<(f64, bool)>>, CliError> {
         let i = &self.info;
         let mut nis = Vec::with_capacity(i.sensors.len());
-        for (j, (s, spec)) in self.used().iter().enumerate() {
+        for (j, (s, _)) in self.used().iter().enumerate() {
             let Some(z) = &log.z[k][j] else {
                 nis.push(None);
                 continue;
@@ -102,7 +102,6 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU>
                 params: &p,
                 sigma: &setup.r[j],
                 gate: setup.gate.as_ref(),
-                angle: spec.angle,
             };
             let (value, rejected) = s.update(ekf, &sample)?;
             if let (Some((n, x)), false) = (nominal.as_mut(), rejected) {

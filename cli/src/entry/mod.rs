@@ -90,13 +90,14 @@ impl<S: ModelSpec<NX, NU> + 'static, const NX: usize, const NU: usize> From<EkfM
     }
 }
 
-/// How a measurement appears on the command line: its CSV columns, its σ, an angle.
+/// How a measurement appears on the command line: its CSV columns and its σ. (An angle is
+/// declared in the model, `#[measurement(angle)]` or `angle = [i, …]`; the filter wraps its
+/// innovation.)
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorSpec {
     function: &'static str,
     columns: Option<Vec<Var>>,
     sigma: Option<Vec<f64>>,
-    angle: Option<usize>,
 }
 
 impl SensorSpec {
@@ -106,7 +107,6 @@ impl SensorSpec {
             function,
             columns: None,
             sigma: None,
-            angle: None,
         }
     }
 
@@ -123,15 +123,6 @@ impl SensorSpec {
     pub fn sigma(self, sigma: &[f64]) -> SensorSpec {
         SensorSpec {
             sigma: Some(sigma.to_vec()),
-            ..self
-        }
-    }
-
-    /// Component `i` of z is an angle (rad): a reading is moved by whole turns to lie near the
-    /// prediction before it is fused.
-    pub fn angle(self, i: usize) -> SensorSpec {
-        SensorSpec {
-            angle: Some(i),
             ..self
         }
     }
@@ -304,7 +295,7 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> EkfModel<S, NX, NU>
         }
     }
 
-    /// How one measurement appears (its columns, σ, angle).
+    /// How one measurement appears (its columns and σ).
     pub fn sensor(mut self, spec: SensorSpec) -> Self {
         if let Some(s) = self
             .sensors
@@ -531,6 +522,13 @@ impl<S: ModelSpec<NX, NU>, const NX: usize, const NU: usize> Model for EkfModel<
 
     fn param_len(&self, name: &str) -> usize {
         field_len(&self.fields(), name)
+    }
+
+    fn point_params(&self) -> Vec<&'static str> {
+        let nominal = S::nominal().is_some();
+        let mut p = self.info.params();
+        p.retain(|n| !(nominal && (*n == "x" || *n == "u")));
+        p
     }
 
     /// For a model whose state holds rotations, `x` is the nominal state in the log's form and

@@ -40,8 +40,6 @@ pub(super) struct Sample<'a> {
     pub(super) sigma: &'a [f64],
     /// The gate, if any.
     pub(super) gate: Option<&'a Gate>,
-    /// The component of z that is an angle, moved by whole turns to lie near h(x).
-    pub(super) angle: Option<usize>,
 }
 
 /// A generated measurement model.
@@ -57,12 +55,6 @@ impl<const NX: usize> MeasurementVisitor<NX> for Collect<NX> {
     {
         self.0.push(Box::new(Sensor::<M, NX, NZ>(m)));
     }
-}
-
-/// An angle reading moved by whole turns to lie near the prediction.
-fn near(reading: f64, predicted: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    reading + tau * ((predicted - reading) / tau).round()
 }
 
 impl<M, const NX: usize, const NZ: usize> DynSensor<NX> for Sensor<M, NX, NZ>
@@ -94,11 +86,8 @@ where
 
     fn update(&self, ekf: &mut Ekf<NX>, sample: &Sample<'_>) -> Result<(f64, bool), CliError> {
         let params = build(sample.params)?;
-        let mut z = vector::<NZ>(sample.z)?;
-        if let Some(i) = sample.angle.filter(|&i| i < NZ) {
-            let zhat = self.0.value(ekf.state(), &params);
-            z[i] = near(z[i], zhat[i]);
-        }
+        // An angle the model declares has its innovation wrapped by the filter.
+        let z = vector::<NZ>(sample.z)?;
         let R = SMatrix::<f64, NZ, NZ>::from_diagonal(&vector::<NZ>(sample.sigma)?.map(|s| s * s));
         match sample.gate {
             None => {

@@ -274,3 +274,53 @@ fn at_a_point_the_jacobians_are_the_error_states() {
         .all(|(a, b)| (a - b).abs() < 1e-12));
     assert!(ev[0].values.iter().all(|v| *v == 0.0));
 }
+
+/// `explain --at` through the program: a point in the log's form (the rotation as
+/// `q_roll`, `q_pitch`, `q_yaw`) is read and evaluated; a point in the stored form (`q[0]` …)
+/// or without the step's `dt` is refused as bad input, naming the file.
+#[test]
+fn the_program_explains_a_rotation_model_at_a_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let good = write(
+        "good.json",
+        r#"{"state": {"q_roll": 0.3, "q_pitch": -0.4, "q_yaw": 1.2,
+                      "b[0]": 0.01, "b[1]": 0.02, "b[2]": -0.03},
+            "input": {"w[0]": 0.2, "w[1]": -0.1, "w[2]": 0.05},
+            "params": {"dt": 0.1}}"#,
+    );
+    assert_eq!(
+        cli(&["explain", "spinner", "--at", &good]),
+        ExitCode::SUCCESS
+    );
+    assert_eq!(
+        cli(&["explain", "spinner", "--at", &good, "--json"]),
+        ExitCode::SUCCESS
+    );
+    let stored = write(
+        "stored.json",
+        r#"{"state": {"q[0]": 1.0, "q[1]": 0.0, "q[2]": 0.0, "q[3]": 0.0,
+                      "b[0]": 0.0, "b[1]": 0.0, "b[2]": 0.0},
+            "input": {"w[0]": 0.0, "w[1]": 0.0, "w[2]": 0.0},
+            "params": {"dt": 0.1}}"#,
+    );
+    assert_eq!(
+        cli(&["explain", "spinner", "--at", &stored]),
+        ExitCode::from(1)
+    );
+    let no_dt = write(
+        "no_dt.json",
+        r#"{"state": {"q_roll": 0.3, "q_pitch": -0.4, "q_yaw": 1.2,
+                      "b[0]": 0.01, "b[1]": 0.02, "b[2]": -0.03},
+            "input": {"w[0]": 0.2, "w[1]": -0.1, "w[2]": 0.05},
+            "params": {}}"#,
+    );
+    assert_eq!(
+        cli(&["explain", "spinner", "--at", &no_dt]),
+        ExitCode::from(1)
+    );
+}

@@ -70,21 +70,82 @@ pub(crate) fn measurement_z(
     }
 }
 
-/// `Filter` and its methods, for a model with a process; nothing without one, or where the
-/// module defines its own `Filter`.
-pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
-    let Some(process) = c.process else {
-        return TokenStream::new();
-    };
-    if c.model.item_names.iter().any(|i| i == "Filter") {
-        return TokenStream::new();
+/// The update methods of the typed `Filter` of a model whose process is `process`, for each of
+/// its measurements: `fuse_<m>` with every choice of the step kernel, `update_<m>_with` with an
+/// R, and `update_<m>` with the declared noise where the measurement declares one. `fuse_doc`
+/// documents `fuse_<m>` from the measurement's name, `prior` is how the docs write the
+/// estimate h is evaluated at, and `fuse(type, z, params, update)` is the call into the
+/// generic filter underneath (`params` a reference to the measurement's params struct,
+/// `update` one to an `Update`).
+pub(crate) fn update_methods(
+    lowered: &[Lowered],
+    process: &syn::Ident,
+    fuse_doc: impl Fn(&str) -> String,
+    prior: &str,
+    fuse: impl Fn(&syn::Ident, &TokenStream, &TokenStream, &TokenStream) -> TokenStream,
+) -> Vec<TokenStream> {
+    let (na, core) = (super::na(), quote!(::estimator_core::__private));
+    let mut updates = Vec::new();
+    for l in lowered.iter().filter(|l| &l.func.ident != process) {
+        let nz = l.outputs.len();
+        let fname = l.func.ident.to_string();
+        let ty = type_ident(&l.func);
+        let (zty, zvec) = measurement_z(l, &na, nz);
+        let (margs, mexpr) = params(l, &["z", "R", "update", "self"]);
+        // One method: its name, doc, the arguments after z, what it returns and its body.
+        let method = |name: syn::Ident, doc: String, args: TokenStream, ret, body| {
+            quote! {
+                #[doc = #doc]
+                #[allow(non_snake_case, clippy::too_many_arguments)]
+                pub fn #name(
+                    &mut self,
+                    z: #zty,
+                    #args
+                ) -> ::core::result::Result<#ret, #core::Error> {
+                    #body
+                }
+            }
+        };
+        let innovation = quote!(#core::Innovation<#nz>);
+        updates.push(method(
+            format_ident!("fuse_{}", l.func.ident),
+            fuse_doc(&fname),
+            quote!(#(#margs,)* update: &#core::Update<'_, #nz>,),
+            quote!(#core::UpdateReport<#nz>),
+            fuse(&ty, &zvec, &mexpr, &quote!(update)),
+        ));
+        let call = fuse(&ty, &zvec, &mexpr, &quote!(&update));
+        updates.push(method(
+            format_ident!("update_{}_with", l.func.ident),
+            format!(
+                "Fuses a measurement z of [`{fname}`] with the measurement noise covariance `R` \
+                 ({nz}×{nz}); returns the innovation ν = z − h({prior}), S and the NIS."
+            ),
+            quote!(R: &#na::SMatrix<f64, #nz, #nz>, #(#margs),*),
+            innovation.clone(),
+            quote!(let update = #core::Update::with_r(R); Ok(#call?.innovation)),
+        ));
+        if l.func.noise.is_some() {
+            updates.push(method(
+                format_ident!("update_{}", l.func.ident),
+                format!(
+                    "Fuses a measurement z of [`{fname}`] with its declared noise; returns the \
+                     innovation ν = z − h({prior}), S and the NIS."
+                ),
+                quote!(#(#margs),*),
+                innovation.clone(),
+                quote!(let update = #core::Update::declared(); Ok(#call?.innovation)),
+            ));
+        }
     }
-    let Some(p) = lowered.iter().find(|l| l.func.ident == process.ident) else {
-        return TokenStream::new();
-    };
+    updates
+}
+
+/// `Filter` and its methods, for a model with process `p`.
+pub fn filter(c: &Checked<'_>, lowered: &[Lowered], p: &Lowered) -> TokenStream {
     let na = quote!(::estimator_core::__private::nalgebra);
     let core = quote!(::estimator_core::__private);
-    let (nx, nu) = (p.nx, p.nu);
+    let nx = p.nx;
     let state = &c.state.ident;
     let step = type_ident(&p.func);
     let (pargs, pexpr) = params(p, &["u", "self"]);
@@ -114,69 +175,20 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             format!("its runtime parameters {}", pnames.join(", "))
         }
     );
-    let mut updates = Vec::new();
-    for l in lowered.iter().filter(|l| l.func.ident != process.ident) {
-        let nz = l.outputs.len();
-        let fname = l.func.ident.to_string();
-        let ty = type_ident(&l.func);
-        let (zty, zvec) = measurement_z(l, &na, nz);
-        let (margs, mexpr) = params(l, &["z", "R", "update", "self"]);
-        let fuse = format_ident!("fuse_{}", l.func.ident);
-        let fuse_doc = format!(
-            "Fuses a measurement z of [`{fname}`] with the choices of `update` (its noise: \
-             declared, diagonal or full; the method: Joseph, sequential or iterated; an optional \
-             χ² gate), through the filter's one step kernel; returns what the update did."
-        );
-        updates.push(quote! {
-            #[doc = #fuse_doc]
-            #[allow(clippy::too_many_arguments)]
-            pub fn #fuse(
-                &mut self,
-                z: #zty,
-                #(#margs,)*
-                update: &#core::Update<'_, #nz>,
-            ) -> ::core::result::Result<#core::UpdateReport<#nz>, #core::Error> {
-                self.ekf.fuse(&#ty, &#zvec, #mexpr, update)
-            }
-        });
-        let with = format_ident!("update_{}_with", l.func.ident);
-        let with_doc = format!(
-            "Fuses a measurement z of [`{fname}`] with the measurement noise covariance `R` \
-             ({nz}×{nz}); returns the innovation ν = z − h(x⁻), S and the NIS."
-        );
-        updates.push(quote! {
-            #[doc = #with_doc]
-            #[allow(non_snake_case, clippy::too_many_arguments)]
-            pub fn #with(
-                &mut self,
-                z: #zty,
-                R: &#na::SMatrix<f64, #nz, #nz>,
-                #(#margs),*
-            ) -> ::core::result::Result<#core::Innovation<#nz>, #core::Error> {
-                let update = #core::Update::with_r(R);
-                Ok(self.ekf.fuse(&#ty, &#zvec, #mexpr, &update)?.innovation)
-            }
-        });
-        if l.func.noise.is_some() {
-            let plain = format_ident!("update_{}", l.func.ident);
-            let doc = format!(
-                "Fuses a measurement z of [`{fname}`] with its declared noise; returns the \
-                 innovation ν = z − h(x⁻), S and the NIS."
-            );
-            updates.push(quote! {
-                #[doc = #doc]
-                #[allow(clippy::too_many_arguments)]
-                pub fn #plain(
-                    &mut self,
-                    z: #zty,
-                    #(#margs),*
-                ) -> ::core::result::Result<#core::Innovation<#nz>, #core::Error> {
-                    let update = #core::Update::declared();
-                    Ok(self.ekf.fuse(&#ty, &#zvec, #mexpr, &update)?.innovation)
-                }
-            });
-        }
-    }
+    let updates = update_methods(
+        lowered,
+        &p.func.ident,
+        |fname| {
+            format!(
+                "Fuses a measurement z of [`{fname}`] with the choices of `update` (its noise: \
+                 declared, diagonal or full; the method: Joseph, sequential or iterated; an \
+                 optional χ² gate), through the filter's one step kernel; returns what the \
+                 update did."
+            )
+        },
+        "x⁻",
+        |ty, z, params, update| quote!(self.ekf.fuse(&#ty, &#z, #params, #update)),
+    );
     let doc = format!(
         "The extended Kalman filter of this model with its own types, generated by `#[model]`: \
          `predict` takes {input_doc}the runtime parameters of [`{}`], one `update_…` per \
@@ -185,113 +197,143 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
         p.func.ident,
         core = "::estimator_core"
     );
-    let accessors = accessors(
-        &format_ident!("ekf"),
-        &quote!(#core::Ekf<#nx>),
-        "The covariance P.",
-        "The generic filter underneath, for what the typed methods do not cover.",
-        nx,
-        nu,
-    );
+    let methods = quote! {
+        /// A filter at `x0` whose covariance is diagonal with the σ of each component
+        /// given in the state's own shape.
+        pub fn with_sigma(
+            x0: &#state,
+            sigma: &#state,
+        ) -> ::core::result::Result<Self, #core::Error> {
+            let s = sigma.to_vector();
+            Self::new(x0, &#na::SMatrix::<f64, #nx, #nx>::from_diagonal(&s.component_mul(&s)))
+        }
+
+        #[doc = #predict_doc]
+        pub fn predict(
+            &mut self,
+            #input_arg
+            #(#pargs),*
+        ) -> ::core::result::Result<(), #core::Error> {
+            self.ekf.predict(&#step, &#input_vec, #pexpr, &self.noise)
+        }
+
+        #(#updates)*
+
+        /// The estimate as the state struct.
+        pub fn state(&self) -> #state {
+            #state::from_vector(self.ekf.state())
+        }
+
+        /// The σ of each state component, √diag P, in the state's own shape.
+        pub fn sigma(&self) -> #state {
+            #state::from_vector(&self.ekf.covariance().diagonal().map(f64::sqrt))
+        }
+    };
+    shell(
+        &Shell {
+            doc,
+            field: format_ident!("ekf"),
+            ty: quote!(#core::Ekf<#nx>),
+            new_doc: "A filter at the initial estimate `x0` with covariance `P0`, and the \
+                      declared process noise; fails where `x0` is not finite or `P0` not \
+                      symmetric positive semi-definite.",
+            make: quote!(#core::Ekf::new(x0.to_vector(), *P0)?),
+            covariance_doc: "The covariance P.",
+            filter_doc: "The generic filter underneath, for what the typed methods do not cover.",
+        },
+        c,
+        p,
+        methods,
+    )
+}
+
+/// What the typed `Filter` of a vector state and that of a state with rotations differ in.
+pub(crate) struct Shell {
+    /// The doc of `Filter`.
+    pub doc: String,
+    /// The field holding the generic filter (also the name of its accessor).
+    pub field: syn::Ident,
+    /// The generic filter's type.
+    pub ty: TokenStream,
+    /// The doc of `new`.
+    pub new_doc: &'static str,
+    /// The generic filter from `x0` (the state struct) and `P0`.
+    pub make: TokenStream,
+    /// The doc of `covariance`.
+    pub covariance_doc: &'static str,
+    /// The doc of the generic filter's accessor.
+    pub filter_doc: &'static str,
+}
+
+/// The typed `Filter` of the model `c` with process `p`: the struct (the generic filter and the
+/// process noise `predict` uses), `new` from x₀ and P₀ with the declared noise, the `methods`,
+/// and what both kinds share: the covariance, the noise and its setter, and the generic filter
+/// itself (`field()`, `field_mut()`).
+pub(crate) fn shell(s: &Shell, c: &Checked<'_>, p: &Lowered, methods: TokenStream) -> TokenStream {
+    let (na, core) = (super::na(), quote!(::estimator_core::__private));
+    let Shell {
+        doc,
+        field,
+        ty,
+        new_doc,
+        make,
+        covariance_doc,
+        filter_doc,
+    } = s;
+    let (nx, nu) = (p.nx, p.nu);
+    let state = &c.state.ident;
+    let step = type_ident(&p.func);
+    let field_mut = format_ident!("{field}_mut");
     quote! {
         #[doc = #doc]
         #[derive(Debug, Clone)]
         #[allow(dead_code)]
         pub struct Filter {
-            ekf: #core::Ekf<#nx>,
+            #field: #ty,
             noise: #core::ProcessNoise<#nx, #nu>,
         }
 
         #[automatically_derived]
         #[allow(dead_code, clippy::all)]
         impl Filter {
-            /// A filter at the initial estimate `x0` with covariance `P0`, and the declared
-            /// process noise; fails where `x0` is not finite or `P0` not symmetric positive
-            /// semi-definite.
+            #[doc = #new_doc]
             #[allow(non_snake_case)]
             pub fn new(
                 x0: &#state,
                 P0: &#na::SMatrix<f64, #nx, #nx>,
             ) -> ::core::result::Result<Self, #core::Error> {
                 Ok(Filter {
-                    ekf: #core::Ekf::new(x0.to_vector(), *P0)?,
+                    #field: #make,
                     noise: <#step as #core::Process<#nx, #nu>>::default_noise(&#step),
                 })
             }
 
-            /// A filter at `x0` whose covariance is diagonal with the σ of each component
-            /// given in the state's own shape.
-            pub fn with_sigma(
-                x0: &#state,
-                sigma: &#state,
-            ) -> ::core::result::Result<Self, #core::Error> {
-                let s = sigma.to_vector();
-                Self::new(x0, &#na::SMatrix::<f64, #nx, #nx>::from_diagonal(&s.component_mul(&s)))
+            #methods
+
+            #[doc = #covariance_doc]
+            pub fn covariance(&self) -> &#na::SMatrix<f64, #nx, #nx> {
+                self.#field.covariance()
             }
 
-            #[doc = #predict_doc]
-            pub fn predict(
-                &mut self,
-                #input_arg
-                #(#pargs),*
-            ) -> ::core::result::Result<(), #core::Error> {
-                self.ekf.predict(&#step, &#input_vec, #pexpr, &self.noise)
+            /// The process noise `predict` uses.
+            pub fn noise(&self) -> &#core::ProcessNoise<#nx, #nu> {
+                &self.noise
             }
 
-            #(#updates)*
-
-            /// The estimate as the state struct.
-            pub fn state(&self) -> #state {
-                #state::from_vector(self.ekf.state())
+            /// Replaces the process noise `predict` uses.
+            pub fn set_noise(&mut self, noise: #core::ProcessNoise<#nx, #nu>) {
+                self.noise = noise;
             }
 
-            /// The σ of each state component, √diag P, in the state's own shape.
-            pub fn sigma(&self) -> #state {
-                #state::from_vector(&self.ekf.covariance().diagonal().map(f64::sqrt))
+            #[doc = #filter_doc]
+            pub fn #field(&self) -> &#ty {
+                &self.#field
             }
 
-            #accessors
-        }
-    }
-}
-
-/// The methods the typed `Filter` of a vector state and of a state with rotations share: the
-/// covariance of the generic filter in field `field` (of type `ty`), the process noise `predict`
-/// uses and its setter, and the generic filter itself (`field()`, `field_mut()`).
-pub(crate) fn accessors(
-    field: &syn::Ident,
-    ty: &TokenStream,
-    covariance_doc: &str,
-    filter_doc: &str,
-    nx: usize,
-    nu: usize,
-) -> TokenStream {
-    let (na, core) = (super::na(), quote!(::estimator_core::__private));
-    let field_mut = format_ident!("{field}_mut");
-    quote! {
-        #[doc = #covariance_doc]
-        pub fn covariance(&self) -> &#na::SMatrix<f64, #nx, #nx> {
-            self.#field.covariance()
-        }
-
-        /// The process noise `predict` uses.
-        pub fn noise(&self) -> &#core::ProcessNoise<#nx, #nu> {
-            &self.noise
-        }
-
-        /// Replaces the process noise `predict` uses.
-        pub fn set_noise(&mut self, noise: #core::ProcessNoise<#nx, #nu>) {
-            self.noise = noise;
-        }
-
-        #[doc = #filter_doc]
-        pub fn #field(&self) -> &#ty {
-            &self.#field
-        }
-
-        /// The generic filter underneath, mutably.
-        pub fn #field_mut(&mut self) -> &mut #ty {
-            &mut self.#field
+            /// The generic filter underneath, mutably.
+            pub fn #field_mut(&mut self) -> &mut #ty {
+                &mut self.#field
+            }
         }
     }
 }

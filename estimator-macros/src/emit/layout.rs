@@ -6,6 +6,147 @@ use quote::{format_ident, quote};
 
 use crate::model::{Shape, Struct};
 
+/// What both layouts share: the names and units of the components (a rotation's three tangent
+/// components where the struct has rotations), the offset constants of its fields and of an
+/// embedded struct's fields, and the conversions to and from the stored vector.
+struct Components {
+    /// Number of components (of the tangent where the struct has rotations).
+    n: usize,
+    names: Vec<String>,
+    units: Vec<String>,
+    consts: Vec<TokenStream>,
+    /// Statements writing each field into the stored vector `__v`.
+    to: Vec<TokenStream>,
+    /// Field initialisers reading each field from the stored vector `__v`.
+    from: Vec<TokenStream>,
+}
+
+impl Components {
+    /// The components of `s`, whose offsets are documented as positions in `space`.
+    fn of(s: &Struct, space: &str) -> Self {
+        let (na, p) = (
+            quote!(::estimator_core::__private::nalgebra),
+            quote!(::estimator_core::__private),
+        );
+        let units = s
+            .leaves
+            .iter()
+            .flat_map(|l| {
+                std::iter::repeat_n(
+                    l.field.unit.clone().unwrap_or_default(),
+                    l.field.shape.tangent_len(),
+                )
+            })
+            .collect();
+        let upper =
+            |id: &syn::Ident| format_ident!("{}", id.to_string().to_uppercase(), span = id.span());
+        let (mut consts, mut to, mut from) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut offset, mut stored) = (0usize, 0usize);
+        for f in &s.fields {
+            let (fid, ty) = (&f.ident, &f.ty);
+            let cname = upper(fid);
+            let doc = format!("Offset of `{fid}` in the {space}.");
+            consts.push(quote!(#[doc = #doc] pub const #cname: usize = #offset;));
+            let inner: Vec<&crate::model::LeafField> = s
+                .leaves
+                .iter()
+                .filter(|l| f.embed.is_some() && l.path.first() == Some(fid))
+                .collect();
+            let (len, slen) = if f.embed.is_some() {
+                // The embedded struct's own fields keep their names (and get constants here).
+                let mut at = offset;
+                for l in &inner {
+                    let (lid, lname) = (upper(&l.field.ident), &l.field.ident);
+                    let doc =
+                        format!("Offset of `{lname}` (in the embedded `{fid}`) in the {space}.");
+                    consts.push(quote!(#[doc = #doc] pub const #lid: usize = #at;));
+                    at += l.field.shape.tangent_len();
+                }
+                (
+                    inner.iter().map(|l| l.field.shape.tangent_len()).sum(),
+                    inner.iter().map(|l| l.field.shape.len()).sum(),
+                )
+            } else {
+                (f.shape.tangent_len(), f.shape.len())
+            };
+            let end = stored + slen;
+            match (f.embed.is_some(), f.shape) {
+                (true, _) => {
+                    let (to_fn, from_fn) = if inner.iter().any(|l| l.field.shape == Shape::Rotation)
+                    {
+                        (quote!(to_storage), quote!(from_storage))
+                    } else {
+                        (quote!(to_vector), quote!(from_vector))
+                    };
+                    to.push(quote!(__v.as_mut_slice()[#stored..#end].copy_from_slice(self.#fid.#to_fn().as_slice());));
+                    from.push(quote!(#fid: <#ty>::#from_fn(&#na::SVector::<f64, #slen>::from_column_slice(&__v.as_slice()[#stored..#end])),));
+                }
+                (false, Shape::Scalar) => {
+                    to.push(quote!(__v[#stored] = self.#fid;));
+                    from.push(quote!(#fid: __v[#stored],));
+                }
+                (false, Shape::Matrix(..)) => {
+                    to.push(quote!(__v.as_mut_slice()[#stored..#end].copy_from_slice(self.#fid.as_slice());));
+                    from.push(
+                        quote!(#fid: <#ty>::from_column_slice(&__v.as_slice()[#stored..#end]),),
+                    );
+                }
+                (false, Shape::Rotation) => {
+                    to.push(quote!(__v.as_mut_slice()[#stored..#end].copy_from_slice(&#p::rotation::to_storage(&self.#fid));));
+                    from.push(
+                        quote!(#fid: #p::rotation::from_storage(&__v.as_slice()[#stored..#end]),),
+                    );
+                }
+            }
+            offset += len;
+            stored = end;
+        }
+        Components {
+            n: s.tangent_dim(),
+            names: s.tangent_names(),
+            units,
+            consts,
+            to,
+            from,
+        }
+    }
+
+    /// The inherent `DIM` (documented by `dim_doc`), `NAMES`, `UNITS` and offset constants.
+    fn inherent_consts(&self, dim_doc: &str, names_doc: &str) -> TokenStream {
+        let Components {
+            n,
+            names,
+            units,
+            consts,
+            ..
+        } = self;
+        quote! {
+            #[doc = #dim_doc]
+            pub const DIM: usize = #n;
+            #[doc = #names_doc]
+            pub const NAMES: [&'static str; #n] = [#(#names),*];
+            /// The unit of each component (`#[unit("m/s")]` on its field; empty where none).
+            pub const UNITS: [&'static str; #n] = [#(#units),*];
+            #(#consts)*
+        }
+    }
+
+    /// The struct's `Layout` impl.
+    fn layout_impl(&self, ident: &syn::Ident) -> TokenStream {
+        let Components {
+            n, names, units, ..
+        } = self;
+        quote! {
+            #[automatically_derived]
+            impl ::estimator_core::__private::Layout for #ident {
+                const DIM: usize = #n;
+                const NAMES: &'static [&'static str] = &[#(#names),*];
+                const UNITS: &'static [&'static str] = &[#(#units),*];
+            }
+        }
+    }
+}
+
 /// The inherent constants and conversions of one struct, and its `Layout` impl.
 pub fn layout(s: &Struct) -> TokenStream {
     if s.has_rotation() {
@@ -13,81 +154,30 @@ pub fn layout(s: &Struct) -> TokenStream {
     }
     let na = quote!(::estimator_core::__private::nalgebra);
     let ident = &s.ident;
-    let n = s.dim();
-    let names = s.component_names();
-    let units: Vec<String> = s
-        .leaves
-        .iter()
-        .flat_map(|l| {
-            std::iter::repeat_n(
-                l.field.unit.clone().unwrap_or_default(),
-                l.field.shape.len(),
-            )
-        })
-        .collect();
-    let upper =
-        |id: &syn::Ident| format_ident!("{}", id.to_string().to_uppercase(), span = id.span());
-    let mut consts = Vec::new();
-    let mut to = Vec::new();
-    let mut from = Vec::new();
-    let mut reads = Vec::new();
-    let mut offset = 0usize;
-    for f in &s.fields {
-        let fid = &f.ident;
-        let ty = &f.ty;
-        let cname = upper(fid);
-        let doc = format!("Offset of `{}` in the flattened vector.", f.ident);
-        consts.push(quote!(#[doc = #doc] pub const #cname: usize = #offset;));
-        let len = f.shape.len();
-        let end = offset + len;
-        match (f.embed.is_some(), f.shape) {
-            (true, _) => {
-                // The embedded struct's own fields keep their names (and get constants here).
-                let mut inner = offset;
-                for l in s.leaves.iter().filter(|l| l.path.first() == Some(fid)) {
-                    let (lid, lname) = (upper(&l.field.ident), &l.field.ident);
-                    let doc = format!(
-                        "Offset of `{lname}` (in the embedded `{fid}`) in the flattened vector."
-                    );
-                    consts.push(quote!(#[doc = #doc] pub const #lid: usize = #inner;));
-                    inner += l.field.shape.len();
-                }
-                to.push(quote!(__v.as_mut_slice()[#offset..#end].copy_from_slice(self.#fid.to_vector().as_slice());));
-                from.push(quote!(#fid: <#ty>::from_vector(&#na::SVector::<f64, #len>::from_column_slice(&__v.as_slice()[#offset..#end])),));
-            }
-            (false, Shape::Scalar) => {
-                to.push(quote!(__v[#offset] = self.#fid;));
-                from.push(quote!(#fid: __v[#offset],));
-            }
-            (false, Shape::Matrix(..) | Shape::Rotation) => {
-                to.push(
-                    quote!(__v.as_mut_slice()[#offset..#end].copy_from_slice(self.#fid.as_slice());),
-                );
-                from.push(quote!(#fid: <#ty>::from_column_slice(&__v.as_slice()[#offset..#end]),));
-            }
-        }
-        reads.push(quote! {
+    let c = Components::of(s, "flattened vector");
+    let n = c.n;
+    let reads = s.fields.iter().map(|f| {
+        let (fid, ty) = (&f.ident, &f.ty);
+        quote! {
             #fid: {
                 let __n = <#ty as ::estimator_core::__private::ParamValue>::LEN;
                 let __x = <#ty as ::estimator_core::__private::ParamValue>::from_row_slice(&__values[__at..__at + __n]);
                 __at += __n;
                 __x
             },
-        });
-        offset = end;
-    }
-    let dim_doc = format!("Number of scalar components of `{ident}`.");
+        }
+    });
+    let consts = c.inherent_consts(
+        &format!("Number of scalar components of `{ident}`."),
+        "Component names in flattened (declaration) order; matrices column-major.",
+    );
+    let layout_impl = c.layout_impl(ident);
+    let (to, from) = (&c.to, &c.from);
     quote! {
         #[automatically_derived]
         #[allow(clippy::all)]
         impl #ident {
-            #[doc = #dim_doc]
-            pub const DIM: usize = #n;
-            /// Component names in flattened (declaration) order; matrices column-major.
-            pub const NAMES: [&'static str; #n] = [#(#names),*];
-            /// The unit of each component (`#[unit("m/s")]` on its field; empty where none).
-            pub const UNITS: [&'static str; #n] = [#(#units),*];
-            #(#consts)*
+            #consts
 
             /// The flattened vector, in declaration order.
             pub fn to_vector(&self) -> #na::SVector<f64, #n> {
@@ -102,12 +192,7 @@ pub fn layout(s: &Struct) -> TokenStream {
             }
         }
 
-        #[automatically_derived]
-        impl ::estimator_core::__private::Layout for #ident {
-            const DIM: usize = #n;
-            const NAMES: &'static [&'static str] = &[#(#names),*];
-            const UNITS: &'static [&'static str] = &[#(#units),*];
-        }
+        #layout_impl
 
         /// A struct of parameters: its fields in declaration order, a matrix row by row.
         #[automatically_derived]
@@ -132,82 +217,8 @@ fn rotation_layout(s: &Struct) -> TokenStream {
     let na = quote!(::estimator_core::__private::nalgebra);
     let p = quote!(::estimator_core::__private);
     let ident = &s.ident;
-    let (n, ns) = (s.tangent_dim(), s.dim());
-    let names = s.tangent_names();
-    let units: Vec<String> = s
-        .leaves
-        .iter()
-        .flat_map(|l| {
-            std::iter::repeat_n(
-                l.field.unit.clone().unwrap_or_default(),
-                l.field.shape.tangent_len(),
-            )
-        })
-        .collect();
-    let upper =
-        |id: &syn::Ident| format_ident!("{}", id.to_string().to_uppercase(), span = id.span());
-    let mut consts = Vec::new();
-    let mut to = Vec::new();
-    let mut from = Vec::new();
-    let (mut offset, mut stored) = (0usize, 0usize);
-    for f in &s.fields {
-        let fid = &f.ident;
-        let ty = &f.ty;
-        let cname = upper(fid);
-        let doc = format!("Offset of `{fid}` in the error (tangent) vector.");
-        consts.push(quote!(#[doc = #doc] pub const #cname: usize = #offset;));
-        let inner: Vec<&crate::model::LeafField> = s
-            .leaves
-            .iter()
-            .filter(|l| f.embed.is_some() && l.path.first() == Some(fid))
-            .collect();
-        let (len, slen) = if f.embed.is_some() {
-            let mut at = offset;
-            for l in &inner {
-                let (lid, lname) = (upper(&l.field.ident), &l.field.ident);
-                let doc = format!(
-                    "Offset of `{lname}` (in the embedded `{fid}`) in the error (tangent) vector."
-                );
-                consts.push(quote!(#[doc = #doc] pub const #lid: usize = #at;));
-                at += l.field.shape.tangent_len();
-            }
-            (
-                inner.iter().map(|l| l.field.shape.tangent_len()).sum(),
-                inner.iter().map(|l| l.field.shape.len()).sum(),
-            )
-        } else {
-            (f.shape.tangent_len(), f.shape.len())
-        };
-        let end = stored + slen;
-        let embeds_rotation = inner.iter().any(|l| l.field.shape == Shape::Rotation);
-        match (f.embed.is_some(), f.shape) {
-            (true, _) => {
-                let (to_fn, from_fn) = if embeds_rotation {
-                    (quote!(to_storage), quote!(from_storage))
-                } else {
-                    (quote!(to_vector), quote!(from_vector))
-                };
-                to.push(quote!(__v.as_mut_slice()[#stored..#end].copy_from_slice(self.#fid.#to_fn().as_slice());));
-                from.push(quote!(#fid: <#ty>::#from_fn(&#na::SVector::<f64, #slen>::from_column_slice(&__v.as_slice()[#stored..#end])),));
-            }
-            (false, Shape::Scalar) => {
-                to.push(quote!(__v[#stored] = self.#fid;));
-                from.push(quote!(#fid: __v[#stored],));
-            }
-            (false, Shape::Matrix(..)) => {
-                to.push(quote!(__v.as_mut_slice()[#stored..#end].copy_from_slice(self.#fid.as_slice());));
-                from.push(quote!(#fid: <#ty>::from_column_slice(&__v.as_slice()[#stored..#end]),));
-            }
-            (false, Shape::Rotation) => {
-                to.push(quote!(__v.as_mut_slice()[#stored..#end].copy_from_slice(&#p::rotation::to_storage(&self.#fid));));
-                from.push(
-                    quote!(#fid: #p::rotation::from_storage(&__v.as_slice()[#stored..#end]),),
-                );
-            }
-        }
-        offset += len;
-        stored = end;
-    }
+    let c = Components::of(s, "error (tangent) vector");
+    let (n, ns) = (c.n, s.dim());
     // ⊕, ⊖ and the reset, leaf by leaf over the stored and tangent vectors.
     let (mut retract, mut local, mut reset) = (Vec::new(), Vec::new(), Vec::new());
     let (mut so, mut to_) = (0usize, 0usize);
@@ -236,35 +247,31 @@ fn rotation_layout(s: &Struct) -> TokenStream {
                 __J.fixed_view_mut::<3, 3>(#to_, #to_).copy_from(&__r);
             });
         } else {
-            let se = so + len;
             retract.push(quote! {
                 for __k in 0..#len { __s[#so + __k] += __dx[#to_ + __k]; }
             });
             local.push(quote! {
                 for __k in 0..#len { __v[#to_ + __k] = __b[#so + __k] - __a[#so + __k]; }
             });
-            let _ = se;
         }
         so += len;
         to_ += tlen;
     }
-    let dim_doc = format!(
-        "Dimension of the error (tangent) space of `{ident}`: a rotation counts three ({ns} stored components)."
+    let consts = c.inherent_consts(
+        &format!(
+            "Dimension of the error (tangent) space of `{ident}`: a rotation counts three ({ns} stored components)."
+        ),
+        "Names of the error (tangent) components: a rotation `q` is `q[0..3]`, its rotation vector in the body frame.",
     );
+    let layout_impl = c.layout_impl(ident);
+    let (to, from) = (&c.to, &c.from);
     quote! {
         #[automatically_derived]
         #[allow(clippy::all)]
         impl #ident {
-            #[doc = #dim_doc]
-            pub const DIM: usize = #n;
+            #consts
             /// Number of stored components (a rotation's four: w, i, j, k).
             pub const STORAGE_DIM: usize = #ns;
-            /// Names of the error (tangent) components: a rotation `q` is `q[0..3]`, its
-            /// rotation vector in the body frame.
-            pub const NAMES: [&'static str; #n] = [#(#names),*];
-            /// The unit of each tangent component (`#[unit("…")]` on its field; empty where none).
-            pub const UNITS: [&'static str; #n] = [#(#units),*];
-            #(#consts)*
 
             /// The stored components in declaration order, a rotation as (w, i, j, k).
             pub fn to_storage(&self) -> #na::SVector<f64, #ns> {
@@ -294,12 +301,7 @@ fn rotation_layout(s: &Struct) -> TokenStream {
             }
         }
 
-        #[automatically_derived]
-        impl ::estimator_core::__private::Layout for #ident {
-            const DIM: usize = #n;
-            const NAMES: &'static [&'static str] = &[#(#names),*];
-            const UNITS: &'static [&'static str] = &[#(#units),*];
-        }
+        #layout_impl
 
         /// The error-state filter's injection x ← x ⊕ δx and reset: P ← J P Jᵀ with
         /// J = I − [δθ/2]× on each rotation's block, the identity elsewhere.

@@ -270,16 +270,22 @@ pub(crate) fn measurement_common(c: &Checked<'_>, l: &Lowered) -> TokenStream {
             quote!(Some(#na::SVector::<f64, #nz>::from_column_slice(&[#(#v),*])))
         }
     };
-    let angles: Vec<usize> = if l.func.angle {
-        (0..nz).collect()
-    } else if let crate::model::Ty::Struct(n) = &l.func.ret {
-        c.model
-            .struct_named(n)
-            .map(|s| s.angle_components())
-            .unwrap_or_default()
-    } else {
-        Vec::new()
+    // The components `#[measurement(angle …)]` marks, and the `#[angle]` fields of a struct z.
+    let mut angles: Vec<usize> = match &l.func.angle {
+        crate::model::Angle::All => (0..nz).collect(),
+        crate::model::Angle::Components(c) => c.iter().map(|&(i, _)| i).collect(),
+        crate::model::Angle::None => Vec::new(),
     };
+    if let crate::model::Ty::Struct(n) = &l.func.ret {
+        angles.extend(
+            c.model
+                .struct_named(n)
+                .map(|s| s.angle_components())
+                .unwrap_or_default(),
+        );
+    }
+    angles.sort_unstable();
+    angles.dedup();
     let angles = angles_fn(&angles);
     quote! {
         #[inline]
@@ -400,11 +406,16 @@ pub fn items(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
             _ => measurement_impl(c, l),
         });
     }
-    // A state with rotations is filtered as its nominal state and the error (an `Eskf`).
-    if c.state.has_rotation() {
-        out.extend(rotation::filter(c, lowered));
-    } else {
-        out.extend(filter::filter(c, lowered));
+    // The typed `Filter`, for a model with a process and no `Filter` of its own; a state with
+    // rotations is filtered as its nominal state and the error (an `Eskf`).
+    let process = c
+        .process
+        .and_then(|f| lowered.iter().find(|l| l.func.ident == f.ident));
+    let own = c.model.item_names.iter().any(|i| i == "Filter");
+    match process {
+        Some(p) if !own && c.state.has_rotation() => out.extend(rotation::filter(c, lowered, p)),
+        Some(p) if !own => out.extend(filter::filter(c, lowered, p)),
+        _ => {}
     }
     out.extend(spec::spec(c, lowered));
     // The generated code evaluates the user's functions symbolically and never calls them; a

@@ -159,21 +159,11 @@ pub fn measurement_impl(c: &Checked<'_>, l: &Lowered) -> TokenStream {
     }
 }
 
-/// `Filter` of a model with rotations: an [`Eskf`](estimator_core::Eskf) over the state's
-/// error, with the model's own types. Nothing without a process, or where the module defines
-/// its own `Filter`.
-pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
-    let Some(process) = c.process else {
-        return TokenStream::new();
-    };
-    if c.model.item_names.iter().any(|i| i == "Filter") {
-        return TokenStream::new();
-    }
-    let Some(p) = lowered.iter().find(|l| l.func.ident == process.ident) else {
-        return TokenStream::new();
-    };
+/// `Filter` of a model with rotations and process `p`: an [`Eskf`](estimator_core::Eskf) over
+/// the state's error, with the model's own types.
+pub fn filter(c: &Checked<'_>, lowered: &[Lowered], p: &Lowered) -> TokenStream {
     let (na, core) = (na(), quote!(::estimator_core::__private));
-    let (nx, nu) = (p.nx, p.nu);
+    let nx = p.nx;
     let state = &c.state.ident;
     let step = type_ident(&p.func);
     let (pargs, pexpr) = super::filter::params(p, &["u", "self"]);
@@ -188,82 +178,28 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
         }
         None => (TokenStream::new(), quote!(()), TokenStream::new()),
     };
-    let mut updates = Vec::new();
-    for l in lowered.iter().filter(|l| l.func.ident != process.ident) {
-        let nz = l.outputs.len();
-        let fname = l.func.ident.to_string();
-        let ty = type_ident(&l.func);
-        let (zty, zvec) = super::filter::measurement_z(l, &na, nz);
-        let (margs, mexpr) = super::filter::params(l, &["z", "R", "update", "self"]);
-        let fuse = format_ident!("fuse_{}", l.func.ident);
-        let fuse_doc = format!(
-            "Fuses a measurement z of [`{fname}`] at the nominal state with the choices of \
-             `update`; an accepted one is injected into the nominal state and the error reset."
-        );
-        updates.push(quote! {
-            #[doc = #fuse_doc]
-            #[allow(clippy::too_many_arguments)]
-            pub fn #fuse(
-                &mut self,
-                z: #zty,
-                #(#margs,)*
-                update: &#core::Update<'_, #nz>,
-            ) -> ::core::result::Result<#core::UpdateReport<#nz>, #core::Error> {
+    let updates = super::filter::update_methods(
+        lowered,
+        &p.func.ident,
+        |fname| {
+            format!(
+                "Fuses a measurement z of [`{fname}`] at the nominal state with the choices of \
+                 `update`; an accepted one is injected into the nominal state and the error \
+                 reset."
+            )
+        },
+        "x̂",
+        |ty, z, params, update| {
+            quote! {{
                 let at = #core::rotation::At {
                     x: ::core::clone::Clone::clone(self.eskf.nominal()),
                     u: (),
-                    params: *#mexpr,
+                    params: *#params,
                 };
-                self.eskf.fuse(&#ty, &#zvec, &at, update)
-            }
-        });
-        let with = format_ident!("update_{}_with", l.func.ident);
-        let with_doc = format!(
-            "Fuses a measurement z of [`{fname}`] with the measurement noise covariance `R` \
-             ({nz}×{nz}); returns the innovation ν = z − h(x̂), S and the NIS."
-        );
-        updates.push(quote! {
-            #[doc = #with_doc]
-            #[allow(non_snake_case, clippy::too_many_arguments)]
-            pub fn #with(
-                &mut self,
-                z: #zty,
-                R: &#na::SMatrix<f64, #nz, #nz>,
-                #(#margs),*
-            ) -> ::core::result::Result<#core::Innovation<#nz>, #core::Error> {
-                let update = #core::Update::with_r(R);
-                let at = #core::rotation::At {
-                    x: ::core::clone::Clone::clone(self.eskf.nominal()),
-                    u: (),
-                    params: *#mexpr,
-                };
-                Ok(self.eskf.fuse(&#ty, &#zvec, &at, &update)?.innovation)
-            }
-        });
-        if l.func.noise.is_some() {
-            let plain = format_ident!("update_{}", l.func.ident);
-            let doc = format!(
-                "Fuses a measurement z of [`{fname}`] with its declared noise; returns the \
-                 innovation ν = z − h(x̂), S and the NIS."
-            );
-            updates.push(quote! {
-                #[doc = #doc]
-                #[allow(clippy::too_many_arguments)]
-                pub fn #plain(
-                    &mut self,
-                    z: #zty,
-                    #(#margs),*
-                ) -> ::core::result::Result<#core::Innovation<#nz>, #core::Error> {
-                    let at = #core::rotation::At {
-                        x: ::core::clone::Clone::clone(self.eskf.nominal()),
-                        u: (),
-                        params: *#mexpr,
-                    };
-                    Ok(self.eskf.fuse(&#ty, &#zvec, &at, &#core::Update::declared())?.innovation)
-                }
-            });
-        }
-    }
+                self.eskf.fuse(&#ty, &#z, &at, #update)
+            }}
+        },
+    );
     let doc = format!(
         "The error-state filter of this model with its own types, generated by `#[model]`: \
          the nominal [`{state}`] and the covariance of its error (the tangent space, \
@@ -272,78 +208,58 @@ pub fn filter(c: &Checked<'_>, lowered: &[Lowered]) -> TokenStream {
          [`Eskf`](::estimator_core::Eskf) it wraps is [`Filter::eskf`].",
         p.func.ident
     );
-    let accessors = super::filter::accessors(
-        &format_ident!("eskf"),
-        &quote!(#core::Eskf<#state, #nx>),
-        "The error covariance P.",
-        "The generic error-state filter underneath.",
-        nx,
-        nu,
-    );
-    quote! {
-        #[doc = #doc]
-        #[derive(Debug, Clone)]
-        #[allow(dead_code)]
-        pub struct Filter {
-            eskf: #core::Eskf<#state, #nx>,
-            noise: #core::ProcessNoise<#nx, #nu>,
+    let methods = quote! {
+        /// A filter at `x0` whose error covariance is diagonal with the σ of each tangent
+        /// component (`State::NAMES` order).
+        pub fn with_sigma(
+            x0: &#state,
+            sigma: &#na::SVector<f64, #nx>,
+        ) -> ::core::result::Result<Self, #core::Error> {
+            Self::new(x0, &#na::SMatrix::<f64, #nx, #nx>::from_diagonal(&sigma.component_mul(sigma)))
         }
 
-        #[automatically_derived]
-        #[allow(dead_code, clippy::all)]
-        impl Filter {
-            /// A filter at the nominal state `x0` with the error covariance `P0` (over the
-            /// tangent space), and the declared process noise.
-            #[allow(non_snake_case)]
-            pub fn new(
-                x0: &#state,
-                P0: &#na::SMatrix<f64, #nx, #nx>,
-            ) -> ::core::result::Result<Self, #core::Error> {
-                Ok(Filter {
-                    eskf: #core::Eskf::new(::core::clone::Clone::clone(x0), *P0)?,
-                    noise: <#step as #core::Process<#nx, #nu>>::default_noise(&#step),
-                })
-            }
-
-            /// A filter at `x0` whose error covariance is diagonal with the σ of each tangent
-            /// component (`State::NAMES` order).
-            pub fn with_sigma(
-                x0: &#state,
-                sigma: &#na::SVector<f64, #nx>,
-            ) -> ::core::result::Result<Self, #core::Error> {
-                Self::new(x0, &#na::SMatrix::<f64, #nx, #nx>::from_diagonal(&sigma.component_mul(sigma)))
-            }
-
-            /// Propagates the error covariance through F and G at the nominal state, with the
-            /// process noise ([`Filter::noise`]), and the nominal state by the step.
-            pub fn predict(
-                &mut self,
-                #input_arg
-                #(#pargs),*
-            ) -> ::core::result::Result<(), #core::Error> {
-                let at = #core::rotation::At {
-                    x: ::core::clone::Clone::clone(self.eskf.nominal()),
-                    u: #input_value,
-                    params: *#pexpr,
-                };
-                self.eskf.predict(&#step, &at, #core::QNoise::Diagonal(&self.noise))?;
-                *self.eskf.nominal_mut() = #step.next(&at.x, #next_u &at.params);
-                Ok(())
-            }
-
-            #(#updates)*
-
-            /// The estimate: the nominal state (the error is zero after every update).
-            pub fn state(&self) -> &#state {
-                self.eskf.nominal()
-            }
-
-            /// The σ of each error component, √diag P (`State::NAMES` order).
-            pub fn sigma(&self) -> #na::SVector<f64, #nx> {
-                self.eskf.covariance().diagonal().map(f64::sqrt)
-            }
-
-            #accessors
+        /// Propagates the error covariance through F and G at the nominal state, with the
+        /// process noise ([`Filter::noise`]), and the nominal state by the step.
+        pub fn predict(
+            &mut self,
+            #input_arg
+            #(#pargs),*
+        ) -> ::core::result::Result<(), #core::Error> {
+            let at = #core::rotation::At {
+                x: ::core::clone::Clone::clone(self.eskf.nominal()),
+                u: #input_value,
+                params: *#pexpr,
+            };
+            self.eskf.predict(&#step, &at, #core::QNoise::Diagonal(&self.noise))?;
+            *self.eskf.nominal_mut() = #step.next(&at.x, #next_u &at.params);
+            Ok(())
         }
-    }
+
+        #(#updates)*
+
+        /// The estimate: the nominal state (the error is zero after every update).
+        pub fn state(&self) -> &#state {
+            self.eskf.nominal()
+        }
+
+        /// The σ of each error component, √diag P (`State::NAMES` order).
+        pub fn sigma(&self) -> #na::SVector<f64, #nx> {
+            self.eskf.covariance().diagonal().map(f64::sqrt)
+        }
+    };
+    super::filter::shell(
+        &super::filter::Shell {
+            doc,
+            field: format_ident!("eskf"),
+            ty: quote!(#core::Eskf<#state, #nx>),
+            new_doc: "A filter at the nominal state `x0` with the error covariance `P0` (over \
+                      the tangent space), and the declared process noise.",
+            make: quote!(#core::Eskf::new(::core::clone::Clone::clone(x0), *P0)?),
+            covariance_doc: "The error covariance P.",
+            filter_doc: "The generic error-state filter underneath.",
+        },
+        c,
+        p,
+        methods,
+    )
 }

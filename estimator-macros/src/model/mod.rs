@@ -67,6 +67,18 @@ pub enum Ty {
     Struct(String),
 }
 
+/// The components of a measurement that `#[measurement(…)]` marks as angles.
+#[derive(Debug, Clone, Default)]
+pub enum Angle {
+    /// None (a struct's `#[angle]` fields still are).
+    #[default]
+    None,
+    /// `angle`: every component.
+    All,
+    /// `angle = [i, …]`: these components of z (0-based), each with its span.
+    Components(Vec<(usize, proc_macro2::Span)>),
+}
+
 /// A noise declaration: one standard deviation for every component, or one per component.
 #[derive(Debug, Clone)]
 pub struct NoiseSpec {
@@ -256,8 +268,9 @@ pub struct Function {
     pub body: syn::Block,
     /// `#[measurement(std = …)]`.
     pub noise: Option<NoiseSpec>,
-    /// `#[measurement(angle)]`: every component of z is an angle in radians.
-    pub angle: bool,
+    /// `#[measurement(angle)]` or `#[measurement(angle = [i, …])]`: which components of z are
+    /// angles in radians.
+    pub angle: Angle,
     /// The argument with the step-length role: marked `#[dt]`, else the one named `dt`.
     pub dt: Option<Ident>,
     /// `#[process(first_order)]`: F and G to first order in the step length.

@@ -6,26 +6,55 @@ use syn::{Attribute, Expr, FnArg, Ident, Item, ItemMod, Pat, ReturnType, Type};
 
 use super::types::{parse_type, strip_ref};
 use super::{
-    Arg, Binding, Const, Field, FnKind, Function, Imported, LeafField, Model, NoiseSpec, Shape,
-    Struct, Ty,
+    Angle, Arg, Binding, Const, Field, FnKind, Function, Imported, LeafField, Model, NoiseSpec,
+    Shape, Struct, Ty,
 };
 use crate::diag::{Errors, Site};
 use crate::share::{self, Arrival};
 
 /// Parse `#[name(std = EXPR)]` or `#[name(std = [E, E, …])]`; `#[name]` alone gives `None` stds.
-fn parse_noise(attr: &Attribute, errors: &mut Errors) -> Option<NoiseSpec> {
+/// On `#[measurement(…)]` also `angle` or `angle = [i, …]` (see [`Angle`]).
+fn parse_noise(attr: &Attribute, errors: &mut Errors) -> (Option<NoiseSpec>, Angle) {
     let name = attr
         .path()
         .get_ident()
         .map(ToString::to_string)
         .unwrap_or_default();
     if matches!(attr.meta, syn::Meta::Path(_)) {
-        return None;
+        return (None, Angle::None);
     }
     let mut spec = None;
+    let mut angle = Angle::None;
     let res = attr.parse_nested_meta(|meta| {
         if name == "measurement" && meta.path.is_ident("angle") {
-            Ok(()) // read by `measurement_angle`
+            if !meta.input.peek(syn::Token![=]) {
+                angle = Angle::All;
+                return Ok(());
+            }
+            let value: Expr = meta.value()?.parse()?;
+            let Expr::Array(a) = &value else {
+                return Err(syn::Error::new(
+                    value.span(),
+                    "write `angle` (every component of z is an angle) or `angle = [i, …]` (the components i, … of z, from 0)",
+                ));
+            };
+            let mut components = Vec::new();
+            for e in &a.elems {
+                match e {
+                    Expr::Lit(syn::ExprLit {
+                        lit: syn::Lit::Int(i),
+                        ..
+                    }) => components.push((i.base10_parse::<usize>()?, i.span())),
+                    e => {
+                        return Err(syn::Error::new(
+                            e.span(),
+                            "a component of z in `angle = [i, …]` is an integer literal, from 0",
+                        ))
+                    }
+                }
+            }
+            angle = Angle::Components(components);
+            Ok(())
         } else if meta.path.is_ident("std") {
             let value: Expr = meta.value()?.parse()?;
             let stds = match &value {
@@ -39,7 +68,7 @@ fn parse_noise(attr: &Attribute, errors: &mut Errors) -> Option<NoiseSpec> {
             Ok(())
         } else {
             let angle = if name == "measurement" {
-                ", and `angle` for an angle measurement"
+                ", and `angle` (or `angle = [i, …]`) for angle components"
             } else {
                 ""
             };
@@ -51,23 +80,7 @@ fn parse_noise(attr: &Attribute, errors: &mut Errors) -> Option<NoiseSpec> {
     if let Err(e) = res {
         errors.list.push(e);
     }
-    spec
-}
-
-/// Whether `#[measurement(…)]` carries the `angle` flag.
-fn measurement_angle(attr: &Attribute) -> bool {
-    let mut angle = false;
-    if !matches!(attr.meta, syn::Meta::Path(_)) {
-        let _ = attr.parse_nested_meta(|meta| {
-            if meta.path.is_ident("angle") {
-                angle = true;
-            } else if meta.input.peek(syn::Token![=]) {
-                let _: Expr = meta.value()?.parse()?;
-            }
-            Ok(())
-        });
-    }
-    angle
+    (spec, angle)
 }
 
 fn ours(attr: &Attribute, names: &[&str]) -> bool {
@@ -157,7 +170,7 @@ fn parse_struct(
                             if matches!(a.meta, syn::Meta::Path(_)) {
                                 errors.spanned(a, format!("write `#[{name}(std = σ)]`"));
                             }
-                            *slot = parse_noise(a, errors);
+                            *slot = parse_noise(a, errors).0;
                         }
                     }
                 }
@@ -679,7 +692,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                 item_names.push(f.sig.ident.clone());
                 let mut kind = FnKind::Helper;
                 let mut noise = None;
-                let mut angle = false;
+                let mut angle = Angle::None;
                 let mut first_order = false;
                 let kinds = f
                     .attrs
@@ -706,8 +719,7 @@ pub fn parse(mut module: ItemMod, arrivals: &[Arrival], errors: &mut Errors) -> 
                         kind = FnKind::Process;
                     } else if a.path().is_ident("measurement") {
                         kind = FnKind::Measurement;
-                        noise = parse_noise(a, errors);
-                        angle = measurement_angle(a);
+                        (noise, angle) = parse_noise(a, errors);
                     }
                 }
                 f.attrs.retain(|a| !ours(a, &["process", "measurement"]));
@@ -954,7 +966,7 @@ fn parse_function(
         ret_site,
         body: (*f.block).clone(),
         noise,
-        angle: false,
+        angle: Angle::None,
         dt: None,
         first_order: false,
     })

@@ -5,7 +5,7 @@
 //!
 //! The work is done by [`estimator_models::crane::accelerating_report`], so that the book can
 //! include the same output (book/src/generated/crane-output.txt, checked by
-//! tests/tests/book_generated.rs).
+//! tests/tests/all/book_generated.rs).
 //!
 //! Run with `cargo run --release --example crane`.
 

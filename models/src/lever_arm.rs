@@ -9,7 +9,7 @@
 //!   constant; the walk only keeps the filter from locking on its first estimate). The process is
 //!   the strapdown one, term for term, with δl⁺ = δl; the nominal quantities are runtime
 //!   parameters ([`error_state::StepParams`] has the fields of the strapdown one). The test
-//!   `tests/tests/lever_arm.rs` checks the upper-left 15 × 15 block of F and G against the
+//!   `tests/tests/all/lever_arm.rs` checks the upper-left 15 × 15 block of F and G against the
 //!   strapdown model's at random points, so the two cannot drift apart.
 //! - **Measurements**: the GNSS antenna position z = δp + C_true (l̂ + δl) and velocity
 //!   z = δv + C_true (ω_true × (l̂ + δl)) − ω_in × (C_true (l̂ + δl)) about the nominal IMU
@@ -356,7 +356,7 @@ pub fn simulate_straight(
 ///   δb (m) and δd (m/s) of [`crate::gnss::pseudorange::pv`], with its declared noise (white
 ///   frequency noise on b, a random walk of d): δb⁺ = δb + δd dt, δd⁺ = δd. The process is the
 ///   strapdown one: its state is embedded (`#[flatten]`) and its step called, both imported
-///   by `#[helpers] use`; the test `tests/tests/tight.rs` checks the 15 × 15 block of F and G
+///   by `#[helpers] use`; the test `tests/tests/all/tight.rs` checks the 15 × 15 block of F and G
 ///   against it.
 /// - **Measurement**: the pseudorange ρ = |r_a + C_en (δp + δθ × (Ĉ l)) − s| + b̂ + δb, with
 ///   r_a the nominal antenna ECEF position (nominal geodetic position displaced by Ĉ l), C_en

@@ -483,7 +483,7 @@ fn the_crane_and_model_language_chapters_include_the_code() {
         "the crane listing was not included"
     );
     // The crane chapter: the Jacobians generated from the models' symbolic output
-    // (book/src/generated, kept current by tests/tests/book_generated.rs), the code by anchor.
+    // (book/src/generated, kept current by tests/tests/all/book_generated.rs), the code by anchor.
     let crane = std::fs::read_to_string(out.join("kalman-crane.html"))
         .expect("the Kalman filter chapter is built");
     // The math is rendered at build time: the four F's are KaTeX display blocks, and no LaTeX

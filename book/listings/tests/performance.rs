@@ -618,7 +618,7 @@ fn cse_never_increases_the_count_and_the_table_is_the_symbolic_data() {
     let ins = estimator_models::ins::ins15::SYMBOLIC;
     assert_eq!(
         ins[0].operations, 194,
-        "tests/tests/snapshots/snapshots__ins15.snap"
+        "tests/tests/all/snapshots/all__snapshots__ins15.snap"
     );
     assert!(table.contains(&format!(
         "| INS15 (Euler angles) | `step` (process) | {} | {} | 194 |",

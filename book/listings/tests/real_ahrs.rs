@@ -1,7 +1,7 @@
 //! The chapter "Attitude on the BROAD benchmark": its outputs and figure are current (with the
 //! table of all twelve trials given), the trial's frames are what its README says, and on
 //! trial 02 the AHRS beats the published Mahony figure and trails Madgwick's in heading only,
-//! with the bounds of `tests/tests/ahrs.rs`.
+//! with the bounds of `tests/tests/all/ahrs.rs`.
 //!
 //! The four runs over the 53 240 samples are made once (side by side on four threads) and
 //! shared by the tests of this file.

@@ -1,6 +1,6 @@
 //! The chapter "GNSS/INS through outages on a real drive": its outputs and figures are current,
 //! and the figures they show meet the outside runs of the data's README with the bounds of
-//! `tests/tests/gnss_ins.rs` (run B real time: mean end-of-outage horizontal 6.59 m; run A:
+//! `tests/tests/all/gnss_ins.rs` (run B real time: mean end-of-outage horizontal 6.59 m; run A:
 //! smoothed mean 0.050 m and 95th percentiles 0.211 / 0.375 / 0.111 m; run C:
 //! 0.087 / 0.095 / 0.022 m).
 //!

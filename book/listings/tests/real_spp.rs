@@ -1,5 +1,5 @@
 //! The chapter "Single-point positioning against RTKLIB": its outputs and figures are current,
-//! and the figures they show meet RTKLIB's (the bounds of `tests/tests/gnss.rs`).
+//! and the figures they show meet RTKLIB's (the bounds of `tests/tests/all/gnss.rs`).
 
 use estimator_book::generated::check_or_bless;
 use estimator_book::real_spp::{self, Data, Results};
@@ -34,7 +34,7 @@ fn outputs() {
 }
 
 // ANCHOR: real_spp_bounds
-/// Against RTKLIB's figure (the bounds of `tests/tests/gnss.rs`): the mean ENU error within
+/// Against RTKLIB's figure (the bounds of `tests/tests/all/gnss.rs`): the mean ENU error within
 /// 0.5 m of RTKLIB's on every axis, the horizontal RMS at most 1.5 m, RTKLIB's five refused
 /// epochs refused for GDOP, and every fix within 5 cm of RTKLIB's, with its satellite count.
 #[test]
@@ -82,7 +82,7 @@ fn ekf_meets_the_same_bounds_and_predicts_through_the_outage() {
         assert!((s.mean[i] - real_spp::RTKLIB_MEAN[i]).abs() <= 0.5, "{s:?}");
     }
     // The five epochs SPP refuses are still updated, with their five satellites; from the
-    // tenth epoch on, every estimate is inside its own 3σ (the bounds of tests/tests/gnss.rs).
+    // tenth epoch on, every estimate is inside its own 3σ (the bounds of tests/tests/all/gnss.rs).
     assert!(r.ekf[115..]
         .iter()
         .all(|e| e.used == 5 && !e.predicted_only));

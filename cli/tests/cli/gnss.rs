@@ -1,5 +1,5 @@
 //! `estimator gnss`, end to end on the RTKLIB test data (GSI station 0759): the figures against
-//! the README's RTK reference within the bounds the models' own tests use (tests/tests/gnss.rs:
+//! the README's RTK reference within the bounds the models' own tests use (tests/tests/all/gnss.rs:
 //! the SPP mean within 0.5 m of RTKLIB 2.4.3's on every axis, horizontal RMS ≤ 1.5 m, 115 of
 //! 120 epochs) and the std within 0.05 m of RTKLIB's README, the CSV, bad input, the compressed and
 //! RINEX 4 renderings of the same data (bit-identical figures in `--json`), the direction of

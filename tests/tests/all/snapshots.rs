@@ -2,7 +2,7 @@
 //! structure and each nonzero entry in infix, then the matrices in LaTeX. Reviewed with
 //! `cargo insta review`; checked against finite differences in `jacobians.rs`.
 
-mod common;
+use crate::common;
 
 use common::listing;
 use estimator_models::crane::{constant_velocity, crane, four_state, stationary};

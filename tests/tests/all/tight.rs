@@ -9,7 +9,7 @@
 //! bounds.
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::{
     assert_close, check_measurement, check_process, listing, proptest_config, random_rotation, rng,

@@ -4,7 +4,7 @@ use estimator_models::gnss::rinex::{parse_nav, parse_obs, ObsFile};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-use crate::support::{nav_text, obs_text};
+use super::support::{nav_text, obs_text};
 
 fn cut_points(len: usize) -> Vec<usize> {
     let mut rng = StdRng::seed_from_u64(0x0759);

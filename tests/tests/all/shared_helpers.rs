@@ -5,7 +5,7 @@
 //! Jacobians must be identical).
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::{check_measurement, check_process, rng, uniform};
 use estimator_core::nalgebra::{SVector, Vector3};

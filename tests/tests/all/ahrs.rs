@@ -6,7 +6,7 @@
 //! not met there, for the reason README.md gives).
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::proptest_config as config;
 use estimator_core::check::{self, CheckOptions, Which};

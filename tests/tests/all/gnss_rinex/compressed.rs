@@ -4,7 +4,7 @@
 
 use estimator_models::gnss::rinex::{parse_nav, read_nav, read_obs, System};
 
-use crate::support::{data, obs_text, strings};
+use super::support::{data, obs_text, strings};
 
 fn bytes(name: &str) -> Vec<u8> {
     std::fs::read(data(name)).unwrap()

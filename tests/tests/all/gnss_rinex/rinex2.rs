@@ -3,7 +3,7 @@
 use estimator_models::gnss::rinex::{parse_nav, parse_obs, read_nav, read_obs, SatId, System};
 use nalgebra::Vector3;
 
-use crate::support::{data, gps, hl, nav_text, obs_text};
+use super::support::{data, gps, hl, nav_text, obs_text};
 
 /// A RINEX 2.11 mixed header with 7 observation types (two data lines per satellite).
 fn v2_header() -> String {

@@ -4,7 +4,7 @@
 //! self-check (`estimator_core::check`), called as a user calls it, on generated models.
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::{check_measurement, check_process, proptest_config as config, rng, uniform};
 use estimator_core::check::{self, CheckOptions, Which};

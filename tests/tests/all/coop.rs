@@ -6,7 +6,7 @@
 //! vehicles and stays consistent.
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::{check_measurement, check_process, listing, proptest_config as config, rng};
 use estimator_core::dynamic::faer::linalg::solvers::Solve;

@@ -4,7 +4,7 @@
 //! the covariance says so); seeded Monte Carlo NEES/NIS inside their χ² bounds.
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::{
     assert_close, check_measurement, check_process, listing, proptest_config, rng, uniform,
@@ -106,7 +106,7 @@ proptest! {
 }
 
 /// The prior of the 15 states: the tactical IMU's bias σ, 0.5 m, 0.05 m/s, 5 mrad of tilt,
-/// 10 mrad of heading (as tests/tests/strapdown.rs); 0.3 m on each lever arm component.
+/// 10 mrad of heading (as tests/tests/all/strapdown.rs); 0.3 m on each lever arm component.
 const LEVER_SIGMA: f64 = 0.3;
 /// The filter's lever arm random walk (m/√s): very small; the simulated lever arm is constant.
 const LEVER_WALK: f64 = 1e-5;

@@ -2,7 +2,7 @@
 
 use estimator_models::gnss::rinex::{parse_nav, parse_obs, read_nav, RinexError};
 
-use crate::support::{nav_text, obs_text};
+use super::support::{nav_text, obs_text};
 
 fn obs_err(text: &str) -> RinexError {
     parse_obs(text, "bad.05o").unwrap_err()

@@ -8,7 +8,7 @@
 // The model below divides expressions by themselves and by zero on purpose.
 #![allow(clippy::eq_op, clippy::zero_divided_by_zero)]
 
-mod common;
+use crate::common;
 
 use common::{check_measurement, rng, uniform};
 use estimator_core::model;
@@ -181,7 +181,7 @@ fn the_generated_model_differs_from_the_users_function_only_at_the_singular_poin
 }
 
 /// The ready-made models need no value-changing rewrite; each prints how often each rule was
-/// applied to it (`cargo test -p estimator-tests --test value_changing -- --nocapture`).
+/// applied to it (`cargo test -p estimator-tests --test all value_changing:: -- --nocapture`).
 #[test]
 fn the_ready_made_models_have_no_value_changing_rewrite() {
     use models::{ahrs, car, coop, crane, gnss, gnss_ins, ins, lever_arm, strapdown};

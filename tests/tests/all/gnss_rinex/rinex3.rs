@@ -9,7 +9,7 @@
 use estimator_models::gnss::rinex::{parse_nav, parse_obs, read_obs, System};
 use estimator_models::gnss::time::GpsTime;
 
-use crate::support::{data, gps, hl, strings};
+use super::support::{data, gps, hl, strings};
 
 const V3_OBS: &str =
     "     3.04           OBSERVATION DATA    M                   RINEX VERSION / TYPE

@@ -3,7 +3,7 @@
 //! plain EKF update (one iteration), and the linear Kalman update (a linear measurement).
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::{rng, spd, uniform};
 use estimator_core::iterated::IteratedOptions;

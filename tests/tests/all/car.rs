@@ -7,7 +7,7 @@
 //! known, consistent; ignored, biased.
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::{check_measurement, check_process, proptest_config};
 use estimator_core::monte_carlo::{aggregate, Aggregate, ChaCha8Rng, MonteCarlo, RunRecord};

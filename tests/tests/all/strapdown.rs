@@ -5,7 +5,7 @@
 //! gate without a jump beyond it); the attitude through pitch ±90°; the real drive-0708 data.
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use common::{check_measurement, check_process, listing, proptest_config, rng, uniform};
 use estimator_core::chi2;

@@ -4,7 +4,7 @@ use estimator_models::gnss::rinex::{parse_nav, read_nav, read_obs, System};
 use estimator_models::gnss::time::GpsTime;
 use nalgebra::Vector3;
 
-use crate::support::{data, gps, nav_text, strings};
+use super::support::{data, gps, nav_text, strings};
 
 #[test]
 fn obs_header_matches_the_readme() {

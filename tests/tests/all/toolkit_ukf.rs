@@ -4,7 +4,7 @@
 //! EKF on a model linear in state and input) as the UKF's limit.
 #![allow(non_snake_case)]
 
-mod common;
+use crate::common;
 
 use approx::assert_relative_eq;
 use common::{assert_close, rng, spd, uniform};

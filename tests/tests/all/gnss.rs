@@ -4,7 +4,7 @@
 //! the README's RTK reference and RTKLIB's own epoch-by-epoch solution.
 #![allow(non_snake_case, clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use common::{check_measurement, check_process, proptest_config as config};
 use estimator_core::monte_carlo::{aggregate, MonteCarlo, RunRecord};

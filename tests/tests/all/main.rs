@@ -27,4 +27,5 @@ mod toolkit_monte_carlo;
 mod toolkit_noise;
 mod toolkit_smoother;
 mod toolkit_ukf;
+mod valid_models;
 mod value_changing;

@@ -6,6 +6,10 @@
 //! `Eskf` inject and reset as the hand-written loop does, bit for bit; the generated typed
 //! `Filter` is that loop.
 
+// A model body may borrow a reference again (`&l` of `l: &Vector3`); the macro reads it
+// either way, and this case keeps the form users write.
+#![allow(clippy::needless_borrow)]
+
 use estimator_core::check::{self, CheckOptions, Which};
 use estimator_core::eskf::Eskf;
 use estimator_core::model;
@@ -109,16 +113,29 @@ fn check_tangent<const R: usize, const C: usize>(
 }
 
 #[allow(non_snake_case)]
-fn main() {
+#[test]
+fn rotation() {
     // The layout: the tangent's names, units and offsets; the stored form (q as w, i, j, k).
     assert_eq!(body::State::DIM, 12);
     assert_eq!(body::State::STORAGE_DIM, 13);
     assert_eq!(
         <body::State as Layout>::NAMES,
-        ["q[0]", "q[1]", "q[2]", "bg[0]", "bg[1]", "bg[2]", "p[0]", "p[1]", "p[2]", "v[0]", "v[1]", "v[2]"]
+        [
+            "q[0]", "q[1]", "q[2]", "bg[0]", "bg[1]", "bg[2]", "p[0]", "p[1]", "p[2]", "v[0]",
+            "v[1]", "v[2]"
+        ]
     );
     assert_eq!(&body::State::UNITS[..4], ["rad", "rad", "rad", "rad/s"]);
-    assert_eq!((body::State::ATT, body::State::Q, body::State::BG, body::State::P, body::State::V), (0, 0, 3, 6, 9));
+    assert_eq!(
+        (
+            body::State::ATT,
+            body::State::Q,
+            body::State::BG,
+            body::State::P,
+            body::State::V
+        ),
+        (0, 0, 3, 6, 9)
+    );
 
     let x = body::State {
         att: body::Attitude {
@@ -129,7 +146,9 @@ fn main() {
         v: Vector3::new(3.0, 1.0, -0.5),
     };
     assert_eq!(body::State::from_storage(&x.to_storage()), x);
-    let dx = SVector::<f64, 12>::from_fn(|i, _| 0.01 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 });
+    let dx = SVector::<f64, 12>::from_fn(|i, _| {
+        0.01 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 }
+    });
     let back = x.local(&x.retract(&dx));
     assert!((back - dx).abs().max() < 1e-14, "{back}");
 
@@ -144,7 +163,12 @@ fn main() {
     let y0 = body::Step.next(&x, &u, &params);
     let user = |x: &body::State, u: &body::Input| body::step(x, u, params.dt);
     assert!(y0.local(&user(&x, &u)).abs().max() < 1e-14);
-    check_tangent(Which::F, &t.F, |dx| y0.local(&user(&x.retract(dx), &u)), body::SYMBOLIC[0]);
+    check_tangent(
+        Which::F,
+        &t.F,
+        |dx| y0.local(&user(&x.retract(dx), &u)),
+        body::SYMBOLIC[0],
+    );
     check_tangent(
         Which::G,
         &t.G,
@@ -158,40 +182,92 @@ fn main() {
     let f1 = first::Step.transition(
         &SVector::zeros(),
         &SVector::zeros(),
-        &At { x, u, params: first::StepParams { dt: params.dt } },
+        &At {
+            x,
+            u,
+            params: first::StepParams { dt: params.dt },
+        },
     );
     let (e, dt) = ((t.F - f1.F).abs().max(), params.dt);
-    assert!(e > 0.0 && e < 10.0 * dt * dt * (1.0 + u.gyro.norm() + u.acc.norm()), "{e}");
+    assert!(
+        e > 0.0 && e < 10.0 * dt * dt * (1.0 + u.gyro.norm() + u.acc.norm()),
+        "{e}"
+    );
     // The declared noise: the random walk on the bias's three tangent components.
     let rw = body::Step.default_noise().random_walk;
     assert_eq!(rw.fixed_rows::<3>(body::State::BG), Vector3::repeat(1e-6));
     assert_eq!(rw.fixed_rows::<3>(body::State::Q), Vector3::zeros());
 
     // Every H against central differences through ⊕.
-    let o = body::Position.observe(&SVector::zeros(), &At { x, u: (), params: () });
-    check_tangent(Which::H, &o.H, |dx| body::position(&x.retract(dx)), body::Position.symbolic());
-    let o = body::BodyVelocity.observe(&SVector::zeros(), &At { x, u: (), params: () });
-    check_tangent(Which::H, &o.H, |dx| body::body_velocity(&x.retract(dx)), body::BodyVelocity.symbolic());
+    let o = body::Position.observe(
+        &SVector::zeros(),
+        &At {
+            x,
+            u: (),
+            params: (),
+        },
+    );
+    check_tangent(
+        Which::H,
+        &o.H,
+        |dx| body::position(&x.retract(dx)),
+        body::Position.symbolic(),
+    );
+    let o = body::BodyVelocity.observe(
+        &SVector::zeros(),
+        &At {
+            x,
+            u: (),
+            params: (),
+        },
+    );
+    check_tangent(
+        Which::H,
+        &o.H,
+        |dx| body::body_velocity(&x.retract(dx)),
+        body::BodyVelocity.symbolic(),
+    );
     let lp = body::LandmarkParams {
         l: Vector3::new(50.0, 20.0, -3.0),
         r: UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
     };
-    let o = body::Landmark.observe(&SVector::zeros(), &At { x, u: (), params: lp });
+    let o = body::Landmark.observe(
+        &SVector::zeros(),
+        &At {
+            x,
+            u: (),
+            params: lp,
+        },
+    );
     assert!((o.z - body::landmark(&x, &lp.l, &lp.r)).abs().max() < 1e-12);
-    check_tangent(Which::H, &o.H, |dx| body::landmark(&x.retract(dx), &lp.l, &lp.r), body::Landmark.symbolic());
+    check_tangent(
+        Which::H,
+        &o.H,
+        |dx| body::landmark(&x.retract(dx), &lp.l, &lp.r),
+        body::Landmark.symbolic(),
+    );
 
     // The error-state filter: predict, fuse a fix, inject and reset, as the loop by hand.
-    let P0 = SMatrix::<f64, 12, 12>::from_diagonal(&SVector::from_fn(|i, _| 0.01 + 0.001 * i as f64));
+    let P0 =
+        SMatrix::<f64, 12, 12>::from_diagonal(&SVector::from_fn(|i, _| 0.01 + 0.001 * i as f64));
     let mut f = Eskf::new(x, P0).unwrap();
     f.predict(&body::Step, &at, QNoise::Declared).unwrap();
     *f.nominal_mut() = body::Step.next(&x, &u, &params);
     let mut ekf = estimator_core::Ekf::<12>::new(SVector::zeros(), P0).unwrap();
-    ekf.propagate(&body::Step, &SVector::zeros(), &at, QNoise::Declared).unwrap();
+    ekf.propagate(&body::Step, &SVector::zeros(), &at, QNoise::Declared)
+        .unwrap();
     let z = y0.p + Vector3::new(0.3, -0.2, 0.1);
-    let pat = At { x: y0, u: (), params: () };
-    let report = f.fuse(&body::Position, &z, &pat, &Update::declared()).unwrap();
+    let pat = At {
+        x: y0,
+        u: (),
+        params: (),
+    };
+    let report = f
+        .fuse(&body::Position, &z, &pat, &Update::declared())
+        .unwrap();
     assert!(report.accepted);
-    ekf.fuse(&body::Position, &z, &pat, &Update::declared()).unwrap();
+    ekf.fuse(&body::Position, &z, &pat, &Update::declared())
+        .unwrap();
     let dx = *ekf.state();
     let J = y0.reset_jacobian(&dx).unwrap();
     let mut nominal = y0;
@@ -202,7 +278,10 @@ fn main() {
     assert_eq!(f.error(), &SVector::<f64, 12>::zeros());
     // The reset Jacobian is I − [δθ/2]× on the attitude block and the identity elsewhere.
     let th = Vector3::new(dx[0], dx[1], dx[2]);
-    assert_eq!(J.fixed_view::<3, 3>(0, 0), estimator_core::rotation::reset_jacobian(&th));
+    assert_eq!(
+        J.fixed_view::<3, 3>(0, 0),
+        estimator_core::rotation::reset_jacobian(&th)
+    );
     assert_eq!(J.fixed_view::<9, 9>(3, 3), SMatrix::<f64, 9, 9>::identity());
 
     // The typed filter: the same predict, fix, injection and reset, with the model's types.

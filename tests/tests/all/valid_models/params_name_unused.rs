@@ -26,7 +26,8 @@ pub mod m {
     }
 }
 
-fn main() {
+#[test]
+fn params_name_unused() {
     let x = m::State { a: 0.25 };
     let xv = x.to_vector();
     let o = m::Range.observe(&xv, &());

@@ -1,6 +1,7 @@
-//! A model in a binary crate that uses none of its items compiles without a warning: the
-//! generated code makes the user's functions, their helpers and consts live (dead code is
-//! denied here, so a warning fails the case).
+//! A model that uses none of its items compiles without a warning: the generated code makes the
+//! user's functions, their helpers and consts live. Warnings are denied in this module, and a
+//! private module of a test binary is, for dead code, what a user's binary crate is: an item
+//! nothing uses is reported (in a library crate a `pub` item never is).
 #![deny(warnings)]
 
 use estimator_core::model;
@@ -47,5 +48,3 @@ mod ins {
         x.p
     }
 }
-
-fn main() {}

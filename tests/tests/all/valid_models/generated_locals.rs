@@ -1,6 +1,6 @@
 //! User items named like the locals of the generated code (`F`, `G`, `H`, `P`, `M`, `t0`): the
 //! `#[process] fn f` and the `#[measurement]`s `h`, `p` and `m` generate the structs `F`, `H`,
-//! `P` and `M`, next to the consts `G` and `t0`. `main` evaluates every generated function.
+//! `P` and `M`, next to the consts `G` and `t0`. The test evaluates every generated function.
 
 use estimator_core::model;
 use estimator_core::nalgebra::{SMatrix, SVector};
@@ -49,7 +49,8 @@ pub mod clash {
     }
 }
 
-fn main() {
+#[test]
+fn generated_locals() {
     let x = clash::State { a: 0.3, b: -0.4 };
     let u = clash::Input { u: 1.5 };
     let (xv, uv) = (x.to_vector(), u.to_vector());

@@ -76,9 +76,9 @@ pub mod biased {
     use estimator_core::nalgebra::Vector2;
 
     #[helpers]
-    pub use super::kinematics::{Drag, Input};
-    #[helpers]
     use super::kinematics::{step as kinematic_step, State as Kinematics};
+    #[helpers]
+    pub use super::kinematics::{Drag, Input};
     #[helpers]
     use super::ranging::range_to;
 
@@ -109,9 +109,9 @@ pub mod biased {
 #[model]
 pub mod reuse {
     #[helpers]
-    pub use super::biased::{Drag, Input, State};
-    #[helpers]
     use super::biased::step as biased_step;
+    #[helpers]
+    pub use super::biased::{Drag, Input, State};
 
     #[process]
     pub fn step(x: &State, u: &Input, dt: f64, d: &Drag) -> State {
@@ -119,7 +119,8 @@ pub mod reuse {
     }
 }
 
-fn main() {
+#[test]
+fn composition() {
     // Names, offsets and units carry over; the embedding field has its offset too.
     assert_eq!(
         biased::State::NAMES,
@@ -130,7 +131,12 @@ fn main() {
         ["m", "m", "m/s", "m/s", "m"]
     );
     assert_eq!(
-        (biased::State::K, biased::State::P, biased::State::V, biased::State::BIAS),
+        (
+            biased::State::K,
+            biased::State::P,
+            biased::State::V,
+            biased::State::BIAS
+        ),
         (0, 0, 2, 4)
     );
     // The vector form round-trips through the nested struct.
@@ -142,7 +148,10 @@ fn main() {
         bias: 0.25,
     };
     let xv = x.to_vector();
-    assert_eq!(xv, SVector::<f64, 5>::from_column_slice(&[3.0, -1.0, 0.5, 2.0, 0.25]));
+    assert_eq!(
+        xv,
+        SVector::<f64, 5>::from_column_slice(&[3.0, -1.0, 0.5, 2.0, 0.25])
+    );
     assert_eq!(biased::State::from_vector(&xv).to_vector(), xv);
 
     // A struct of parameters is given field by field.
@@ -165,13 +174,19 @@ fn main() {
     // The composed step is the imported one on the embedded block, and 1 on the bias.
     let u = Vector2::new(0.4, -0.2);
     let t = biased::Step.transition(&xv, &u, &params);
-    let kp = kinematics::StepParams { dt: params.dt, d: params.d };
+    let kp = kinematics::StepParams {
+        dt: params.dt,
+        d: params.d,
+    };
     let s = kinematics::Step.transition(&xv.fixed_rows::<4>(0).into_owned(), &u, &kp);
     assert_eq!(t.x.fixed_rows::<4>(0).into_owned(), s.x);
     assert_eq!(t.F.fixed_view::<4, 4>(0, 0).into_owned(), s.F);
     assert_eq!(t.G.fixed_view::<4, 2>(0, 0).into_owned(), s.G);
     assert_eq!(t.x[4], 0.25);
-    assert_eq!(t.F.row(4).iter().copied().collect::<Vec<_>>(), [0.0, 0.0, 0.0, 0.0, 1.0]);
+    assert_eq!(
+        t.F.row(4).iter().copied().collect::<Vec<_>>(),
+        [0.0, 0.0, 0.0, 0.0, 1.0]
+    );
     assert!(t.F.fixed_view::<4, 1>(0, 4).iter().all(|&v| v == 0.0));
 
     // The reused step is the composed one, bit for bit.
@@ -186,8 +201,9 @@ fn main() {
     assert_eq!((r.x, r.F, r.G), (t.x, t.F, t.G));
 
     // F, G and H against central differences of the value.
-    let report = check::process_jacobians(&biased::Step, &xv, &u, &params, &CheckOptions::default())
-        .expect("finite");
+    let report =
+        check::process_jacobians(&biased::Step, &xv, &u, &params, &CheckOptions::default())
+            .expect("finite");
     assert!(report.is_ok(), "{report}");
     let beacon = Vector2::new(10.0, 4.0);
     let rp = biased::RangeParams { beacon };
@@ -200,9 +216,9 @@ fn main() {
     // The random walks of the embedded state and the new component, and the imported input's
     // white noise.
     let noise = biased::Step.default_noise();
-    assert_eq!(
-        noise.random_walk.as_slice(),
-        [0.0, 0.0, 0.25, 0.25, 0.0001]
-    );
-    assert!(noise.input_variance.iter().all(|&v| (v - 0.04).abs() < 1e-15));
+    assert_eq!(noise.random_walk.as_slice(), [0.0, 0.0, 0.25, 0.25, 0.0001]);
+    assert!(noise
+        .input_variance
+        .iter()
+        .all(|&v| (v - 0.04).abs() < 1e-15));
 }

@@ -1,6 +1,6 @@
 //! A model using much of the language: consts (one a `usize` dimension), helpers, tuple lets,
 //! `Matrix3::new` (row-major), `transpose`, `cross`, `dot`, `norm`, `std::f64::consts::PI`,
-//! `f64::sin(x)`, a struct-valued measurement and every noise declaration. `main` checks the
+//! `f64::sin(x)`, a struct-valued measurement and every noise declaration. The test checks the
 //! generated value and Jacobians against the user's own functions.
 
 use estimator_core::model;
@@ -93,7 +93,8 @@ fn jacobian<const N: usize, const M: usize>(
     out
 }
 
-fn main() {
+#[test]
+fn navigation() {
     let x = nav::State {
         p: Vector3::new(1.0, -2.0, 0.5),
         v: Vector3::new(0.3, 0.2, -0.1),

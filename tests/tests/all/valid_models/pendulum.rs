@@ -1,6 +1,9 @@
 //! A model without input: helpers calling helpers and taking the state, shadowing, blocks,
 //! `identity`/`zeros`, matrix indexing, `component_mul`, `scale`, `mul_add`, `powi`, a matrix
-//! parameter. `main` checks the generated value and Jacobians against the user's functions.
+//! parameter. The test checks the generated value and Jacobians against the user's functions.
+
+// The case module and its model are both `pendulum`, as a user would name them.
+#![allow(clippy::module_inception)]
 
 use estimator_core::model;
 use estimator_core::nalgebra::{Matrix2x3, SMatrix, SVector, Vector2};
@@ -80,7 +83,8 @@ fn jacobian<const N: usize, const M: usize>(
     out
 }
 
-fn main() {
+#[test]
+fn pendulum() {
     let x = pendulum::State {
         angle: 0.4,
         rate: -0.3,

@@ -1,0 +1,1 @@
+//! The compile-fail cases of `#[model]` live in `tests/ui/`; `tests/ui.rs` runs them.

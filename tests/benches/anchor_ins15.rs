@@ -6,7 +6,8 @@
 //!
 //! - the same fixed inputs, read from the harness's `build/inputs.txt`: x(15), P(225,
 //!   column-major), u(6), dt, q(15), z(3), l(3), r(3);
-//! - predict(x, P, u, dt, q) → x⁻ = f(x, u), P⁻ = F P Fᵀ + diag(q); update(x⁻, P⁻, z, l, r) →
+//! - predict(x, P, u, dt, q) → x⁻ = f(x, u), P⁻ = F P Fᵀ + diag(q) (the diagonal Q as its
+//!   vector, [`QNoise::Variances`]); update(x⁻, P⁻, z, l, r) →
 //!   the Joseph-form update with R = diag(r); both the library's pure step kernel
 //!   ([`estimator_core::ekf::kernel`]), every check included;
 //! - the same timing: 5,000 warm-up calls, the batch length calibrated to about `batch_us`, the
@@ -80,6 +81,22 @@ fn read_inputs(path: &str) -> Result<Inputs, String> {
 /// predict(x, P, u, dt, q): x⁻ = f(x, u), P⁻ = F P Fᵀ + diag(q).
 #[inline(never)]
 fn predict(x: &Vec15, P: &Mat15, u: &SVector<f64, 6>, dt: f64, q: &Vec15) -> Estimate<15> {
+    let prior = Estimate { x: *x, P: *P };
+    kernel::predict(
+        &prior,
+        &ins15::Step,
+        u,
+        &ins15::StepParams { dt },
+        QNoise::Variances(q),
+    )
+    .expect("the harness's inputs are valid")
+    .estimate
+}
+
+/// [`predict`] with the diagonal Q given as the full matrix ([`QNoise::Full`]), built each
+/// call: what `Q_FORM=full` times, for the cost of the matrix form.
+#[inline(never)]
+fn predict_full(x: &Vec15, P: &Mat15, u: &SVector<f64, 6>, dt: f64, q: &Vec15) -> Estimate<15> {
     let prior = Estimate { x: *x, P: *P };
     let Q = Mat15::from_diagonal(q);
     kernel::predict(
@@ -185,7 +202,21 @@ fn main() -> Result<(), String> {
     }
     let batch_ns = batch_us * 1e3;
     let i = read_inputs(inputs)?;
+    // `Q_FORM=full`: the same with Q as a full matrix (the row is still named `estimator`).
+    match std::env::var("Q_FORM").as_deref() {
+        Ok("full") => time(&i, outdir, batches, batch_ns, predict_full),
+        _ => time(&i, outdir, batches, batch_ns, predict),
+    }
+}
 
+/// The harness's dump and its four timings, with `predict` as the prediction.
+fn time(
+    i: &Inputs,
+    outdir: &str,
+    batches: usize,
+    batch_ns: f64,
+    predict: impl Fn(&Vec15, &Mat15, &SVector<f64, 6>, f64, &Vec15) -> Estimate<15>,
+) -> Result<(), String> {
     // The correctness dump: one predict, and one predict + update, from the fixed inputs.
     let pred = predict(&i.x, &i.P, &i.u, i.dt, &i.q);
     let step = update(&pred, &i.z, &i.l, &i.r);

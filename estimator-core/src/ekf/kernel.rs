@@ -3,7 +3,8 @@
 //!
 //! A prediction is linearise → propagate → check:
 //! x⁻ = f(x, u), P⁻ = F P Fᵀ + Q, with Q given as a value ([`QNoise`]): the noise the model
-//! declares, a diagonal [`ProcessNoise`] (Q = G diag(q_u) Gᵀ + diag(q_x)·dt), or a full Q.
+//! declares, a diagonal [`ProcessNoise`] (Q = G diag(q_u) Gᵀ + diag(q_x)·dt), a full Q, or a
+//! diagonal Q as its variances (added to the diagonal of P⁻ alone).
 //!
 //! An update is linearise → method → gate → commit:
 //! - **linearise**: check z and R (given as a value, [`RNoise`]), evaluate h(x⁻) and H, and form
@@ -110,6 +111,10 @@ pub enum QNoise<'a, const NX: usize, const NU: usize> {
     Diagonal(&'a ProcessNoise<NX, NU>),
     /// A full process noise covariance Q, added as given.
     Full(&'a SMatrix<f64, NX, NX>),
+    /// A diagonal Q = diag(`variances`), added to P⁻'s diagonal as given (not scaled by the step
+    /// length): the form of a Q that is diagonal, without the 15×15 (NX×NX) matrix, its
+    /// symmetry check and its addition.
+    Variances(&'a SVector<f64, NX>),
 }
 
 /// The measurement noise of an update, as a value.
@@ -301,6 +306,19 @@ pub(crate) fn predict_unsymmetrised<M: Process<NX, NU>, const NX: usize, const N
             let P = model.propagate_covariance(&t.F, &prior.P) + Q;
             // x⁻ = f(x, u) is checked above (the old second check of the same value is gone);
             // P⁻ is checked here, before its symmetrisation, as `finish_prediction` does.
+            check_result(&P, "predicted covariance")?;
+            Ok((t.x, P, t.F))
+        }
+        QNoise::Variances(q) => {
+            check_finite(u, "input u")?;
+            check_variances(q, "process noise variance")?;
+            let t = model.transition(&prior.x, u, params);
+            check_result(&t.x, "predicted state f(x, u)")?;
+            check_result(&t.F, "process Jacobian F")?;
+            let mut P = model.propagate_covariance(&t.F, &prior.P);
+            for i in 0..NX {
+                P[(i, i)] += q[i];
+            }
             check_result(&P, "predicted covariance")?;
             Ok((t.x, P, t.F))
         }

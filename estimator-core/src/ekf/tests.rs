@@ -356,6 +356,39 @@ fn predict_with_q_equals_predict_with_the_same_noise() {
     assert_eq!(a.covariance(), &a.covariance().transpose());
 }
 
+/// `QNoise::Variances(q)` is `QNoise::Full(diag(q))` to the bit, and a negative or non-finite
+/// variance is refused with the filter unchanged.
+#[test]
+fn diagonal_q_as_variances_equals_the_full_diagonal_q() {
+    let (mut a, mut b) = (prior(5), prior(5));
+    let (u, dt) = (vector![0.7], 0.1);
+    let q = vector![1e-4, 0.0, 2.5e-3];
+    a.propagate(&Crane, &u, &dt, QNoise::Variances(&q)).unwrap();
+    b.propagate(&Crane, &u, &dt, QNoise::Full(&SMatrix::from_diagonal(&q)))
+        .unwrap();
+    assert_eq!(a, b);
+    for bad in [vector![1e-4, -1e-9, 0.0], vector![f64::NAN, 0.0, 0.0]] {
+        let before = a.clone();
+        let e = a
+            .propagate(&Crane, &u, &dt, QNoise::Variances(&bad))
+            .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::InvalidArgument {
+                    what: "process noise variance",
+                    ..
+                } | Error::NonFinite {
+                    what: "process noise variance",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(a, before);
+    }
+}
+
 #[test]
 fn negative_noise_variances_are_refused_and_leave_the_filter_unchanged() {
     let mut ekf = prior(1);

@@ -34,7 +34,7 @@
 //! # Example
 //!
 //! An attitude driven by a gyro, corrected by a gravity reading. The printed F is the one of
-//! the derivation on paper, I − [ω]× dt on δθ (with `first_order`).
+//! the derivation on paper, I − \[ω\]× dt on δθ (with `first_order`).
 //!
 //! ```
 //! use estimator_core::model;

@@ -7,6 +7,8 @@
 //! errors with. The modules depend one way: `diag` ← `share` ← `model` ← `check` ← `passes` ←
 //! `emit` ← `expand` (and `ir` below `passes`).
 //! Users depend on `estimator-core`, which re-exports the macro with its documentation.
+//! (The links above are to private modules: `cargo doc --document-private-items` shows them.)
+#![allow(rustdoc::private_intra_doc_links)]
 
 mod check;
 mod diag;
@@ -47,7 +49,7 @@ use proc_macro::TokenStream;
 ///     pub fn step(x: &State, u: &Input, dt: f64, n: &StepNominal) -> State {
 ///         State { ins: ins_step(&x.ins, u, dt, n), dl: x.dl }
 ///     }
-///     …
+///     // … the measurements
 /// }
 /// ```
 ///

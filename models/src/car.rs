@@ -292,7 +292,7 @@ pub mod gyro {
         pub w: f64,
     }
 
-    /// R(θ) (a rotation by θ) and the distances to the stations, as in [`compass`].
+    /// R(θ) (a rotation by θ) and the distances to the stations, as in [`compass`](super::compass).
     #[helpers]
     pub use super::compass::{distance, distances, rotation};
 
@@ -329,11 +329,11 @@ pub mod both {
     #[helpers]
     use super::gyro::step as gyro_step;
     /// The state x = [x y θ b1 b2 vx vy bg]ᵀ, the IMU input and the process of case 2
-    /// ([`gyro`]).
+    /// ([`gyro`](super::gyro)).
     #[helpers]
     pub use super::gyro::{Input, State};
 
-    /// The distances to the stations, as in [`compass`].
+    /// The distances to the stations, as in [`compass`](super::compass).
     #[helpers]
     pub use super::compass::{distance, distances, rotation};
 
@@ -372,11 +372,11 @@ pub mod mounted {
     use estimator_core::nalgebra::{Matrix2x4, Vector2, Vector5};
 
     /// The state x = [x y θ b1 b2 vx vy]ᵀ (θ the heading of the car frame) and the 2-axis
-    /// accelerometer input (in its own, body, frame) of case 1 ([`compass`]).
+    /// accelerometer input (in its own, body, frame) of case 1 ([`compass`](super::compass)).
     #[helpers]
     pub use super::compass::{Input, State};
 
-    /// R(θ) (a rotation by θ) and the distances to the stations, as in [`compass`].
+    /// R(θ) (a rotation by θ) and the distances to the stations, as in [`compass`](super::compass).
     #[helpers]
     pub use super::compass::{distance, distances, rotation};
 

@@ -157,7 +157,7 @@ impl Inject<18> for WithLever {
 }
 
 /// The closed-loop error-state INS with the lever arm estimated: a nominal state propagated by
-/// [`mechanise`], a lever arm estimate l̂, and an 18-state EKF on their errors, injected and
+/// [`mechanise`](crate::strapdown::mechanise), a lever arm estimate l̂, and an 18-state EKF on their errors, injected and
 /// reset after every update (an [`Eskf`]).
 #[derive(Debug, Clone)]
 pub struct Ins {
@@ -318,7 +318,7 @@ impl Ins {
 /// Simulates a straight run at constant `speed` (m/s) along the initial heading of `cfg`, the
 /// attitude held fixed in the local-level frame: the motion that leaves the lever arm
 /// unobservable. Otherwise as [`crate::strapdown::simulate`] (its `motion` is ignored): the truth
-/// by [`mechanise`] with every rotation term, a biased noisy IMU, GNSS of the antenna through
+/// by [`mechanise`](crate::strapdown::mechanise) with every rotation term, a biased noisy IMU, GNSS of the antenna through
 /// `cfg.lever` outside the outages. Seeded.
 ///
 /// # Example
@@ -649,7 +649,7 @@ pub mod tight {
         }
     }
 
-    /// The closed-loop tightly coupled INS: a nominal state propagated by [`mechanise`], a
+    /// The closed-loop tightly coupled INS: a nominal state propagated by [`mechanise`](crate::strapdown::mechanise), a
     /// nominal receiver clock (b̂, d̂) propagated at constant drift, and a 17-state EKF on
     /// their errors, injected and reset after every pseudorange (an [`Eskf`]).
     #[derive(Debug, Clone)]

@@ -173,9 +173,9 @@ pub fn f(x: &SVector<f64, NX>, u: &SVector<f64, NU>, dt: f64) -> SVector<f64, NX
 
 /// State Jacobian F = ∂f/∂x (15×15, dense), derived by hand.
 ///
-/// The nonzero blocks are ∂p'/∂p = I, ∂p'/∂v = I dt, ∂v'/∂v = I, ∂v'/∂[φ,θ,ψ] =
-/// [∂R/∂φ a, ∂R/∂θ a, ∂R/∂ψ a] dt with a = f − b_a, ∂v'/∂b_a = −R dt, ∂[φ,θ,ψ]'/∂[φ,θ,ψ] =
-/// I + [∂E/∂φ ω, ∂E/∂θ ω, 0] dt with ω = w − b_g, ∂[φ,θ,ψ]'/∂b_g = −E dt, and I on the biases.
+/// The nonzero blocks are ∂p'/∂p = I, ∂p'/∂v = I dt, ∂v'/∂v = I, ∂v'/∂\[φ,θ,ψ\] =
+/// [∂R/∂φ a, ∂R/∂θ a, ∂R/∂ψ a] dt with a = f − b_a, ∂v'/∂b_a = −R dt, ∂\[φ,θ,ψ\]'/∂\[φ,θ,ψ\] =
+/// I + [∂E/∂φ ω, ∂E/∂θ ω, 0] dt with ω = w − b_g, ∂\[φ,θ,ψ\]'/∂b_g = −E dt, and I on the biases.
 pub fn jacobian_f(x: &SVector<f64, NX>, u: &SVector<f64, NU>, dt: f64) -> SMatrix<f64, NX, NX> {
     let ang = block3(x, I_ANG);
     let a = block3(u, I_F) - block3(x, I_BA);
@@ -204,7 +204,7 @@ pub fn jacobian_f(x: &SVector<f64, NX>, u: &SVector<f64, NU>, dt: f64) -> SMatri
     F
 }
 
-/// Input Jacobian G = ∂f/∂u (15×6, dense): ∂v'/∂f = R dt and ∂[φ,θ,ψ]'/∂w = E dt.
+/// Input Jacobian G = ∂f/∂u (15×6, dense): ∂v'/∂f = R dt and ∂\[φ,θ,ψ\]'/∂w = E dt.
 pub fn jacobian_g(x: &SVector<f64, NX>, _u: &SVector<f64, NU>, dt: f64) -> SMatrix<f64, NX, NU> {
     let ang = block3(x, I_ANG);
     let R = rotation(ang[0], ang[1], ang[2]);
@@ -221,7 +221,7 @@ pub fn h(x: &SVector<f64, NX>, l: &Vector3<f64>) -> Vector3<f64> {
     block3(x, I_P) + rotation(ang[0], ang[1], ang[2]) * l
 }
 
-/// Measurement Jacobian H = ∂h/∂x (3×15, dense): ∂z/∂p = I and ∂z/∂[φ,θ,ψ] =
+/// Measurement Jacobian H = ∂h/∂x (3×15, dense): ∂z/∂p = I and ∂z/∂\[φ,θ,ψ\] =
 /// [∂R/∂φ l, ∂R/∂θ l, ∂R/∂ψ l].
 pub fn jacobian_h(x: &SVector<f64, NX>, l: &Vector3<f64>) -> SMatrix<f64, NZ, NX> {
     let ang = block3(x, I_ANG);

@@ -1,4 +1,4 @@
-//! The one step kernel of the EKF: every prediction and every update of [`Ekf`] goes through
+//! The one step kernel of the EKF: every prediction and every update of [`Ekf`](super::Ekf) goes through
 //! [`predict`] and [`update`] here, and both are pure, (x, P) → (x′, P′).
 //!
 //! A prediction is linearise → propagate → check:
@@ -13,11 +13,11 @@
 //!   iterated update;
 //! - **gate**: with a [`Gate`], a measurement whose NIS at the prior exceeds the χ² quantile is
 //!   rejected and the prior returned unchanged;
-//! - **commit**: the caller stores the posterior (an [`Ekf`] does so only on `Ok`).
+//! - **commit**: the caller stores the posterior (an [`Ekf`](super::Ekf) does so only on `Ok`).
 //!
-//! The named methods of [`Ekf`] (`update`, `update_default`, `predict`, `predict_with_q`, and
+//! The named methods of [`Ekf`](super::Ekf) (`update`, `update_default`, `predict`, `predict_with_q`, and
 //! the deprecated `update_sequential`, `update_gated` and `update_iterated`) are this kernel
-//! with one choice of values each; [`Ekf::fuse`] and [`Ekf::propagate`] take the values
+//! with one choice of values each; [`Ekf::fuse`](super::Ekf::fuse) and [`Ekf::propagate`](super::Ekf::propagate) take the values
 //! themselves.
 #![allow(non_snake_case)]
 

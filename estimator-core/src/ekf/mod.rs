@@ -4,7 +4,7 @@
 //! G = ∂f/∂u, process noise Q, measurement Jacobian H = ∂h/∂x, measurement noise R, innovation
 //! nu = z − h(x), innovation covariance S = H P Hᵀ + R and gain K = P Hᵀ S⁻¹.
 //!
-//! Every call checks its inputs and its results. On error it returns an [`Error`] and leaves the
+//! Every call checks its inputs and its results. On error it returns an [`Error`](crate::Error) and leaves the
 //! filter exactly as it was, so a bad measurement can be dropped and the filter used on.
 #![allow(non_snake_case)]
 

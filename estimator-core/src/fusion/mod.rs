@@ -242,7 +242,7 @@ impl<const NX: usize, const NU: usize> Fusion<NX, NU> {
 
     /// A runner with the filter `ekf` at time `t0`, the process model `process`, the closure
     /// building its parameters from a step length dt (e.g. `|dt| StepParams { dt }`), and the
-    /// process noise of a step ([`ProcessNoise`] such as `process.default_noise()`, or
+    /// process noise of a step ([`ProcessNoise`](crate::ProcessNoise) such as `process.default_noise()`, or
     /// [`StepNoise::full`] with a closure Q(dt)).
     ///
     /// The parameters must carry the step length they are built from: for a model with a `dt`

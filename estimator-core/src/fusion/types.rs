@@ -12,9 +12,10 @@ use crate::model::ProcessNoise;
 /// The process noise of one prediction step of length dt.
 pub enum StepNoise<const NX: usize, const NU: usize> {
     /// Diagonal noise: Q = G diag(`input_variance`) Gᵀ + diag(`random_walk`) · dt, through
-    /// [`Ekf::predict`]. The model's declared noise is [`Process::default_noise`].
+    /// [`Ekf::predict`](crate::Ekf::predict). The model's declared noise is
+    /// [`Process::default_noise`](crate::Process::default_noise).
     Diagonal(ProcessNoise<NX, NU>),
-    /// A full Q built from the step length, through [`Ekf::predict_with_q`].
+    /// A full Q built from the step length, through [`Ekf::predict_with_q`](crate::Ekf::predict_with_q).
     Full(Box<dyn Fn(f64) -> SMatrix<f64, NX, NX>>),
 }
 
@@ -51,7 +52,7 @@ pub enum OnError {
     Record,
 }
 
-/// A handle to a sensor registered with [`Fusion::add_sensor`].
+/// A handle to a sensor registered with [`Fusion::add_sensor`](super::Fusion::add_sensor).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SensorId(pub(super) usize);
 
@@ -147,7 +148,7 @@ pub struct Record<const NX: usize> {
     pub x: SVector<f64, NX>,
     /// Standard deviations √diag(P) after the step.
     pub sigma: SVector<f64, NX>,
-    /// The full covariance after the step, when kept ([`Fusion::set_keep_covariance`]).
+    /// The full covariance after the step, when kept ([`Fusion::set_keep_covariance`](super::Fusion::set_keep_covariance)).
     pub P: Option<SMatrix<f64, NX, NX>>,
     /// The innovation at the prior, for a measurement that was fused or gated out.
     pub innovation: Option<RecordedInnovation>,
@@ -173,12 +174,12 @@ impl SensorStats {
     }
 }
 
-/// A filter error on one event, as returned by [`Fusion::run`] under [`OnError::Stop`].
+/// A filter error on one event, as returned by [`Fusion::run`](super::Fusion::run) under [`OnError::Stop`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct EventError {
     /// The event's time stamp.
     pub t: f64,
-    /// The input or sensor of the event ([`Source::Process`] for [`Fusion::predict_to`]).
+    /// The input or sensor of the event ([`Source::Process`] for [`Fusion::predict_to`](super::Fusion::predict_to)).
     pub source: Source,
     /// What failed.
     pub error: Error,

@@ -124,7 +124,7 @@ pub fn run_ekf(
     }
 }
 
-/// Single-point positioning of every epoch ([`spp`]) and the pv EKF over them ([`run_ekf`]), in
+/// Single-point positioning of every epoch ([`spp`](fn@super::spp)) and the pv EKF over them ([`run_ekf`]), in
 /// one pass over the epochs on [the run loop](estimator_core::run_loop).
 ///
 /// # Example

@@ -10,12 +10,12 @@
 //!   during it ([`earth_rotation`]); azimuth, elevation, the Klobuchar delay I and the
 //!   Saastamoinen delay T at r;
 //! - the predicted pseudorange |R(−ω_e τ) s − r| + b − c (δt_s − TGD) + I + T, where
-//!   |… − r| + b is [`pv::pseudorange`], the generated model's own value and Jacobian.
+//!   |… − r| + b is [`pv::pseudorange`](crate::gnss::pseudorange::pv::pseudorange), the generated model's own value and Jacobian.
 //!
 //! [`solve_epoch`] is single-point positioning (SPP): weighted Gauss–Newton on (r, b)
-//! ([`gauss_newton`]) with the weights of [`Weighting`], the elevation mask, a χ² test on the
+//! ([`gauss_newton`](estimator_core::lsq::gauss_newton)) with the weights of [`Weighting`], the elevation mask, a χ² test on the
 //! residuals and a GDOP limit, as RTKLIB's `pntpos` does with its default options. [`spp`] runs it
-//! on every epoch of a file. [`run_ekf`] runs the [`pv`] filter over a file ([`PvFilter`], one
+//! on every epoch of a file. [`run_ekf`] runs the [`pv`](crate::gnss::pseudorange::pv) filter over a file ([`PvFilter`], one
 //! epoch at a time): one scalar update per satellite, an optional χ² gate, and prediction alone where an epoch gives nothing (or inside a
 //! simulated outage), the covariance growing.
 //!

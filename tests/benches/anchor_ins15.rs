@@ -78,36 +78,31 @@ fn read_inputs(path: &str) -> Result<Inputs, String> {
     })
 }
 
-/// predict(x, P, u, dt, q): x⁻ = f(x, u), P⁻ = F P Fᵀ + diag(q).
+/// predict(x, P, u, dt, q): x⁻ = f(x, u), P⁻ = F P Fᵀ + diag(q), the diagonal Q as its vector.
 #[inline(never)]
 fn predict(x: &Vec15, P: &Mat15, u: &SVector<f64, 6>, dt: f64, q: &Vec15) -> Estimate<15> {
-    let prior = Estimate { x: *x, P: *P };
-    kernel::predict(
-        &prior,
-        &ins15::Step,
-        u,
-        &ins15::StepParams { dt },
-        QNoise::Variances(q),
-    )
-    .expect("the harness's inputs are valid")
-    .estimate
+    predict_with(x, P, u, dt, QNoise::Variances(q))
 }
 
 /// [`predict`] with the diagonal Q given as the full matrix ([`QNoise::Full`]), built each
 /// call: what `Q_FORM=full` times, for the cost of the matrix form.
 #[inline(never)]
 fn predict_full(x: &Vec15, P: &Mat15, u: &SVector<f64, 6>, dt: f64, q: &Vec15) -> Estimate<15> {
+    predict_with(x, P, u, dt, QNoise::Full(&Mat15::from_diagonal(q)))
+}
+
+#[inline(always)]
+fn predict_with(
+    x: &Vec15,
+    P: &Mat15,
+    u: &SVector<f64, 6>,
+    dt: f64,
+    noise: QNoise<'_, 15, 6>,
+) -> Estimate<15> {
     let prior = Estimate { x: *x, P: *P };
-    let Q = Mat15::from_diagonal(q);
-    kernel::predict(
-        &prior,
-        &ins15::Step,
-        u,
-        &ins15::StepParams { dt },
-        QNoise::Full(&Q),
-    )
-    .expect("the harness's inputs are valid")
-    .estimate
+    kernel::predict(&prior, &ins15::Step, u, &ins15::StepParams { dt }, noise)
+        .expect("the harness's inputs are valid")
+        .estimate
 }
 
 /// update(x⁻, P⁻, z, l, r): the Joseph-form update with R = diag(r).
@@ -222,16 +217,28 @@ fn time(
     let step = update(&pred, &i.z, &i.l, &i.r);
     dump(&format!("{outdir}/out_estimator.txt"), &pred, &step)?;
 
+    // One call on the fixed inputs, each hidden from the optimiser.
+    let fixed_predict = || {
+        predict(
+            black_box(&i.x),
+            black_box(&i.P),
+            black_box(&i.u),
+            black_box(i.dt),
+            black_box(&i.q),
+        )
+    };
+    let fixed_update = |p: &Estimate<15>| {
+        update(
+            black_box(p),
+            black_box(&i.z),
+            black_box(&i.l),
+            black_box(&i.r),
+        )
+    };
     let mut sink = 0.0;
     let tp = median_ns(
         || {
-            let p = predict(
-                black_box(&i.x),
-                black_box(&i.P),
-                black_box(&i.u),
-                black_box(i.dt),
-                black_box(&i.q),
-            );
+            let p = fixed_predict();
             sink += p.x[0] + p.P[(14, 14)];
         },
         batches,
@@ -239,12 +246,7 @@ fn time(
     );
     let tu = median_ns(
         || {
-            let s = update(
-                black_box(&pred),
-                black_box(&i.z),
-                black_box(&i.l),
-                black_box(&i.r),
-            );
+            let s = fixed_update(&pred);
             sink += s.x[0] + s.P[(14, 14)];
         },
         batches,
@@ -252,14 +254,7 @@ fn time(
     );
     let ts = median_ns(
         || {
-            let p = predict(
-                black_box(&i.x),
-                black_box(&i.P),
-                black_box(&i.u),
-                black_box(i.dt),
-                black_box(&i.q),
-            );
-            let s = update(&p, black_box(&i.z), black_box(&i.l), black_box(&i.r));
+            let s = fixed_update(&fixed_predict());
             sink += s.x[0] + s.P[(14, 14)];
         },
         batches,
@@ -280,7 +275,7 @@ fn time(
                 black_box(i.dt),
                 black_box(&i.q),
             );
-            chained = update(&p, black_box(&i.z), black_box(&i.l), black_box(&i.r));
+            chained = fixed_update(&p);
             sink += chained.x[0];
         },
         batches,

@@ -300,29 +300,39 @@ pub(crate) fn predict_unsymmetrised<M: Process<NX, NU>, const NX: usize, const N
         QNoise::Full(Q) => {
             check_finite(u, "input u")?;
             check_noise_covariance(Q, "process noise Q")?;
-            let t = model.transition(&prior.x, u, params);
-            check_result(&t.x, "predicted state f(x, u)")?;
-            check_result(&t.F, "process Jacobian F")?;
-            let P = model.propagate_covariance(&t.F, &prior.P) + Q;
-            // x⁻ = f(x, u) is checked above (the old second check of the same value is gone);
-            // P⁻ is checked here, before its symmetrisation, as `finish_prediction` does.
-            check_result(&P, "predicted covariance")?;
-            Ok((t.x, P, t.F))
+            predict_added(prior, model, u, params, |P| *P += Q)
         }
         QNoise::Variances(q) => {
             check_finite(u, "input u")?;
             check_variances(q, "process noise variance")?;
-            let t = model.transition(&prior.x, u, params);
-            check_result(&t.x, "predicted state f(x, u)")?;
-            check_result(&t.F, "process Jacobian F")?;
-            let mut P = model.propagate_covariance(&t.F, &prior.P);
-            for i in 0..NX {
-                P[(i, i)] += q[i];
-            }
-            check_result(&P, "predicted covariance")?;
-            Ok((t.x, P, t.F))
+            predict_added(prior, model, u, params, |P| {
+                for i in 0..NX {
+                    P[(i, i)] += q[i];
+                }
+            })
         }
     }
+}
+
+/// x⁻ = f(x, u) and F P Fᵀ with a checked Q added by `add_q`, for a Q given as a value (u and Q
+/// checked by the caller).
+#[inline(always)]
+fn predict_added<M: Process<NX, NU>, const NX: usize, const NU: usize>(
+    prior: &Estimate<NX>,
+    model: &M,
+    u: &SVector<f64, NU>,
+    params: &M::Params,
+    add_q: impl FnOnce(&mut SMatrix<f64, NX, NX>),
+) -> Result<(SVector<f64, NX>, SMatrix<f64, NX, NX>, SMatrix<f64, NX, NX>)> {
+    let t = model.transition(&prior.x, u, params);
+    check_result(&t.x, "predicted state f(x, u)")?;
+    check_result(&t.F, "process Jacobian F")?;
+    let mut P = model.propagate_covariance(&t.F, &prior.P);
+    add_q(&mut P);
+    // x⁻ = f(x, u) is checked above; P⁻ is checked here, before its symmetrisation, as
+    // `finish_prediction` does.
+    check_result(&P, "predicted covariance")?;
+    Ok((t.x, P, t.F))
 }
 
 #[inline(always)]

@@ -81,7 +81,9 @@ fn explain_text(model: &dyn Model) -> String {
             names(&sensor.columns)
         );
     }
-    let params = i.params();
+    // The parameters a point gives (a model with rotations takes its nominal state and input
+    // as the point's state and input).
+    let params = model.point_params();
     let _ = writeln!(
         s,
         "params:   {}\n",

@@ -38,8 +38,10 @@ if [ "${SKIP_ANCHORS:-0}" != 1 ] || [ ! -f "$B/inputs.txt" ]; then
   cp -r "$HARNESS" "$A"; chmod -R u+w "$A"
   echo "== the anchors (harness run.sh in $A)"
   (cd "$A" && ./run.sh) > "$OUT/anchors.log" 2>&1 || { tail -20 "$OUT/anchors.log"; exit 1; }
-  tail -n +1 "$OUT/anchors.log" | grep -E '^(==|!!)' || true
+  grep -E '^(==|!!)' "$OUT/anchors.log" || true
 fi
+# An anchor the harness could not build or run is named, not left out silently.
+if [ -s "$B/failures.txt" ]; then echo "!! the harness reports failures:"; sed 's/^/   /' "$B/failures.txt"; fi
 [ -f "$B/out_mp_reference.txt" ] || { echo "the harness wrote no reference (see $OUT/anchors.log)" >&2; exit 1; }
 
 # The bench binary of a cargo build: its path from cargo's JSON messages.
@@ -92,6 +94,9 @@ for key, n in names.items():
                 "step_chained_ns": t[n]["step_chained"],
                 "max_rel_error": max(e.get("max_rel", float("nan")), e.get("elem_rel", float("nan")))}
 json.dump(out, open(sys.argv[2], "w"), indent=1)
+for key in ("casadi", "symforce", "eigen_hand"):
+    if key not in out:
+        print("!! %s did not run: no row and no ratio for it (see target/perf/report.md)" % key)
 cols = ["predict_ns", "update_ns", "step_ns", "step_chained_ns"]
 print("\n| implementation | predict ns | update ns | step ns | step chained ns | max rel. error vs reference |")
 print("|---|---:|---:|---:|---:|---:|")

@@ -275,11 +275,18 @@ fn at_a_point_the_jacobians_are_the_error_states() {
     assert!(ev[0].values.iter().all(|v| *v == 0.0));
 }
 
-/// `explain --at` through the program: a point in the log's form (the rotation as
-/// `q_roll`, `q_pitch`, `q_yaw`) is read and evaluated; a point in the stored form (`q[0]` …)
-/// or without the step's `dt` is refused as bad input, naming the file.
+/// `explain --at` through the program: the point's parameters are the step's `dt` alone (the
+/// nominal state and input are the point's state and input, not parameters); a point in the
+/// log's form (the rotation as `q_roll`, `q_pitch`, `q_yaw`) is read and evaluated; a point in
+/// the stored form (`q[0]` …) or without `dt` is refused as bad input (exit code 1).
 #[test]
 fn the_program_explains_a_rotation_model_at_a_point() {
+    let e = entry();
+    assert_eq!(e.model().point_params(), ["dt"]);
+    assert!(
+        e.info().params().contains(&"x"),
+        "the functions' own params hold x"
+    );
     let dir = tempfile::tempdir().unwrap();
     let write = |name: &str, text: &str| {
         let path = dir.path().join(name);
